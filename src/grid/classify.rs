@@ -1,0 +1,346 @@
+//! Classification of grid nodes (inside / on the boundary / outside the solid) and of cells
+//! (kept when they touch the solid: the sculpting rule).
+//!
+//! Nodes: one pass of exact ray parity along the grid rows in x. Each triangle finds the rows
+//! it crosses ([`predicates::row_crosses`], symbolic perturbation for rows through edges and
+//! vertices) and, with exact orientation tests, the first node past the crossing; each row then
+//! toggles its parity at those nodes. A second pass marks the nodes that lie exactly on a
+//! triangle (exact orientation tests along the triangle's dominant axis), which also covers faces
+//! parallel to the rows. The result is exact: it agrees with CGAL's `Side_of_triangle_mesh` on
+//! every node (tested).
+//!
+//! Cells: kept when a corner is inside, when a triangle passes through the open cell (a
+//! separating-axis test on a cell shrunk by [`tolerance::TOUCH_MARGIN_REL_H`]), or, for the
+//! rare cells with corners only on the boundary or outside and no triangle through them, when
+//! CGAL finds the cell centre inside. A cell that meets the solid only on its faces is dropped.
+use super::frame::GridFrame;
+use crate::cgal::{CgalError, Side, SurfaceQuery};
+use crate::predicates::{self, across};
+use crate::surface::Surface;
+use crate::tolerance;
+use glam::DVec3;
+use rayon::prelude::*;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[repr(u8)]
+pub enum NodeClass {
+    Outside = 0,
+    Inside = 1,
+    Boundary = 2,
+}
+
+#[derive(Debug, Clone, Default, serde::Serialize)]
+pub struct ClassifyStats {
+    pub nodes: u64,
+    pub nodes_inside: u64,
+    pub nodes_on_boundary: u64,
+    pub cells: u64,
+    pub cells_kept: u64,
+    /// Cells kept only because a triangle passes through them (no corner inside).
+    pub cells_kept_by_overlap: u64,
+    /// Cell centres that had to be asked of CGAL.
+    pub centre_queries: u64,
+    pub row_crossings: u64,
+}
+
+pub struct CellClasses {
+    pub nodes: Vec<NodeClass>,
+    /// Per cell, x fastest: does it touch the solid?
+    pub keep: Vec<bool>,
+    pub stats: ClassifyStats,
+}
+
+impl CellClasses {
+    pub fn validate(&self, frame: &GridFrame) -> Result<(), String> {
+        if self.nodes.len() as u64 != frame.node_count()
+            || self.keep.len() as u64 != frame.cell_count()
+        {
+            return Err("class arrays do not match the grid".into());
+        }
+        // The padding layer is outside the solid's box, so the grid's outer faces are outside.
+        let [nx, ny, nz] = frame.node_dims();
+        for k in [0, nz - 1] {
+            for j in 0..ny {
+                for i in 0..nx {
+                    if self.nodes[i + nx * (j + ny * k)] != NodeClass::Outside {
+                        return Err(format!("padding node ({i}, {j}, {k}) is not outside"));
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Index range `[lo, hi)` of coordinates in `c` that lie in the closed interval `[a, b]`.
+fn coord_range(c: &[f64], a: f64, b: f64) -> (usize, usize) {
+    (
+        c.partition_point(|&x| x < a),
+        c.partition_point(|&x| x <= b),
+    )
+}
+
+/// Index range `[lo, hi)` of cells (between consecutive coordinates) that overlap `[a, b]`.
+fn cell_range(c: &[f64], a: f64, b: f64) -> (usize, usize) {
+    let lo = c.partition_point(|&x| x <= a).saturating_sub(1);
+    let hi = c.partition_point(|&x| x < b).min(c.len() - 1);
+    (lo, hi.max(lo))
+}
+
+fn tri_bbox(t: &[DVec3; 3]) -> (DVec3, DVec3) {
+    (t[0].min(t[1]).min(t[2]), t[0].max(t[1]).max(t[2]))
+}
+
+pub fn classify(
+    surface: &Surface,
+    frame: &GridFrame,
+    query: &SurfaceQuery,
+) -> Result<CellClasses, CgalError> {
+    let tris: Vec<[DVec3; 3]> = (0..surface.triangles.len())
+        .map(|t| surface.triangle(t).map(|p| frame.to_frame(p)))
+        .collect();
+    let [nx, ny, nz] = frame.node_dims();
+    let xs = &frame.coords[0];
+
+    // Pass 1: crossings of the x rows, as (row, first node past the crossing).
+    let mut crossings: Vec<(u32, u32)> = tris
+        .par_iter()
+        .flat_map_iter(|t| {
+            let (lo, hi) = tri_bbox(t);
+            let (j0, j1) = coord_range(&frame.coords[1], lo.y, hi.y);
+            let (k0, k1) = coord_range(&frame.coords[2], lo.z, hi.z);
+            let n = (t[1] - t[0]).cross(t[2] - t[0]);
+            let mut out = Vec::new();
+            for k in k0..k1 {
+                for j in j0..j1 {
+                    let (y, z) = (frame.coords[1][j], frame.coords[2][k]);
+                    if !predicates::row_crosses(t, 0, [y, z]) {
+                        continue;
+                    }
+                    let x = t[0].x - (n.y * (y - t[0].y) + n.z * (z - t[0].z)) / n.x;
+                    let x = if x.is_finite() { x } else { t[0].x };
+                    let past = |i: usize| predicates::past_crossing(t, 0, DVec3::new(xs[i], y, z));
+                    let mut i = xs.partition_point(|&c| c <= x);
+                    while i > 0 && past(i - 1) {
+                        i -= 1;
+                    }
+                    while i < nx && !past(i) {
+                        i += 1;
+                    }
+                    out.push(((j + ny * k) as u32, i as u32));
+                }
+            }
+            out
+        })
+        .collect();
+    crossings.par_sort_unstable();
+    let n_rows = ny * nz;
+    let mut row_start = vec![0usize; n_rows + 1];
+    for &(r, _) in &crossings {
+        row_start[r as usize + 1] += 1;
+    }
+    for r in 0..n_rows {
+        row_start[r + 1] += row_start[r];
+    }
+
+    let mut nodes = vec![NodeClass::Outside; nx * ny * nz];
+    nodes.par_chunks_mut(nx).enumerate().for_each(|(r, row)| {
+        let mut inside = false;
+        let mut next = row_start[r];
+        for (i, slot) in row.iter_mut().enumerate() {
+            while next < row_start[r + 1] && crossings[next].1 as usize <= i {
+                inside = !inside;
+                next += 1;
+            }
+            if inside {
+                *slot = NodeClass::Inside;
+            }
+        }
+    });
+
+    // Pass 2: nodes exactly on a triangle.
+    let on_surface: Vec<u32> = tris
+        .par_iter()
+        .flat_map_iter(|t| {
+            let n = (t[1] - t[0]).cross(t[2] - t[0]);
+            let mut axes = [0usize, 1, 2];
+            axes.sort_by(|&a, &b| n[b].abs().total_cmp(&n[a].abs()));
+            let proj = |a: usize, p: DVec3| {
+                let (u, v) = across(a);
+                [p[u], p[v]]
+            };
+            let axis = axes
+                .into_iter()
+                .find(|&a| predicates::orient2d(proj(a, t[0]), proj(a, t[1]), proj(a, t[2])) != 0);
+            let mut out = Vec::new();
+            let Some(a) = axis else { return out };
+            let (u, v) = across(a);
+            let (lo, hi) = tri_bbox(t);
+            let (ju0, ju1) = coord_range(&frame.coords[u], lo[u], hi[u]);
+            let (jv0, jv1) = coord_range(&frame.coords[v], lo[v], hi[v]);
+            let (ia0, ia1) = coord_range(&frame.coords[a], lo[a], hi[a]);
+            let (p0, p1, p2) = (proj(a, t[0]), proj(a, t[1]), proj(a, t[2]));
+            for jv in jv0..jv1 {
+                for ju in ju0..ju1 {
+                    let q = [frame.coords[u][ju], frame.coords[v][jv]];
+                    let s = [
+                        predicates::orient2d(p0, p1, q),
+                        predicates::orient2d(p1, p2, q),
+                        predicates::orient2d(p2, p0, q),
+                    ];
+                    if s.contains(&1) && s.contains(&-1) {
+                        continue;
+                    }
+                    let x = t[0][a] - (n[u] * (q[0] - t[0][u]) + n[v] * (q[1] - t[0][v])) / n[a];
+                    let guess = frame.coords[a].partition_point(|&c| c < x);
+                    let from = guess.saturating_sub(1).max(ia0);
+                    let to = (guess + 1).min(ia1);
+                    for ia in from..to {
+                        let mut ijk = [0usize; 3];
+                        ijk[a] = ia;
+                        ijk[u] = ju;
+                        ijk[v] = jv;
+                        let p = frame.node(ijk[0], ijk[1], ijk[2]);
+                        if predicates::orient3d(t[0], t[1], t[2], p) == 0 {
+                            out.push((ijk[0] + nx * (ijk[1] + ny * ijk[2])) as u32);
+                        }
+                    }
+                }
+            }
+            out
+        })
+        .collect();
+    for &n in &on_surface {
+        nodes[n as usize] = NodeClass::Boundary;
+    }
+
+    // Cells: a corner inside.
+    let [cx, cy, cz] = frame.cell_dims();
+    let node_id = |i: usize, j: usize, k: usize| i + nx * (j + ny * k);
+    let corner_ids = |c: usize| {
+        let (i, j, k) = (c % cx, (c / cx) % cy, c / (cx * cy));
+        [
+            (0, 0, 0),
+            (1, 0, 0),
+            (0, 1, 0),
+            (1, 1, 0),
+            (0, 0, 1),
+            (1, 0, 1),
+            (0, 1, 1),
+            (1, 1, 1),
+        ]
+        .map(|(a, b, d)| node_id(i + a, j + b, k + d))
+    };
+    let mut keep: Vec<bool> = (0..cx * cy * cz)
+        .into_par_iter()
+        .map(|c| corner_ids(c).iter().any(|&n| nodes[n] == NodeClass::Inside))
+        .collect();
+
+    // Cells: a triangle through the open cell.
+    let margin = tolerance::TOUCH_MARGIN_REL_H * frame.h;
+    let by_overlap: Vec<u32> = tris
+        .par_iter()
+        .flat_map_iter(|t| {
+            let (lo, hi) = tri_bbox(t);
+            let r: [(usize, usize); 3] =
+                std::array::from_fn(|a| cell_range(&frame.coords[a], lo[a], hi[a]));
+            let mut out = Vec::new();
+            for k in r[2].0..r[2].1 {
+                for j in r[1].0..r[1].1 {
+                    for i in r[0].0..r[0].1 {
+                        let c = i + cx * (j + cy * k);
+                        if keep[c] {
+                            continue;
+                        }
+                        let bmin = frame.node(i, j, k) + DVec3::splat(margin);
+                        let bmax = frame.node(i + 1, j + 1, k + 1) - DVec3::splat(margin);
+                        if triangle_overlaps_box(t, bmin, bmax) {
+                            out.push(c as u32);
+                        }
+                    }
+                }
+            }
+            out
+        })
+        .collect();
+    let mut stats = ClassifyStats::default();
+    for &c in &by_overlap {
+        if !keep[c as usize] {
+            keep[c as usize] = true;
+            stats.cells_kept_by_overlap += 1;
+        }
+    }
+
+    // Cells: corners only on the boundary or outside, nothing through them; ask for the centre.
+    let doubtful: Vec<usize> = (0..keep.len())
+        .filter(|&c| {
+            !keep[c]
+                && corner_ids(c)
+                    .iter()
+                    .any(|&n| nodes[n] == NodeClass::Boundary)
+        })
+        .collect();
+    if !doubtful.is_empty() {
+        let centres: Vec<DVec3> = doubtful
+            .iter()
+            .map(|&c| {
+                let (i, j, k) = (c % cx, (c / cx) % cy, c / (cx * cy));
+                frame.to_world((frame.node(i, j, k) + frame.node(i + 1, j + 1, k + 1)) * 0.5)
+            })
+            .collect();
+        for (c, side) in doubtful.iter().zip(query.side_of(&centres)?) {
+            if side == Side::Inside {
+                keep[*c] = true;
+            }
+        }
+    }
+    stats.centre_queries = doubtful.len() as u64;
+    stats.nodes = nodes.len() as u64;
+    stats.nodes_inside = nodes.iter().filter(|&&n| n == NodeClass::Inside).count() as u64;
+    stats.nodes_on_boundary = on_surface.len() as u64;
+    stats.cells = keep.len() as u64;
+    stats.cells_kept = keep.iter().filter(|&&k| k).count() as u64;
+    stats.row_crossings = crossings.len() as u64;
+    Ok(CellClasses { nodes, keep, stats })
+}
+
+/// Separating-axis test (Akenine-Möller) of a triangle against an axis-aligned box. Touching
+/// counts as overlap; callers shrink the box to ask about its interior.
+pub fn triangle_overlaps_box(t: &[DVec3; 3], bmin: DVec3, bmax: DVec3) -> bool {
+    let c = (bmin + bmax) * 0.5;
+    let e = (bmax - bmin) * 0.5;
+    if e.min_element() < 0.0 {
+        return false;
+    }
+    let v = [t[0] - c, t[1] - c, t[2] - c];
+    for a in 0..3 {
+        let lo = v[0][a].min(v[1][a]).min(v[2][a]);
+        let hi = v[0][a].max(v[1][a]).max(v[2][a]);
+        if lo > e[a] || hi < -e[a] {
+            return false;
+        }
+    }
+    let edges = [v[1] - v[0], v[2] - v[1], v[0] - v[2]];
+    let n = edges[0].cross(edges[1]);
+    let r = e.dot(n.abs());
+    let s = n.dot(v[0]);
+    if s > r || s < -r {
+        return false;
+    }
+    for f in edges {
+        for a in [DVec3::X, DVec3::Y, DVec3::Z] {
+            let axis = a.cross(f);
+            if axis == DVec3::ZERO {
+                continue;
+            }
+            let p = [axis.dot(v[0]), axis.dot(v[1]), axis.dot(v[2])];
+            let lo = p[0].min(p[1]).min(p[2]);
+            let hi = p[0].max(p[1]).max(p[2]);
+            let r = e.dot(axis.abs());
+            if lo > r || hi < -r {
+                return false;
+            }
+        }
+    }
+    true
+}

@@ -1,0 +1,156 @@
+//! Where the overlay grid sits: a rotation into the grid's frame and, along each frame axis,
+//! the increasing coordinates of the grid planes (a tensor-product grid).
+//!
+//! This first frame is the part's axis-aligned box, padded by one cell on every side, with
+//! uniform spacing `h`. The type already carries a rotation and per-axis plane coordinates so
+//! that oriented frames and planes placed through planar faces can replace it without changing
+//! any later stage.
+use crate::surface::{Aabb, Surface};
+use crate::tolerance;
+use glam::{DMat3, DVec3};
+
+#[derive(Debug, thiserror::Error)]
+pub enum GridError {
+    #[error("cell size {0} is not a positive finite number")]
+    BadSize(f64),
+    #[error("a grid of {cells} cells ({nodes} nodes) at cell size {h:.6} needs about {need_mb} MB, more than the {avail_mb} MB available; a cell size of {suggest:.6} or more would fit")]
+    TooLarge {
+        cells: u64,
+        nodes: u64,
+        h: f64,
+        need_mb: u64,
+        avail_mb: u64,
+        suggest: f64,
+    },
+}
+
+#[derive(Debug, Clone)]
+pub struct GridFrame {
+    /// Rows are the frame axes in world coordinates: `frame = rotation * world`.
+    pub rotation: DMat3,
+    /// Grid-plane coordinates along each frame axis, strictly increasing.
+    pub coords: [Vec<f64>; 3],
+    /// Target cell size.
+    pub h: f64,
+}
+
+impl GridFrame {
+    /// Axis-aligned uniform grid over `bbox`, padded by one cell layer on every side.
+    pub fn axis_aligned(bbox: &Aabb, h: f64) -> Result<GridFrame, GridError> {
+        if !(h.is_finite() && h > 0.0) {
+            return Err(GridError::BadSize(h));
+        }
+        let c = (bbox.min + bbox.max) * 0.5;
+        let e = bbox.extent();
+        let coords = std::array::from_fn(|a| {
+            let n = ((e[a] / h).ceil() as i64).max(1);
+            // Symmetric about the box centre; n + 2 cells cover the box with one spare layer.
+            let half = n as f64 * 0.5 + 1.0;
+            (0..=n + 2).map(|i| c[a] + (i as f64 - half) * h).collect()
+        });
+        Ok(GridFrame {
+            rotation: DMat3::IDENTITY,
+            coords,
+            h,
+        })
+    }
+
+    /// Number of nodes along each axis.
+    pub fn node_dims(&self) -> [usize; 3] {
+        [
+            self.coords[0].len(),
+            self.coords[1].len(),
+            self.coords[2].len(),
+        ]
+    }
+
+    /// Number of cells along each axis.
+    pub fn cell_dims(&self) -> [usize; 3] {
+        self.node_dims().map(|n| n - 1)
+    }
+
+    pub fn node_count(&self) -> u64 {
+        self.node_dims().iter().map(|&n| n as u64).product()
+    }
+
+    pub fn cell_count(&self) -> u64 {
+        self.cell_dims().iter().map(|&n| n as u64).product()
+    }
+
+    pub fn to_frame(&self, world: DVec3) -> DVec3 {
+        self.rotation * world
+    }
+
+    pub fn to_world(&self, frame: DVec3) -> DVec3 {
+        self.rotation.transpose() * frame
+    }
+
+    /// Frame coordinates of node `(i, j, k)`.
+    pub fn node(&self, i: usize, j: usize, k: usize) -> DVec3 {
+        DVec3::new(self.coords[0][i], self.coords[1][j], self.coords[2][k])
+    }
+}
+
+/// Rough hex count of the sculpted mesh of `surface` at cell size `h`: the cells of the volume
+/// plus the boundary layer kept by the "touches the solid" rule, plus a pillow layer.
+pub fn estimate_hexes(surface: &Surface, h: f64) -> f64 {
+    surface.volume / h.powi(3) + 2.0 * surface.area / (h * h)
+}
+
+/// The cell size whose estimated hex count is `target`.
+pub fn size_for_target(surface: &Surface, target: usize) -> f64 {
+    let target = target.max(1) as f64;
+    let (mut lo, mut hi) = (surface.bbox.diagonal() * 1e-7, surface.bbox.diagonal());
+    while (hi - lo) > tolerance::SIZE_SEARCH_REL * hi {
+        let mid = 0.5 * (lo + hi);
+        if estimate_hexes(surface, mid) > target {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    hi
+}
+
+/// Refuse a grid that could not be meshed in `avail_bytes` of memory (or that would overflow
+/// the u32 node ids), before anything large is allocated.
+pub fn check_fits(surface: &Surface, frame: &GridFrame, avail_bytes: u64) -> Result<(), GridError> {
+    let per_hex = tolerance::BYTES_PER_HEX_ESTIMATE;
+    // Node classes + cell flags, plus the mesh itself.
+    let need = frame.node_count() as f64 * 2.0
+        + frame.cell_count() as f64
+        + estimate_hexes(surface, frame.h) * per_hex;
+    let too_many = frame.node_count() > tolerance::MAX_NODES;
+    if need > avail_bytes as f64 || too_many {
+        // Memory scales with h^-3 at worst; suggest a size with 20 % headroom.
+        let ratio = (need / (0.8 * avail_bytes as f64)).max(1.0);
+        let ratio = if too_many {
+            ratio.max(frame.node_count() as f64 / tolerance::MAX_NODES as f64)
+        } else {
+            ratio
+        };
+        return Err(GridError::TooLarge {
+            cells: frame.cell_count(),
+            nodes: frame.node_count(),
+            h: frame.h,
+            need_mb: (need / 1e6) as u64,
+            avail_mb: avail_bytes / 1_000_000,
+            suggest: frame.h * ratio.cbrt() * 1.01,
+        });
+    }
+    Ok(())
+}
+
+/// Memory the operating system says is available (Linux `MemAvailable`), or 4 GiB if unknown.
+pub fn available_memory() -> u64 {
+    std::fs::read_to_string("/proc/meminfo")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("MemAvailable:"))
+                .and_then(|l| l.split_whitespace().nth(1))
+                .and_then(|kb| kb.parse::<u64>().ok())
+        })
+        .map(|kb| kb * 1024)
+        .unwrap_or(4 << 30)
+}

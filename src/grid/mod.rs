@@ -1,0 +1,7 @@
+//! The overlay grid: its frame (placement, orientation, node coordinates) and the
+//! classification of its nodes and cells against the solid.
+pub mod classify;
+pub mod frame;
+
+pub use classify::{classify, CellClasses, NodeClass};
+pub use frame::{GridError, GridFrame};

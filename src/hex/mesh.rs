@@ -1,0 +1,354 @@
+//! The hex mesh and its topology.
+//!
+//! Corner order is VTK's (the same as Exodus HEX8, Gmsh and Abaqus C3D8), written down once:
+//!
+//! ```text
+//!        7-----------6          nodes 0-3: the bottom face, counter-clockwise seen from the
+//!       /|          /|          top (its right-hand normal points into the hex);
+//!      / |         / |          nodes 4-7: the top face, node 4 above node 0, ...
+//!     4-----------5  |
+//!     |  3--------|--2          in a cube with node 0 at the origin:
+//!     | /         | /           1 = +x, 3 = +y, 4 = +z
+//!     |/          |/
+//!     0-----------1
+//! ```
+use glam::DVec3;
+use rayon::prelude::*;
+
+/// The six faces, each ordered so that its right-hand normal points out of a positive hex.
+pub const HEX_FACES: [[usize; 4]; 6] = [
+    [0, 3, 2, 1],
+    [4, 5, 6, 7],
+    [0, 1, 5, 4],
+    [1, 2, 6, 5],
+    [2, 3, 7, 6],
+    [3, 0, 4, 7],
+];
+
+/// The twelve edges.
+pub const HEX_EDGES: [[usize; 2]; 12] = [
+    [0, 1],
+    [1, 2],
+    [2, 3],
+    [3, 0],
+    [4, 5],
+    [5, 6],
+    [6, 7],
+    [7, 4],
+    [0, 4],
+    [1, 5],
+    [2, 6],
+    [3, 7],
+];
+
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct HexMesh {
+    pub nodes: Vec<DVec3>,
+    pub hexes: Vec<[u32; 8]>,
+}
+
+/// What [`HexMesh::validate`] found wrong, with the first place.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum MeshDefect {
+    #[error("hex {hex} refers to node {node}, but there are {nodes} nodes")]
+    NodeOutOfRange { hex: usize, node: u32, nodes: usize },
+    #[error("hex {hex} repeats node {node}")]
+    RepeatedNode { hex: usize, node: u32 },
+    #[error("face {face:?} is shared by {count} hexes")]
+    OvershardFace { face: [u32; 4], count: usize },
+    #[error("face {face:?} is shared by two hexes with the same orientation")]
+    FaceOrientation { face: [u32; 4] },
+    #[error("boundary edge ({0}, {1}) is not matched by exactly one opposite boundary edge (open or non-manifold boundary)")]
+    BoundaryEdge(u32, u32),
+    #[error("boundary is non-manifold at node {0} (its boundary faces form {1} fans)")]
+    NonManifoldVertex(u32, usize),
+}
+
+/// A face of a hex: `(sorted node ids, hex, local face)`.
+type FaceKey = ([u32; 4], u32, u8);
+
+impl HexMesh {
+    pub fn face_nodes(&self, hex: usize, face: usize) -> [u32; 4] {
+        HEX_FACES[face].map(|c| self.hexes[hex][c])
+    }
+
+    fn sorted_faces(&self) -> Vec<FaceKey> {
+        let mut faces: Vec<FaceKey> = self
+            .hexes
+            .par_iter()
+            .enumerate()
+            .flat_map_iter(|(h, _)| {
+                (0..6).map(move |f| {
+                    let mut k = self.face_nodes(h, f);
+                    k.sort_unstable();
+                    (k, h as u32, f as u8)
+                })
+            })
+            .collect();
+        faces.par_sort_unstable();
+        faces
+    }
+
+    /// Boundary faces as `(hex, local face)`, in hex order; with them, their outward quads.
+    pub fn boundary_faces(&self) -> Vec<(u32, u8)> {
+        let faces = self.sorted_faces();
+        let mut out: Vec<(u32, u8)> = faces
+            .chunk_by(|a, b| a.0 == b.0)
+            .filter(|g| g.len() == 1)
+            .map(|g| (g[0].1, g[0].2))
+            .collect();
+        out.sort_unstable();
+        out
+    }
+
+    /// Outward boundary quads, in hex order.
+    pub fn boundary_quads(&self) -> Vec<[u32; 4]> {
+        self.boundary_faces()
+            .into_iter()
+            .map(|(h, f)| self.face_nodes(h as usize, f as usize))
+            .collect()
+    }
+
+    /// Incident hexes of every node, as CSR (`offsets`, `hexes`), in hex order.
+    pub fn node_hexes(&self) -> (Vec<u32>, Vec<u32>) {
+        let mut count = vec![0u32; self.nodes.len() + 1];
+        for h in &self.hexes {
+            for &n in h {
+                count[n as usize + 1] += 1;
+            }
+        }
+        for i in 0..self.nodes.len() {
+            count[i + 1] += count[i];
+        }
+        let mut fill = count.clone();
+        let mut list = vec![0u32; *count.last().unwrap() as usize];
+        for (hi, h) in self.hexes.iter().enumerate() {
+            for &n in h {
+                list[fill[n as usize] as usize] = hi as u32;
+                fill[n as usize] += 1;
+            }
+        }
+        (count, list)
+    }
+
+    /// Edge neighbours of every node, as CSR, sorted and without repeats.
+    pub fn node_neighbours(&self) -> (Vec<u32>, Vec<u32>) {
+        let mut pairs: Vec<(u32, u32)> = self
+            .hexes
+            .par_iter()
+            .flat_map_iter(|h| {
+                HEX_EDGES
+                    .iter()
+                    .flat_map(move |e| [(h[e[0]], h[e[1]]), (h[e[1]], h[e[0]])])
+            })
+            .collect();
+        pairs.par_sort_unstable();
+        pairs.dedup();
+        let mut offsets = vec![0u32; self.nodes.len() + 1];
+        for &(a, _) in &pairs {
+            offsets[a as usize + 1] += 1;
+        }
+        for i in 0..self.nodes.len() {
+            offsets[i + 1] += offsets[i];
+        }
+        (offsets, pairs.into_iter().map(|p| p.1).collect())
+    }
+
+    /// Topological checks: node ids in range and distinct in each hex; every face in at most two
+    /// hexes, with opposite orientations when in two (conformal and consistently oriented); every
+    /// boundary edge matched by exactly one opposite boundary edge (closed, manifold along edges);
+    /// the boundary faces around each boundary node form a single fan (manifold at vertices).
+    /// Inverted hexes are not a topological defect: the quality stage counts them.
+    pub fn validate(&self) -> Result<(), MeshDefect> {
+        for (h, hex) in self.hexes.iter().enumerate() {
+            for (a, &n) in hex.iter().enumerate() {
+                if n as usize >= self.nodes.len() {
+                    return Err(MeshDefect::NodeOutOfRange {
+                        hex: h,
+                        node: n,
+                        nodes: self.nodes.len(),
+                    });
+                }
+                if hex[..a].contains(&n) {
+                    return Err(MeshDefect::RepeatedNode { hex: h, node: n });
+                }
+            }
+        }
+        let faces = self.sorted_faces();
+        let mut boundary = Vec::new();
+        for g in faces.chunk_by(|a, b| a.0 == b.0) {
+            match g.len() {
+                1 => boundary.push(self.face_nodes(g[0].1 as usize, g[0].2 as usize)),
+                2 => {
+                    let a = self.face_nodes(g[0].1 as usize, g[0].2 as usize);
+                    let b = self.face_nodes(g[1].1 as usize, g[1].2 as usize);
+                    let rb = [b[3], b[2], b[1], b[0]];
+                    if !(0..4).any(|r| (0..4).all(|i| a[i] == rb[(i + r) % 4])) {
+                        return Err(MeshDefect::FaceOrientation { face: g[0].0 });
+                    }
+                }
+                n => {
+                    return Err(MeshDefect::OvershardFace {
+                        face: g[0].0,
+                        count: n,
+                    })
+                }
+            }
+        }
+        // Directed boundary edges: each (u, v) once, and its reverse once.
+        let mut directed: Vec<(u32, u32)> = boundary
+            .iter()
+            .flat_map(|q| (0..4).map(move |i| (q[i], q[(i + 1) % 4])))
+            .collect();
+        directed.sort_unstable();
+        for w in directed.windows(2) {
+            if w[0] == w[1] {
+                return Err(MeshDefect::BoundaryEdge(w[0].0, w[0].1));
+            }
+        }
+        for &(u, v) in &directed {
+            if directed.binary_search(&(v, u)).is_err() {
+                return Err(MeshDefect::BoundaryEdge(u, v));
+            }
+        }
+        // Fans: around node v each boundary quad maps its next neighbour to its previous one;
+        // that map must be a single cycle.
+        let mut wedges: Vec<(u32, u32, u32)> = boundary
+            .iter()
+            .flat_map(|q| (0..4).map(move |i| (q[i], q[(i + 1) % 4], q[(i + 3) % 4])))
+            .collect();
+        wedges.sort_unstable();
+        for g in wedges.chunk_by(|a, b| a.0 == b.0) {
+            let mut seen = vec![false; g.len()];
+            let mut fans = 0;
+            for s in 0..g.len() {
+                if seen[s] {
+                    continue;
+                }
+                fans += 1;
+                let mut cur = s;
+                while !seen[cur] {
+                    seen[cur] = true;
+                    let next = g[cur].2;
+                    match g.binary_search_by(|w| (w.1).cmp(&next)) {
+                        Ok(i) => cur = i,
+                        Err(_) => return Err(MeshDefect::BoundaryEdge(g[cur].0, next)),
+                    }
+                }
+            }
+            if fans != 1 {
+                return Err(MeshDefect::NonManifoldVertex(g[0].0, fans));
+            }
+        }
+        Ok(())
+    }
+
+    /// Enclosed volume from the boundary (each quad split into four triangles at its centroid,
+    /// the same on both sides of every interior face, so inverted hexes count negatively).
+    pub fn volume(&self) -> f64 {
+        self.boundary_quads()
+            .iter()
+            .map(|q| {
+                let p = q.map(|n| self.nodes[n as usize]);
+                let c = (p[0] + p[1] + p[2] + p[3]) * 0.25;
+                (0..4)
+                    .map(|i| c.dot(p[i].cross(p[(i + 1) % 4])))
+                    .sum::<f64>()
+                    / 6.0
+            })
+            .sum()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    pub fn unit_hex() -> HexMesh {
+        let nodes = [
+            (0, 0, 0),
+            (1, 0, 0),
+            (1, 1, 0),
+            (0, 1, 0),
+            (0, 0, 1),
+            (1, 0, 1),
+            (1, 1, 1),
+            (0, 1, 1),
+        ]
+        .map(|(x, y, z)| DVec3::new(x as f64, y as f64, z as f64))
+        .to_vec();
+        HexMesh {
+            nodes,
+            hexes: vec![[0, 1, 2, 3, 4, 5, 6, 7]],
+        }
+    }
+
+    #[test]
+    fn face_table_is_outward_and_covers_edges_twice() {
+        let m = unit_hex();
+        let c = DVec3::splat(0.5);
+        for f in 0..6 {
+            let p = m.face_nodes(0, f).map(|n| m.nodes[n as usize]);
+            let n = (p[1] - p[0]).cross(p[3] - p[0]);
+            assert!(n.dot(p[0] - c) > 0.0, "face {f} is not outward");
+        }
+        for e in HEX_EDGES {
+            let uses = HEX_FACES
+                .iter()
+                .filter(|f| {
+                    (0..4).any(|i| {
+                        (f[i] == e[0] && f[(i + 1) % 4] == e[1])
+                            || (f[i] == e[1] && f[(i + 1) % 4] == e[0])
+                    })
+                })
+                .count();
+            assert_eq!(uses, 2);
+        }
+    }
+
+    #[test]
+    fn validate_finds_defects() {
+        let m = unit_hex();
+        assert_eq!(m.validate(), Ok(()));
+        assert!((m.volume() - 1.0).abs() < 1e-12);
+        let mut bad = m.clone();
+        bad.hexes[0][3] = 0;
+        assert!(matches!(
+            bad.validate(),
+            Err(MeshDefect::RepeatedNode { .. })
+        ));
+        let mut bad = m.clone();
+        bad.hexes[0][7] = 9;
+        assert!(matches!(
+            bad.validate(),
+            Err(MeshDefect::NodeOutOfRange { .. })
+        ));
+        // Two hexes on top of each other share all six faces the same way round.
+        let mut bad = m.clone();
+        bad.hexes.push(bad.hexes[0]);
+        assert!(matches!(
+            bad.validate(),
+            Err(MeshDefect::FaceOrientation { .. })
+        ));
+        // Two cubes sharing only an edge: non-manifold boundary.
+        let mut two = m.clone();
+        let off: Vec<DVec3> = m
+            .nodes
+            .iter()
+            .map(|p| *p + DVec3::new(1.0, 1.0, 0.0))
+            .collect();
+        // Reuse the shared edge nodes (1,1,0) = node 2 and (1,1,1) = node 6.
+        let mut ids = [0u32; 8];
+        for (i, p) in off.iter().enumerate() {
+            ids[i] = match m.nodes.iter().position(|q| q == p) {
+                Some(j) => j as u32,
+                None => {
+                    two.nodes.push(*p);
+                    (two.nodes.len() - 1) as u32
+                }
+            };
+        }
+        two.hexes.push(ids);
+        assert!(two.validate().is_err());
+    }
+}

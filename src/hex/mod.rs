@@ -1,0 +1,8 @@
+//! Hex meshes and the stages that make and shape them.
+pub mod fit;
+pub mod mesh;
+pub mod pillow;
+pub mod sculpt;
+pub mod smooth;
+
+pub use mesh::{HexMesh, MeshDefect, HEX_EDGES, HEX_FACES};

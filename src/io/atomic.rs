@@ -1,0 +1,26 @@
+//! Atomic output: write into a temporary file beside the target, then rename it into place, so a
+//! failed or interrupted run never leaves a half-written file under the target name.
+use std::io::{BufWriter, Write};
+use std::path::Path;
+
+pub fn write_atomic<F>(path: &Path, fill: F) -> std::io::Result<()>
+where
+    F: FnOnce(&mut dyn Write) -> std::io::Result<()>,
+{
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    let tmp = tempfile::Builder::new()
+        .prefix(".hexsculpt-")
+        .suffix(".part")
+        .tempfile_in(dir)?;
+    {
+        let mut w = BufWriter::with_capacity(1 << 20, tmp.as_file());
+        fill(&mut w)?;
+        w.flush()?;
+    }
+    tmp.as_file().sync_all()?;
+    tmp.persist(path).map_err(|e| e.error)?;
+    Ok(())
+}

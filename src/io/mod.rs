@@ -1,0 +1,5 @@
+//! Reading and writing: STL in; VTU and the JSON report out, each written atomically.
+pub mod atomic;
+pub mod report;
+pub mod stl;
+pub mod vtu;

@@ -1,0 +1,145 @@
+//! The `hexsculpt` command: a thin front end over [`hexsculpt::pipeline`].
+use anyhow::Context;
+use clap::{Parser, Subcommand, ValueEnum};
+use hexsculpt::pipeline::{self, Boundary, Params, PipelineError, Size};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Exit codes: 0 a valid mesh; 1 hexsculpt failed; 2 bad input or an impossible request (no
+/// output written); 3 a mesh was written but has inverted hexes.
+const EXIT_FAILURE: u8 = 1;
+const EXIT_BAD_INPUT: u8 = 2;
+const EXIT_INVERTED: u8 = 3;
+
+#[derive(Parser)]
+#[command(
+    name = "hexsculpt",
+    version,
+    about = "All-hexahedral meshes of STL solids, by sculpting an overlay grid.",
+    long_about = "hexsculpt turns a closed STL surface (ASCII or binary, e.g. tessellated from a STEP model) into a \
+conformal all-hex mesh: a grid of cubes over the part, the cells touching the solid kept, a layer of hexes \
+between them and the surface, and the boundary nodes moved onto the surface and smoothed.\n\n\
+Exit codes: 0 valid mesh; 1 internal failure; 2 bad input or impossible request (nothing written); \
+3 mesh written but some hexes are inverted (not fit for analysis)."
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Mesh a solid: `hexsculpt mesh part.stl -o part.vtu`.
+    Mesh(MeshArgs),
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum BoundaryArg {
+    /// One layer of hexes between the grid and the surface (every boundary hex has one face on it).
+    Pillow,
+    /// Project the grid's own boundary nodes onto the surface (fewer hexes, worse boundary).
+    None,
+}
+
+#[derive(clap::Args)]
+struct MeshArgs {
+    /// Input surface: a closed, manifold STL file (ASCII or binary), in any length unit.
+    input: PathBuf,
+    /// Output mesh. `.vtu` (VTK XML, for ParaView and meshio).
+    #[arg(short, long)]
+    output: PathBuf,
+    /// Cell edge length, in the input's length unit. Default: the size that gives about 50,000 hexes.
+    #[arg(long, conflicts_with = "cells")]
+    size: Option<f64>,
+    /// Aim for about this many hexes instead of giving a cell size.
+    #[arg(long)]
+    cells: Option<usize>,
+    /// Treatment of the boundary layer.
+    #[arg(long, value_enum, default_value = "pillow")]
+    boundary: BoundaryArg,
+    /// Worker threads (default: all cores). The mesh is the same for any number.
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Also write the run's summary, statistics and stage times as JSON to this file.
+    #[arg(long)]
+    report: Option<PathBuf>,
+    /// Print nothing but errors.
+    #[arg(short, long)]
+    quiet: bool,
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Mesh(args) => match mesh(&args) {
+            Ok(code) => ExitCode::from(code),
+            Err(e) => {
+                let code = match e.downcast_ref::<PipelineError>() {
+                    Some(p) if !p.is_input_error() => EXIT_FAILURE,
+                    Some(_) => EXIT_BAD_INPUT,
+                    None if e.downcast_ref::<hexsculpt::io::stl::StlError>().is_some() => {
+                        EXIT_BAD_INPUT
+                    }
+                    None => EXIT_FAILURE,
+                };
+                eprintln!("error: {}: {e:#}", args.input.display());
+                ExitCode::from(code)
+            }
+        },
+    }
+}
+
+fn mesh(args: &MeshArgs) -> anyhow::Result<u8> {
+    if let Some(n) = args.threads {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n.max(1))
+            .build_global()
+            .context("cannot start the worker threads")?;
+    }
+    let size = match (args.size, args.cells) {
+        (Some(h), _) => Size::Absolute(h),
+        (None, Some(n)) => Size::Cells(n),
+        (None, None) => Size::Auto,
+    };
+    let params = Params {
+        size,
+        boundary: match args.boundary {
+            BoundaryArg::Pillow => Boundary::Pillow,
+            BoundaryArg::None => Boundary::None,
+        },
+        ..Params::default()
+    };
+    let soup = hexsculpt::io::stl::read_stl(&args.input)?;
+    let quiet = args.quiet;
+    let progress = move |line: &str| {
+        if !quiet {
+            eprintln!("{line}");
+        }
+    };
+    let out = pipeline::run(&soup, &params, &progress)?;
+    hexsculpt::io::vtu::write_vtu(
+        &args.output,
+        &out.fitted.mesh,
+        &out.scaled_jacobian,
+        &out.fitted.on_triangle,
+    )
+    .with_context(|| format!("cannot write {}", args.output.display()))?;
+    if let Some(r) = &args.report {
+        hexsculpt::io::report::write_json(r, &out.report)
+            .with_context(|| format!("cannot write {}", r.display()))?;
+    }
+    if !quiet {
+        println!("{}", out.report.summary());
+        println!("wrote {}", args.output.display());
+    } else if out.report.quality.inverted > 0 {
+        eprintln!(
+            "warning: {} inverted hexes; the mesh is not valid for analysis",
+            out.report.quality.inverted
+        );
+    }
+    Ok(if out.report.quality.inverted > 0 {
+        EXIT_INVERTED
+    } else {
+        0
+    })
+}

@@ -1,0 +1,331 @@
+//! The one place where the stages are chained:
+//!
+//! ```text
+//! TriangleSoup ─surface─▶ Surface ─frame─▶ GridFrame ─classify─▶ CellClasses ─sculpt─▶ HexMesh
+//!   ─pillow─▶ HexMesh ─fit─▶ Fitted ─smooth─▶ Fitted ─quality, fidelity─▶ RunReport
+//! ```
+//!
+//! Each stage is a function from one typed result to the next; in debug builds and tests every
+//! result is validated before the next stage starts.
+use crate::cgal::{CgalError, SurfaceQuery};
+use crate::grid::{self, frame, GridError, GridFrame};
+use crate::hex::{self, fit::Fitted};
+use crate::io::stl::TriangleSoup;
+use crate::quality::{self, QualityReport};
+use crate::surface::{self, RepairReport, Shell, Surface, SurfaceError};
+use crate::{fidelity, tolerance};
+use std::time::Instant;
+
+/// How the cell size is chosen.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Size {
+    /// About [`tolerance::DEFAULT_TARGET_HEXES`] hexes.
+    Auto,
+    /// Cell edge length, in the units of the input.
+    Absolute(f64),
+    /// About this many hexes.
+    Cells(usize),
+}
+
+/// What to do with the boundary layer of the sculpted grid.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Boundary {
+    /// Insert one layer of hexes between the sculpted grid and the surface.
+    Pillow,
+    /// Project the sculpted grid's boundary nodes straight onto the surface.
+    None,
+}
+
+#[derive(Debug, Clone)]
+pub struct Params {
+    pub size: Size,
+    pub boundary: Boundary,
+    /// Memory the run may use, in bytes; `None`: what the system says is available.
+    pub memory_limit: Option<u64>,
+    /// Run every stage's `validate()` (always on in debug builds).
+    pub validate: bool,
+}
+
+impl Default for Params {
+    fn default() -> Self {
+        Params {
+            size: Size::Auto,
+            boundary: Boundary::Pillow,
+            memory_limit: None,
+            validate: cfg!(debug_assertions),
+        }
+    }
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum PipelineError {
+    #[error(transparent)]
+    Surface(#[from] SurfaceError),
+    #[error(transparent)]
+    Grid(#[from] GridError),
+    #[error(transparent)]
+    Cgal(#[from] CgalError),
+    #[error("internal error: stage {stage} produced an invalid result: {defect}")]
+    Invalid { stage: &'static str, defect: String },
+}
+
+impl PipelineError {
+    /// Bad input or an impossible request (exit code 2), as opposed to a failure of hexsculpt.
+    pub fn is_input_error(&self) -> bool {
+        matches!(self, PipelineError::Surface(_) | PipelineError::Grid(_))
+    }
+}
+
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct StageTime {
+    pub stage: &'static str,
+    pub seconds: f64,
+}
+
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct SurfaceSummary {
+    pub triangles: usize,
+    pub vertices: usize,
+    pub shells: Vec<Shell>,
+    pub volume: f64,
+    pub area: f64,
+    pub bbox_min: [f64; 3],
+    pub bbox_max: [f64; 3],
+    pub diagonal: f64,
+    pub repairs: RepairReport,
+}
+
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct GridSummary {
+    pub cell_size: f64,
+    pub cells: [usize; 3],
+    pub classify: grid::classify::ClassifyStats,
+    pub cells_added_for_manifold_boundary: usize,
+    pub sculpted_hexes: usize,
+}
+
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct RunReport {
+    pub hexsculpt_version: &'static str,
+    pub boundary: Boundary,
+    pub surface: SurfaceSummary,
+    pub grid: GridSummary,
+    pub smoothing: hex::smooth::SmoothStats,
+    pub quality: QualityReport,
+    pub fidelity: fidelity::Fidelity,
+    /// Mesh volume divided by the solid's volume.
+    pub volume_ratio: f64,
+    pub stages: Vec<StageTime>,
+    pub total_seconds: f64,
+}
+
+pub struct RunOutput {
+    pub fitted: Fitted,
+    pub scaled_jacobian: Vec<f64>,
+    pub report: RunReport,
+}
+
+struct Clock<'a> {
+    start: Instant,
+    last: Instant,
+    stages: Vec<StageTime>,
+    progress: &'a dyn Fn(&str),
+}
+
+impl Clock<'_> {
+    fn done(&mut self, stage: &'static str, what: String) {
+        let now = Instant::now();
+        let seconds = (now - self.last).as_secs_f64();
+        self.stages.push(StageTime { stage, seconds });
+        (self.progress)(&format!(
+            "[{:7.2} s] {stage:<9} {what}",
+            (now - self.start).as_secs_f64()
+        ));
+        self.last = now;
+    }
+}
+
+fn check<E: ToString>(
+    on: bool,
+    stage: &'static str,
+    r: Result<(), E>,
+) -> Result<(), PipelineError> {
+    match r {
+        Err(e) if on => Err(PipelineError::Invalid {
+            stage,
+            defect: e.to_string(),
+        }),
+        _ => Ok(()),
+    }
+}
+
+/// The cell size `params` asks for on `surface`.
+pub fn cell_size(surface: &Surface, size: Size) -> f64 {
+    match size {
+        Size::Absolute(h) => h,
+        Size::Cells(n) => frame::size_for_target(surface, n),
+        Size::Auto => frame::size_for_target(surface, tolerance::DEFAULT_TARGET_HEXES),
+    }
+}
+
+/// Mesh `soup`. `progress` receives one line as each stage ends.
+pub fn run(
+    soup: &TriangleSoup,
+    params: &Params,
+    progress: &dyn Fn(&str),
+) -> Result<RunOutput, PipelineError> {
+    let now = Instant::now();
+    let mut clock = Clock {
+        start: now,
+        last: now,
+        stages: Vec::new(),
+        progress,
+    };
+    let v = params.validate;
+
+    let solid = surface::build_surface(soup)?;
+    check(v, "surface", solid.validate())?;
+    let query = SurfaceQuery::new(&solid.vertices, &solid.triangles, true)?;
+    clock.done(
+        "surface",
+        format!(
+            "{} triangles, {} shells, volume {:.6}",
+            solid.triangles.len(),
+            solid.shells.len(),
+            solid.volume
+        ),
+    );
+
+    let h = cell_size(&solid, params.size);
+    let frame = GridFrame::axis_aligned(&solid.bbox, h)?;
+    frame::check_fits(
+        &solid,
+        &frame,
+        params.memory_limit.unwrap_or_else(frame::available_memory),
+    )?;
+    let classes = grid::classify(&solid, &frame, &query)?;
+    check(v, "classify", classes.validate(&frame))?;
+    clock.done(
+        "classify",
+        format!(
+            "h = {h:.6}, {} nodes, {} cells kept",
+            classes.stats.nodes, classes.stats.cells_kept
+        ),
+    );
+
+    let sculpted = hex::sculpt::sculpt(&classes, &frame);
+    check(v, "sculpt", sculpted.mesh.validate())?;
+    let grid_summary = GridSummary {
+        cell_size: h,
+        cells: frame.cell_dims(),
+        classify: classes.stats.clone(),
+        cells_added_for_manifold_boundary: sculpted.cells_added,
+        sculpted_hexes: sculpted.mesh.hexes.len(),
+    };
+    drop(classes);
+    clock.done(
+        "sculpt",
+        format!(
+            "{} hexes ({} added for a manifold boundary)",
+            sculpted.mesh.hexes.len(),
+            sculpted.cells_added
+        ),
+    );
+
+    let fitted = match params.boundary {
+        Boundary::Pillow => {
+            let p = hex::pillow::pillow(&sculpted.mesh);
+            check(v, "pillow", p.mesh.validate())?;
+            hex::fit::fit_pillowed(p, &solid, &query, h)?
+        }
+        Boundary::None => hex::fit::fit_direct(sculpted.mesh, &query, h)?,
+    };
+    check(v, "fit", fitted.mesh.validate())?;
+    clock.done(
+        "fit",
+        format!("{} hexes, boundary on the surface", fitted.mesh.hexes.len()),
+    );
+
+    let (fitted, smoothing) = hex::smooth::smooth(fitted, &solid, &query)?;
+    check(v, "smooth", fitted.mesh.validate())?;
+    clock.done(
+        "smooth",
+        format!("{} nodes optimised", smoothing.optimised_nodes),
+    );
+
+    let scaled_jacobian = quality::scaled_jacobians(&fitted.mesh);
+    let quality = quality::quality(&fitted.mesh);
+    let fidelity = fidelity::fidelity(&fitted.mesh, &solid, &query)?;
+    clock.done(
+        "quality",
+        format!(
+            "min SJ {:.3}, Hausdorff {:.3} % of diagonal",
+            quality.min_scaled_jacobian,
+            100.0 * fidelity.hausdorff_rel
+        ),
+    );
+
+    let surface_summary = SurfaceSummary {
+        triangles: solid.triangles.len(),
+        vertices: solid.vertices.len(),
+        shells: solid.shells.clone(),
+        volume: solid.volume,
+        area: solid.area,
+        bbox_min: solid.bbox.min.to_array(),
+        bbox_max: solid.bbox.max.to_array(),
+        diagonal: solid.bbox.diagonal(),
+        repairs: solid.report.clone(),
+    };
+    let report = RunReport {
+        hexsculpt_version: env!("CARGO_PKG_VERSION"),
+        boundary: params.boundary,
+        volume_ratio: quality.mesh_volume / solid.volume,
+        surface: surface_summary,
+        grid: grid_summary,
+        smoothing,
+        quality,
+        fidelity,
+        total_seconds: clock.start.elapsed().as_secs_f64(),
+        stages: clock.stages,
+    };
+    Ok(RunOutput {
+        fitted,
+        scaled_jacobian,
+        report,
+    })
+}
+
+impl RunReport {
+    /// The human summary printed at the end of a run.
+    pub fn summary(&self) -> String {
+        let q = &self.quality;
+        let mut s = format!(
+            "hexes {}  nodes {}  scaled Jacobian min {:.3} mean {:.3}  below 0.2: {}  inverted: {}\n",
+            q.hexes, q.nodes, q.min_scaled_jacobian, q.mean_scaled_jacobian, q.below_0_2, q.inverted
+        );
+        s += &format!(
+            "volume {:.6} vs solid {:.6} ({:+.2} %)  Hausdorff {:.4} ({:.3} % of diagonal)  cell size {:.6}\n",
+            q.mesh_volume,
+            self.surface.volume,
+            100.0 * (self.volume_ratio - 1.0),
+            self.fidelity.hausdorff,
+            100.0 * self.fidelity.hausdorff_rel,
+            self.grid.cell_size
+        );
+        let stages: Vec<String> = self
+            .stages
+            .iter()
+            .map(|t| format!("{} {:.2}", t.stage, t.seconds))
+            .collect();
+        s += &format!("time {:.2} s: {}", self.total_seconds, stages.join(", "));
+        if q.inverted > 0 {
+            let w = &q.worst[0];
+            s += &format!(
+                "\nWARNING: {} inverted hexes (scaled Jacobian <= 0); the worst, hex {}, is near ({:.4}, {:.4}, {:.4}). Not a valid analysis mesh.",
+                q.inverted, w.hex, w.centre[0], w.centre[1], w.centre[2]
+            );
+        }
+        s
+    }
+}

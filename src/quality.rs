@@ -1,0 +1,187 @@
+//! Element quality: the Verdict hex scaled Jacobian, and the run's quality summary.
+//!
+//! For a hex with corners `P0..P7` (VTK order), take nine frames of three vectors: at each
+//! corner, the three edges leaving it in right-handed order (corner 0: `P1-P0, P3-P0, P4-P0`,
+//! and so on by the table below), and at the centre the principal axes
+//! `e1 = (P1+P2+P5+P6) - (P0+P3+P4+P7)`, `e2 = (P2+P3+P6+P7) - (P0+P1+P4+P5)`,
+//! `e3 = (P4+P5+P6+P7) - (P0+P1+P2+P3)`. The scaled Jacobian is the smallest normalised triple
+//! product `a · (b × c) / (|a| |b| |c|)` over the nine frames: 1 for a cube, 0 for a flat
+//! corner, negative for an inverted one. As in Verdict, a frame with a squared length at or below
+//! [`tolerance::DEGENERATE_LENGTH_SQ`] makes the hex degenerate; hexsculpt then reports 0 (it
+//! counts as inverted), never the 1e30 that Verdict returns, which would read as perfect.
+use crate::hex::HexMesh;
+use crate::tolerance;
+use glam::DVec3;
+use rayon::prelude::*;
+
+/// Corner frames: `(a, b, c, origin)` gives the vectors `P[a]-P[o], P[b]-P[o], P[c]-P[o]`.
+pub const HEX_CORNER_FRAMES: [[usize; 4]; 8] = [
+    [1, 3, 4, 0],
+    [2, 0, 5, 1],
+    [3, 1, 6, 2],
+    [0, 2, 7, 3],
+    [7, 5, 0, 4],
+    [4, 6, 1, 5],
+    [5, 7, 2, 6],
+    [6, 4, 3, 7],
+];
+
+/// Scaled Jacobian of one hex (see the module documentation); 0 for a degenerate hex.
+#[inline]
+pub fn scaled_jacobian(p: &[DVec3; 8]) -> f64 {
+    scaled_jacobian_or(p, 0.0)
+}
+
+/// [`scaled_jacobian`], with `degenerate` returned for a degenerate hex (optimisers use a value
+/// below -1 so that pulling collapsed nodes apart always counts as progress).
+#[inline]
+pub fn scaled_jacobian_or(p: &[DVec3; 8], degenerate: f64) -> f64 {
+    let e1 = p[1] + p[2] + p[5] + p[6] - p[0] - p[3] - p[4] - p[7];
+    let e2 = p[2] + p[3] + p[6] + p[7] - p[0] - p[1] - p[4] - p[5];
+    let e3 = p[4] + p[5] + p[6] + p[7] - p[0] - p[1] - p[2] - p[3];
+    let mut best = frame_value(e1, e2, e3);
+    for f in HEX_CORNER_FRAMES {
+        let o = p[f[3]];
+        let v = frame_value(p[f[0]] - o, p[f[1]] - o, p[f[2]] - o);
+        if v < best || v.is_nan() {
+            best = v;
+        }
+    }
+    if best.is_nan() {
+        degenerate
+    } else {
+        best
+    }
+}
+
+#[inline]
+fn frame_value(a: DVec3, b: DVec3, c: DVec3) -> f64 {
+    let (la, lb, lc) = (a.length_squared(), b.length_squared(), c.length_squared());
+    if la <= tolerance::DEGENERATE_LENGTH_SQ
+        || lb <= tolerance::DEGENERATE_LENGTH_SQ
+        || lc <= tolerance::DEGENERATE_LENGTH_SQ
+    {
+        return f64::NAN;
+    }
+    a.dot(b.cross(c)) / (la * lb * lc).sqrt()
+}
+
+pub fn hex_points(mesh: &HexMesh, h: usize) -> [DVec3; 8] {
+    mesh.hexes[h].map(|n| mesh.nodes[n as usize])
+}
+
+/// Scaled Jacobian of every hex, in hex order.
+pub fn scaled_jacobians(mesh: &HexMesh) -> Vec<f64> {
+    (0..mesh.hexes.len())
+        .into_par_iter()
+        .map(|h| scaled_jacobian(&hex_points(mesh, h)))
+        .collect()
+}
+
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct WorstHex {
+    pub hex: usize,
+    pub scaled_jacobian: f64,
+    pub centre: [f64; 3],
+}
+
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct QualityReport {
+    pub hexes: usize,
+    pub nodes: usize,
+    pub min_scaled_jacobian: f64,
+    pub mean_scaled_jacobian: f64,
+    /// Hexes with scaled Jacobian below [`tolerance::POOR_SJ`] (0.2).
+    pub below_0_2: usize,
+    pub below_0_3: usize,
+    /// Hexes with scaled Jacobian at or below 0 (degenerate hexes included).
+    pub inverted: usize,
+    /// Counts in ten bins of width 0.1 over [0, 1]; inverted hexes are not binned.
+    pub histogram: [usize; 10],
+    /// The worst few hexes, worst first.
+    pub worst: Vec<WorstHex>,
+    pub mesh_volume: f64,
+}
+
+pub fn quality(mesh: &HexMesh) -> QualityReport {
+    let sj = scaled_jacobians(mesh);
+    let n = sj.len().max(1) as f64;
+    let mut histogram = [0usize; 10];
+    for &s in &sj {
+        if s > 0.0 {
+            histogram[((s * 10.0) as usize).min(9)] += 1;
+        }
+    }
+    let mut order: Vec<usize> = (0..sj.len()).collect();
+    order.sort_by(|&a, &b| sj[a].total_cmp(&sj[b]).then(a.cmp(&b)));
+    let worst = order
+        .iter()
+        .take(10)
+        .map(|&h| {
+            let p = hex_points(mesh, h);
+            let c = p.iter().copied().sum::<DVec3>() / 8.0;
+            WorstHex {
+                hex: h,
+                scaled_jacobian: sj[h],
+                centre: c.to_array(),
+            }
+        })
+        .collect();
+    QualityReport {
+        hexes: mesh.hexes.len(),
+        nodes: mesh.nodes.len(),
+        min_scaled_jacobian: sj.iter().copied().fold(f64::INFINITY, f64::min),
+        mean_scaled_jacobian: sj.iter().sum::<f64>() / n,
+        below_0_2: sj.iter().filter(|&&s| s < tolerance::POOR_SJ).count(),
+        below_0_3: sj.iter().filter(|&&s| s < 0.3).count(),
+        inverted: sj.iter().filter(|&&s| s <= 0.0).count(),
+        histogram,
+        worst,
+        mesh_volume: mesh.volume(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cube() -> [DVec3; 8] {
+        [
+            (0, 0, 0),
+            (1, 0, 0),
+            (1, 1, 0),
+            (0, 1, 0),
+            (0, 0, 1),
+            (1, 0, 1),
+            (1, 1, 1),
+            (0, 1, 1),
+        ]
+        .map(|(x, y, z)| DVec3::new(x as f64, y as f64, z as f64))
+    }
+
+    #[test]
+    fn cube_is_one_and_mirror_is_minus_one() {
+        assert!((scaled_jacobian(&cube()) - 1.0).abs() < 1e-15);
+        let mut m = cube();
+        m.iter_mut().for_each(|p| p.x = -p.x);
+        assert!((scaled_jacobian(&m) + 1.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn sheared_hex_matches_hand_value() {
+        // Shift the top face by (1, 0, 0): corner 0's frame is (x, y, (1,0,1)) -> 1/sqrt(2).
+        let mut p = cube();
+        for q in &mut p[4..] {
+            q.x += 1.0;
+        }
+        let v = scaled_jacobian(&p);
+        assert!((v - 0.5f64.sqrt()).abs() < 1e-12, "{v}");
+    }
+
+    #[test]
+    fn degenerate_counts_as_zero() {
+        let mut p = cube();
+        p[1] = p[0];
+        assert_eq!(scaled_jacobian(&p), 0.0);
+    }
+}

@@ -1,0 +1,143 @@
+//! Closed, outward-oriented test solids made in code: the generated fixtures, the tests and
+//! the benchmark use them (`cargo run --example make_fixtures` writes them to `fixtures/`).
+use glam::{DMat3, DVec3};
+
+pub type Tri = [DVec3; 3];
+
+/// An axis-aligned box, 12 triangles.
+pub fn cuboid(min: DVec3, max: DVec3) -> Vec<Tri> {
+    let c = |i: usize| {
+        DVec3::new(
+            if i & 1 == 0 { min.x } else { max.x },
+            if i & 2 == 0 { min.y } else { max.y },
+            if i & 4 == 0 { min.z } else { max.z },
+        )
+    };
+    // Faces as corner bit patterns, counter-clockwise seen from outside.
+    let quads = [
+        [0, 2, 3, 1],
+        [4, 5, 7, 6],
+        [0, 1, 5, 4],
+        [2, 6, 7, 3],
+        [0, 4, 6, 2],
+        [1, 3, 7, 5],
+    ];
+    quads
+        .iter()
+        .flat_map(|q| [[c(q[0]), c(q[1]), c(q[2])], [c(q[0]), c(q[2]), c(q[3])]])
+        .collect()
+}
+
+/// Rotation by angles `(a, b, c)` radians about x, then y, then z.
+pub fn rotation(a: f64, b: f64, c: f64) -> DMat3 {
+    DMat3::from_rotation_z(c) * DMat3::from_rotation_y(b) * DMat3::from_rotation_x(a)
+}
+
+pub fn transform(tris: &[Tri], m: DMat3, t: DVec3) -> Vec<Tri> {
+    tris.iter().map(|tri| tri.map(|p| m * p + t)).collect()
+}
+
+/// A sphere: an icosahedron subdivided `levels` times, vertices pushed to the sphere.
+pub fn sphere(centre: DVec3, r: f64, levels: usize) -> Vec<Tri> {
+    let g = (1.0 + 5f64.sqrt()) / 2.0;
+    let v: Vec<DVec3> = [
+        (-1.0, g, 0.0),
+        (1.0, g, 0.0),
+        (-1.0, -g, 0.0),
+        (1.0, -g, 0.0),
+        (0.0, -1.0, g),
+        (0.0, 1.0, g),
+        (0.0, -1.0, -g),
+        (0.0, 1.0, -g),
+        (g, 0.0, -1.0),
+        (g, 0.0, 1.0),
+        (-g, 0.0, -1.0),
+        (-g, 0.0, 1.0),
+    ]
+    .iter()
+    .map(|&(x, y, z)| DVec3::new(x, y, z).normalize())
+    .collect();
+    let f = [
+        [0, 11, 5],
+        [0, 5, 1],
+        [0, 1, 7],
+        [0, 7, 10],
+        [0, 10, 11],
+        [1, 5, 9],
+        [5, 11, 4],
+        [11, 10, 2],
+        [10, 7, 6],
+        [7, 1, 8],
+        [3, 9, 4],
+        [3, 4, 2],
+        [3, 2, 6],
+        [3, 6, 8],
+        [3, 8, 9],
+        [4, 9, 5],
+        [2, 4, 11],
+        [6, 2, 10],
+        [8, 6, 7],
+        [9, 8, 1],
+    ];
+    let mut tris: Vec<Tri> = f.iter().map(|t| t.map(|i| v[i])).collect();
+    for _ in 0..levels {
+        tris = tris
+            .iter()
+            .flat_map(|&[a, b, c]| {
+                let (ab, bc, ca) = (
+                    (a + b).normalize(),
+                    (b + c).normalize(),
+                    (c + a).normalize(),
+                );
+                [[a, ab, ca], [b, bc, ab], [c, ca, bc], [ab, bc, ca]]
+            })
+            .collect();
+    }
+    tris.iter().map(|t| t.map(|p| centre + p * r)).collect()
+}
+
+/// A torus around the z axis: major radius `big`, minor radius `small`, `nu` x `nv` quads.
+pub fn torus(big: f64, small: f64, nu: usize, nv: usize) -> Vec<Tri> {
+    let p = |i: usize, j: usize| {
+        let (u, v) = (
+            std::f64::consts::TAU * (i % nu) as f64 / nu as f64,
+            std::f64::consts::TAU * (j % nv) as f64 / nv as f64,
+        );
+        DVec3::new(
+            (big + small * v.cos()) * u.cos(),
+            (big + small * v.cos()) * u.sin(),
+            small * v.sin(),
+        )
+    };
+    let mut out = Vec::with_capacity(2 * nu * nv);
+    for i in 0..nu {
+        for j in 0..nv {
+            let (a, b, c, d) = (p(i, j), p(i + 1, j), p(i + 1, j + 1), p(i, j + 1));
+            out.push([a, b, c]);
+            out.push([a, c, d]);
+        }
+    }
+    out
+}
+
+/// A closed cylinder along z: radius `r`, from z = 0 to `height`, `n` sides.
+pub fn cylinder(r: f64, height: f64, n: usize) -> Vec<Tri> {
+    let p = |i: usize, z: f64| {
+        let a = std::f64::consts::TAU * (i % n) as f64 / n as f64;
+        DVec3::new(r * a.cos(), r * a.sin(), z)
+    };
+    let (bot, top) = (DVec3::ZERO, DVec3::new(0.0, 0.0, height));
+    let mut out = Vec::with_capacity(4 * n);
+    for i in 0..n {
+        out.push([p(i, 0.0), p(i + 1, 0.0), p(i + 1, height)]);
+        out.push([p(i, 0.0), p(i + 1, height), p(i, height)]);
+        out.push([bot, p(i + 1, 0.0), p(i, 0.0)]);
+        out.push([top, p(i, height), p(i + 1, height)]);
+    }
+    out
+}
+
+/// Signed volume of a closed triangle set (positive when outward).
+pub fn volume(tris: &[Tri]) -> f64 {
+    tris.iter().map(|[a, b, c]| a.dot(b.cross(*c)) / 6.0).sum()
+}

@@ -1,0 +1,64 @@
+//! Every tolerance and tuning constant of hexsculpt, with the reason for its value.
+//!
+//! Lengths are relative to the cell size `h` or to the bounding-box diagonal of the input, and are
+//! turned into absolute numbers once, after loading. Sign decisions never use these: they go
+//! through the exact predicates in [`crate::predicates`].
+
+/// Verdict's `VERDICT_DBL_MIN`: a Jacobian column with squared length at or below this is a
+/// degenerate (collapsed) edge, and the hex counts as degenerate, not as perfect.
+pub const DEGENERATE_LENGTH_SQ: f64 = 1.0e-30;
+
+/// Vertices closer than this fraction of the input's bounding-box diagonal are one vertex.
+/// CAD exporters write binary STL in f32 and compute shared corners separately, so copies of one
+/// corner differ by a few f32 ulps (about 1e-7 relative); 1e-5 of the diagonal welds those and
+/// jitter of 1e-6, and is still far below any real feature (10 µm on a 1 m part).
+pub const WELD_REL_DIAG: f64 = 1.0e-5;
+
+/// Fraction of `h` by which a grid cell is grown before the triangle/cell overlap test that
+/// decides "touches the solid". The overlap test is the one floating-point decision of the
+/// sculpting rule; growing the cell makes it conservative (a cell that touches is never dropped;
+/// a cell within 1e-9 h of the surface may be kept, which is harmless).
+pub const TOUCH_MARGIN_REL_H: f64 = 1.0e-9;
+
+/// Default target hex count when neither `--size` nor `--cells` is given: about what an analyst
+/// runs a first linear-static check on, and what the quality bar of the project is stated at.
+pub const DEFAULT_TARGET_HEXES: usize = 50_000;
+
+/// Cell-size search: relative precision of the bisection on `h` for a target hex count.
+pub const SIZE_SEARCH_REL: f64 = 1.0e-3;
+
+/// Estimated peak bytes per hex of a whole run (measured by the benchmark: well under this).
+/// Used to refuse runs that would not fit in memory before allocating them.
+pub const BYTES_PER_HEX_ESTIMATE: f64 = 600.0;
+
+/// Largest node count addressable by the u32 node ids of [`crate::hex::HexMesh`].
+pub const MAX_NODES: u64 = u32::MAX as u64 - 1;
+
+/// Baseline fit: the first interior layer (the sculpted grid's boundary nodes, once a pillow
+/// layer is added outside them) starts this fraction of `h` inside the surface, below its
+/// projection. Half a cell keeps both the pillow hex and the next hex about half a cell thick.
+pub const PILLOW_DEPTH_REL_H: f64 = 0.5;
+
+/// A boundary node closer than this (relative to `h`) to its closest surface point is "on" the
+/// surface, and the surface normal of its triangle is used as its outward direction.
+pub const ON_SURFACE_REL_H: f64 = 1.0e-6;
+
+/// Laplacian sweeps of the interior nodes after the first fit.
+pub const LAPLACE_SWEEPS: usize = 8;
+
+/// Sweeps of tangential smoothing of the surface nodes (projected back to the surface by CGAL
+/// after each sweep; a move is kept only if no incident hex gets worse than the worst before).
+pub const SURFACE_SWEEPS: usize = 4;
+
+/// Quality optimisation: nodes of hexes with a scaled Jacobian below this are optimised.
+pub const OPTIMISE_BELOW_SJ: f64 = 0.6;
+
+/// Quality optimisation passes over the flagged nodes.
+pub const OPTIMISE_PASSES: usize = 12;
+
+/// Quality optimisation: pattern-search step lengths, as fractions of the node's shortest
+/// incident edge (coarse to fine).
+pub const OPTIMISE_STEPS: [f64; 4] = [0.25, 0.1, 0.04, 0.015];
+
+/// Quality summary threshold for "poor" hexes, as in the project's bar.
+pub const POOR_SJ: f64 = 0.2;
