@@ -11,9 +11,7 @@ const HEADERS: &[&str] = &["cpp/surface_query.h", "cpp/cgal_kernel.h"];
 const BRIDGE: &str = "src/cgal/bridge.rs";
 
 fn find_include(rel: &str, dirs: &[&str]) -> Option<String> {
-    dirs.iter()
-        .find(|d| Path::new(d).join(rel).exists())
-        .map(|d| d.to_string())
+    dirs.iter().find(|d| Path::new(d).join(rel).exists()).map(|d| d.to_string())
 }
 
 fn main() {
@@ -28,11 +26,10 @@ fn main() {
         );
         std::process::exit(1);
     }
-    let Some(eigen) = find_include(
-        "Eigen/Dense",
-        &["/usr/include/eigen3", "/usr/local/include/eigen3"],
-    ) else {
-        eprintln!("error: Eigen headers not found (eigen3/Eigen/Dense); install them with: apt-get install -y libeigen3-dev");
+    let Some(eigen) = find_include("Eigen/Dense", &["/usr/include/eigen3", "/usr/local/include/eigen3"]) else {
+        eprintln!(
+            "error: Eigen headers not found (eigen3/Eigen/Dense); install them with: apt-get install -y libeigen3-dev"
+        );
         std::process::exit(1);
     };
 

@@ -6,26 +6,13 @@ use hexsculpt::shapes;
 fn main() -> std::io::Result<()> {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures");
     let write = |name: &str, bytes: &[u8]| std::fs::write(dir.join(name), bytes);
-    write(
-        "unit_cube.stl",
-        to_ascii_stl(&shapes::cuboid(DVec3::ZERO, DVec3::ONE)).as_bytes(),
-    )?;
+    write("unit_cube.stl", to_ascii_stl(&shapes::cuboid(DVec3::ZERO, DVec3::ONE)).as_bytes())?;
     let bx = shapes::cuboid(DVec3::ZERO, DVec3::new(3.0, 2.0, 1.0));
     write(
         "box_rotated.stl",
-        &to_binary_stl(&shapes::transform(
-            &bx,
-            shapes::rotation(0.3, 0.5, 0.7),
-            DVec3::new(1.0, -2.0, 0.5),
-        )),
+        &to_binary_stl(&shapes::transform(&bx, shapes::rotation(0.3, 0.5, 0.7), DVec3::new(1.0, -2.0, 0.5))),
     )?;
-    write(
-        "sphere.stl",
-        &to_binary_stl(&shapes::sphere(DVec3::ZERO, 1.0, 4)),
-    )?;
-    write(
-        "torus.stl",
-        &to_binary_stl(&shapes::torus(2.0, 0.7, 96, 48)),
-    )?;
+    write("sphere.stl", &to_binary_stl(&shapes::sphere(DVec3::ZERO, 1.0, 4)))?;
+    write("torus.stl", &to_binary_stl(&shapes::torus(2.0, 0.7, 96, 48)))?;
     Ok(())
 }

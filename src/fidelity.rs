@@ -19,19 +19,10 @@ pub struct Fidelity {
 }
 
 fn max_distance(query: &SurfaceQuery, pts: &[DVec3]) -> Result<f64, CgalError> {
-    Ok(query
-        .closest_points(pts)?
-        .iter()
-        .zip(pts)
-        .map(|((c, _), p)| (*c - *p).length())
-        .fold(0.0, f64::max))
+    Ok(query.closest_points(pts)?.iter().zip(pts).map(|((c, _), p)| (*c - *p).length()).fold(0.0, f64::max))
 }
 
-pub fn fidelity(
-    mesh: &HexMesh,
-    surface: &Surface,
-    query: &SurfaceQuery,
-) -> Result<Fidelity, CgalError> {
+pub fn fidelity(mesh: &HexMesh, surface: &Surface, query: &SurfaceQuery) -> Result<Fidelity, CgalError> {
     let quads = mesh.boundary_quads();
     let mut mesh_pts = Vec::with_capacity(quads.len() * 6);
     let mut verts = mesh.nodes.clone();
@@ -53,12 +44,7 @@ pub fn fidelity(
     let mut surf_pts = surface.vertices.clone();
     for t in 0..surface.triangles.len() {
         let [a, b, c] = surface.triangle(t);
-        surf_pts.extend([
-            (a + b + c) / 3.0,
-            (a + b) * 0.5,
-            (b + c) * 0.5,
-            (c + a) * 0.5,
-        ]);
+        surf_pts.extend([(a + b + c) / 3.0, (a + b) * 0.5, (b + c) * 0.5, (c + a) * 0.5]);
     }
     let surface_to_mesh = max_distance(&boundary, &surf_pts)?;
     let hausdorff = mesh_to_surface.max(surface_to_mesh);

@@ -77,9 +77,7 @@ fn main() -> ExitCode {
                 let code = match e.downcast_ref::<PipelineError>() {
                     Some(p) if !p.is_input_error() => EXIT_FAILURE,
                     Some(_) => EXIT_BAD_INPUT,
-                    None if e.downcast_ref::<hexsculpt::io::stl::StlError>().is_some() => {
-                        EXIT_BAD_INPUT
-                    }
+                    None if e.downcast_ref::<hexsculpt::io::stl::StlError>().is_some() => EXIT_BAD_INPUT,
                     None => EXIT_FAILURE,
                 };
                 eprintln!("error: {}: {e:#}", args.input.display());
@@ -117,29 +115,16 @@ fn mesh(args: &MeshArgs) -> anyhow::Result<u8> {
         }
     };
     let out = pipeline::run(&soup, &params, &progress)?;
-    hexsculpt::io::vtu::write_vtu(
-        &args.output,
-        &out.fitted.mesh,
-        &out.scaled_jacobian,
-        &out.fitted.on_triangle,
-    )
-    .with_context(|| format!("cannot write {}", args.output.display()))?;
+    hexsculpt::io::vtu::write_vtu(&args.output, &out.fitted.mesh, &out.scaled_jacobian, &out.fitted.on_triangle)
+        .with_context(|| format!("cannot write {}", args.output.display()))?;
     if let Some(r) = &args.report {
-        hexsculpt::io::report::write_json(r, &out.report)
-            .with_context(|| format!("cannot write {}", r.display()))?;
+        hexsculpt::io::report::write_json(r, &out.report).with_context(|| format!("cannot write {}", r.display()))?;
     }
     if !quiet {
         println!("{}", out.report.summary());
         println!("wrote {}", args.output.display());
     } else if out.report.quality.inverted > 0 {
-        eprintln!(
-            "warning: {} inverted hexes; the mesh is not valid for analysis",
-            out.report.quality.inverted
-        );
+        eprintln!("warning: {} inverted hexes; the mesh is not valid for analysis", out.report.quality.inverted);
     }
-    Ok(if out.report.quality.inverted > 0 {
-        EXIT_INVERTED
-    } else {
-        0
-    })
+    Ok(if out.report.quality.inverted > 0 { EXIT_INVERTED } else { 0 })
 }

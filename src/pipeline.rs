@@ -49,12 +49,7 @@ pub struct Params {
 
 impl Default for Params {
     fn default() -> Self {
-        Params {
-            size: Size::Auto,
-            boundary: Boundary::Pillow,
-            memory_limit: None,
-            validate: cfg!(debug_assertions),
-        }
+        Params { size: Size::Auto, boundary: Boundary::Pillow, memory_limit: None, validate: cfg!(debug_assertions) }
     }
 }
 
@@ -138,24 +133,14 @@ impl Clock<'_> {
         let now = Instant::now();
         let seconds = (now - self.last).as_secs_f64();
         self.stages.push(StageTime { stage, seconds });
-        (self.progress)(&format!(
-            "[{:7.2} s] {stage:<9} {what}",
-            (now - self.start).as_secs_f64()
-        ));
+        (self.progress)(&format!("[{:7.2} s] {stage:<9} {what}", (now - self.start).as_secs_f64()));
         self.last = now;
     }
 }
 
-fn check<E: ToString>(
-    on: bool,
-    stage: &'static str,
-    r: Result<(), E>,
-) -> Result<(), PipelineError> {
+fn check<E: ToString>(on: bool, stage: &'static str, r: Result<(), E>) -> Result<(), PipelineError> {
     match r {
-        Err(e) if on => Err(PipelineError::Invalid {
-            stage,
-            defect: e.to_string(),
-        }),
+        Err(e) if on => Err(PipelineError::Invalid { stage, defect: e.to_string() }),
         _ => Ok(()),
     }
 }
@@ -170,18 +155,9 @@ pub fn cell_size(surface: &Surface, size: Size) -> f64 {
 }
 
 /// Mesh `soup`. `progress` receives one line as each stage ends.
-pub fn run(
-    soup: &TriangleSoup,
-    params: &Params,
-    progress: &dyn Fn(&str),
-) -> Result<RunOutput, PipelineError> {
+pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Result<RunOutput, PipelineError> {
     let now = Instant::now();
-    let mut clock = Clock {
-        start: now,
-        last: now,
-        stages: Vec::new(),
-        progress,
-    };
+    let mut clock = Clock { start: now, last: now, stages: Vec::new(), progress };
     let v = params.validate;
 
     let solid = surface::build_surface(soup)?;
@@ -189,29 +165,17 @@ pub fn run(
     let query = SurfaceQuery::new(&solid.vertices, &solid.triangles, true)?;
     clock.done(
         "surface",
-        format!(
-            "{} triangles, {} shells, volume {:.6}",
-            solid.triangles.len(),
-            solid.shells.len(),
-            solid.volume
-        ),
+        format!("{} triangles, {} shells, volume {:.6}", solid.triangles.len(), solid.shells.len(), solid.volume),
     );
 
     let h = cell_size(&solid, params.size);
     let frame = GridFrame::axis_aligned(&solid.bbox, h)?;
-    frame::check_fits(
-        &solid,
-        &frame,
-        params.memory_limit.unwrap_or_else(frame::available_memory),
-    )?;
+    frame::check_fits(&solid, &frame, params.memory_limit.unwrap_or_else(frame::available_memory))?;
     let classes = grid::classify(&solid, &frame, &query)?;
     check(v, "classify", classes.validate(&frame))?;
     clock.done(
         "classify",
-        format!(
-            "h = {h:.6}, {} nodes, {} cells kept",
-            classes.stats.nodes, classes.stats.cells_kept
-        ),
+        format!("h = {h:.6}, {} nodes, {} cells kept", classes.stats.nodes, classes.stats.cells_kept),
     );
 
     let sculpted = hex::sculpt::sculpt(&classes, &frame);
@@ -226,11 +190,7 @@ pub fn run(
     drop(classes);
     clock.done(
         "sculpt",
-        format!(
-            "{} hexes ({} added for a manifold boundary)",
-            sculpted.mesh.hexes.len(),
-            sculpted.cells_added
-        ),
+        format!("{} hexes ({} added for a manifold boundary)", sculpted.mesh.hexes.len(), sculpted.cells_added),
     );
 
     let fitted = match params.boundary {
@@ -242,17 +202,11 @@ pub fn run(
         Boundary::None => hex::fit::fit_direct(sculpted.mesh, &query, h)?,
     };
     check(v, "fit", fitted.mesh.validate())?;
-    clock.done(
-        "fit",
-        format!("{} hexes, boundary on the surface", fitted.mesh.hexes.len()),
-    );
+    clock.done("fit", format!("{} hexes, boundary on the surface", fitted.mesh.hexes.len()));
 
     let (fitted, smoothing) = hex::smooth::smooth(fitted, &solid, &query)?;
     check(v, "smooth", fitted.mesh.validate())?;
-    clock.done(
-        "smooth",
-        format!("{} nodes optimised", smoothing.optimised_nodes),
-    );
+    clock.done("smooth", format!("{} nodes optimised", smoothing.optimised_nodes));
 
     let scaled_jacobian = quality::scaled_jacobians(&fitted.mesh);
     let quality = quality::quality(&fitted.mesh);
@@ -289,11 +243,7 @@ pub fn run(
         total_seconds: clock.start.elapsed().as_secs_f64(),
         stages: clock.stages,
     };
-    Ok(RunOutput {
-        fitted,
-        scaled_jacobian,
-        report,
-    })
+    Ok(RunOutput { fitted, scaled_jacobian, report })
 }
 
 impl RunReport {
@@ -313,11 +263,7 @@ impl RunReport {
             100.0 * self.fidelity.hausdorff_rel,
             self.grid.cell_size
         );
-        let stages: Vec<String> = self
-            .stages
-            .iter()
-            .map(|t| format!("{} {:.2}", t.stage, t.seconds))
-            .collect();
+        let stages: Vec<String> = self.stages.iter().map(|t| format!("{} {:.2}", t.stage, t.seconds)).collect();
         s += &format!("time {:.2} s: {}", self.total_seconds, stages.join(", "));
         if q.inverted > 0 {
             let w = &q.worst[0];

@@ -22,22 +22,14 @@ fn sign(x: f64) -> i8 {
 /// Sign of the 2D orientation of `(a, b, c)`: +1 counter-clockwise, -1 clockwise, 0 collinear.
 #[inline]
 pub fn orient2d(a: [f64; 2], b: [f64; 2], c: [f64; 2]) -> i8 {
-    sign(robust::orient2d(
-        Coord { x: a[0], y: a[1] },
-        Coord { x: b[0], y: b[1] },
-        Coord { x: c[0], y: c[1] },
-    ))
+    sign(robust::orient2d(Coord { x: a[0], y: a[1] }, Coord { x: b[0], y: b[1] }, Coord { x: c[0], y: c[1] }))
 }
 
 /// Sign of `det[a-d, b-d, c-d]`: which side of the plane through `a, b, c` the point `d` is on
 /// (0: on the plane).
 #[inline]
 pub fn orient3d(a: DVec3, b: DVec3, c: DVec3, d: DVec3) -> i8 {
-    let p = |v: DVec3| Coord3D {
-        x: v.x,
-        y: v.y,
-        z: v.z,
-    };
+    let p = |v: DVec3| Coord3D { x: v.x, y: v.y, z: v.z };
     sign(robust::orient3d(p(a), p(b), p(c), p(d)))
 }
 
@@ -128,9 +120,12 @@ mod tests {
         let b = DVec3::new(0.0, 1.0, 1.0);
         let t1 = [a, b, DVec3::new(0.0, 1.0, 0.0)];
         let t2 = [b, a, DVec3::new(0.0, 0.0, 1.0)];
-        for q in [[0.5, 0.5], [0.0, 0.0], [1.0, 1.0], [0.25, 0.25]] {
+        // Together they cover the unit square; the perturbed point (1 + ε, 1 + ε²) is outside it.
+        for (q, hits) in
+            [([0.5, 0.5], 1), ([0.0, 0.0], 1), ([1.0, 1.0], 0), ([0.25, 0.25], 1), ([1.0, 0.5], 0), ([0.0, 0.5], 1)]
+        {
             let n = [t1, t2].iter().filter(|t| row_crosses(t, 0, q)).count();
-            assert_eq!(n, 1, "q = {q:?}");
+            assert_eq!(n, hits, "q = {q:?}");
         }
     }
 

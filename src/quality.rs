@@ -15,16 +15,8 @@ use glam::DVec3;
 use rayon::prelude::*;
 
 /// Corner frames: `(a, b, c, origin)` gives the vectors `P[a]-P[o], P[b]-P[o], P[c]-P[o]`.
-pub const HEX_CORNER_FRAMES: [[usize; 4]; 8] = [
-    [1, 3, 4, 0],
-    [2, 0, 5, 1],
-    [3, 1, 6, 2],
-    [0, 2, 7, 3],
-    [7, 5, 0, 4],
-    [4, 6, 1, 5],
-    [5, 7, 2, 6],
-    [6, 4, 3, 7],
-];
+pub const HEX_CORNER_FRAMES: [[usize; 4]; 8] =
+    [[1, 3, 4, 0], [2, 0, 5, 1], [3, 1, 6, 2], [0, 2, 7, 3], [7, 5, 0, 4], [4, 6, 1, 5], [5, 7, 2, 6], [6, 4, 3, 7]];
 
 /// Scaled Jacobian of one hex (see the module documentation); 0 for a degenerate hex.
 #[inline]
@@ -72,10 +64,7 @@ pub fn hex_points(mesh: &HexMesh, h: usize) -> [DVec3; 8] {
 
 /// Scaled Jacobian of every hex, in hex order.
 pub fn scaled_jacobians(mesh: &HexMesh) -> Vec<f64> {
-    (0..mesh.hexes.len())
-        .into_par_iter()
-        .map(|h| scaled_jacobian(&hex_points(mesh, h)))
-        .collect()
+    (0..mesh.hexes.len()).into_par_iter().map(|h| scaled_jacobian(&hex_points(mesh, h))).collect()
 }
 
 #[derive(Debug, Clone, serde::Serialize)]
@@ -120,11 +109,7 @@ pub fn quality(mesh: &HexMesh) -> QualityReport {
         .map(|&h| {
             let p = hex_points(mesh, h);
             let c = p.iter().copied().sum::<DVec3>() / 8.0;
-            WorstHex {
-                hex: h,
-                scaled_jacobian: sj[h],
-                centre: c.to_array(),
-            }
+            WorstHex { hex: h, scaled_jacobian: sj[h], centre: c.to_array() }
         })
         .collect();
     QualityReport {
@@ -146,17 +131,8 @@ mod tests {
     use super::*;
 
     fn cube() -> [DVec3; 8] {
-        [
-            (0, 0, 0),
-            (1, 0, 0),
-            (1, 1, 0),
-            (0, 1, 0),
-            (0, 0, 1),
-            (1, 0, 1),
-            (1, 1, 1),
-            (0, 1, 1),
-        ]
-        .map(|(x, y, z)| DVec3::new(x as f64, y as f64, z as f64))
+        [(0, 0, 0), (1, 0, 0), (1, 1, 0), (0, 1, 0), (0, 0, 1), (1, 0, 1), (1, 1, 1), (0, 1, 1)]
+            .map(|(x, y, z)| DVec3::new(x as f64, y as f64, z as f64))
     }
 
     #[test]

@@ -14,18 +14,8 @@ pub fn cuboid(min: DVec3, max: DVec3) -> Vec<Tri> {
         )
     };
     // Faces as corner bit patterns, counter-clockwise seen from outside.
-    let quads = [
-        [0, 2, 3, 1],
-        [4, 5, 7, 6],
-        [0, 1, 5, 4],
-        [2, 6, 7, 3],
-        [0, 4, 6, 2],
-        [1, 3, 7, 5],
-    ];
-    quads
-        .iter()
-        .flat_map(|q| [[c(q[0]), c(q[1]), c(q[2])], [c(q[0]), c(q[2]), c(q[3])]])
-        .collect()
+    let quads = [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]];
+    quads.iter().flat_map(|q| [[c(q[0]), c(q[1]), c(q[2])], [c(q[0]), c(q[2]), c(q[3])]]).collect()
 }
 
 /// Rotation by angles `(a, b, c)` radians about x, then y, then z.
@@ -84,11 +74,7 @@ pub fn sphere(centre: DVec3, r: f64, levels: usize) -> Vec<Tri> {
         tris = tris
             .iter()
             .flat_map(|&[a, b, c]| {
-                let (ab, bc, ca) = (
-                    (a + b).normalize(),
-                    (b + c).normalize(),
-                    (c + a).normalize(),
-                );
+                let (ab, bc, ca) = ((a + b).normalize(), (b + c).normalize(), (c + a).normalize());
                 [[a, ab, ca], [b, bc, ab], [c, ca, bc], [ab, bc, ca]]
             })
             .collect();
@@ -99,15 +85,9 @@ pub fn sphere(centre: DVec3, r: f64, levels: usize) -> Vec<Tri> {
 /// A torus around the z axis: major radius `big`, minor radius `small`, `nu` x `nv` quads.
 pub fn torus(big: f64, small: f64, nu: usize, nv: usize) -> Vec<Tri> {
     let p = |i: usize, j: usize| {
-        let (u, v) = (
-            std::f64::consts::TAU * (i % nu) as f64 / nu as f64,
-            std::f64::consts::TAU * (j % nv) as f64 / nv as f64,
-        );
-        DVec3::new(
-            (big + small * v.cos()) * u.cos(),
-            (big + small * v.cos()) * u.sin(),
-            small * v.sin(),
-        )
+        let (u, v) =
+            (std::f64::consts::TAU * (i % nu) as f64 / nu as f64, std::f64::consts::TAU * (j % nv) as f64 / nv as f64);
+        DVec3::new((big + small * v.cos()) * u.cos(), (big + small * v.cos()) * u.sin(), small * v.sin())
     };
     let mut out = Vec::with_capacity(2 * nu * nv);
     for i in 0..nu {

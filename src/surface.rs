@@ -18,10 +18,7 @@ pub struct Aabb {
 
 impl Aabb {
     pub fn of(points: impl IntoIterator<Item = DVec3>) -> Aabb {
-        let mut b = Aabb {
-            min: DVec3::splat(f64::INFINITY),
-            max: DVec3::splat(f64::NEG_INFINITY),
-        };
+        let mut b = Aabb { min: DVec3::splat(f64::INFINITY), max: DVec3::splat(f64::NEG_INFINITY) };
         for p in points {
             b.min = b.min.min(p);
             b.max = b.max.max(p);
@@ -77,17 +74,9 @@ pub struct RepairReport {
 #[derive(Debug, thiserror::Error)]
 pub enum SurfaceError {
     #[error("the surface is not closed: {count} edges belong to one triangle only, the first near ({}) in triangle {triangle}; not a solid (a hole or a triangle soup)", fmt_point(.near))]
-    Open {
-        count: usize,
-        near: DVec3,
-        triangle: u32,
-    },
+    Open { count: usize, near: DVec3, triangle: u32 },
     #[error("the surface is non-manifold: {count} edges are shared by more than two triangles, the first near ({}) in triangle {triangle}", fmt_point(.near))]
-    NonManifold {
-        count: usize,
-        near: DVec3,
-        triangle: u32,
-    },
+    NonManifold { count: usize, near: DVec3, triangle: u32 },
     #[error("the surface is not orientable (a Möbius-like shell), near triangle {triangle}")]
     NonOrientable { triangle: u32 },
     #[error("the solid has no volume (all triangles are flat or cancel out)")]
@@ -114,11 +103,7 @@ pub struct Surface {
 impl Surface {
     pub fn triangle(&self, t: usize) -> [DVec3; 3] {
         let [a, b, c] = self.triangles[t];
-        [
-            self.vertices[a as usize],
-            self.vertices[b as usize],
-            self.vertices[c as usize],
-        ]
+        [self.vertices[a as usize], self.vertices[b as usize], self.vertices[c as usize]]
     }
 
     /// Outward unit normal of triangle `t` (zero for a zero-area triangle).
@@ -128,9 +113,7 @@ impl Surface {
     }
 
     pub fn triangle_points(&self) -> Vec<[DVec3; 3]> {
-        (0..self.triangles.len())
-            .map(|t| self.triangle(t))
-            .collect()
+        (0..self.triangles.len()).map(|t| self.triangle(t)).collect()
     }
 
     /// Check the guarantees listed in the module documentation.
@@ -138,10 +121,7 @@ impl Surface {
         let edges = directed_edges(&self.triangles);
         for w in edges.chunk_by(|x, y| x.0 == y.0) {
             if w.len() != 2 || w[0].1 == w[1].1 {
-                return Err(format!(
-                    "edge {:?} is not shared by two opposite triangles",
-                    w[0].0
-                ));
+                return Err(format!("edge {:?} is not shared by two opposite triangles", w[0].0));
             }
         }
         if self.volume <= 0.0 {
@@ -184,10 +164,7 @@ pub fn build_surface(soup: &TriangleSoup) -> Result<Surface, SurfaceError> {
     let weld = tolerance::WELD_REL_DIAG * bbox_in.diagonal();
     let bucket = |p: DVec3| -> [i64; 3] {
         if weld > 0.0 {
-            ((p - bbox_in.min) / weld)
-                .floor()
-                .to_array()
-                .map(|c| c as i64)
+            ((p - bbox_in.min) / weld).floor().to_array().map(|c| c as i64)
         } else {
             [0; 3]
         }
@@ -205,10 +182,7 @@ pub fn build_surface(soup: &TriangleSoup) -> Result<Surface, SurfaceError> {
                 for dy in -1..=1 {
                     for dx in -1..=1 {
                         if let Some(list) = buckets.get(&[b[0] + dx, b[1] + dy, b[2] + dz]) {
-                            if let Some(&v) = list
-                                .iter()
-                                .find(|&&v| (vertices[v as usize] - p).length() <= weld)
-                            {
+                            if let Some(&v) = list.iter().find(|&&v| (vertices[v as usize] - p).length() <= weld) {
                                 found = Some(v);
                                 break 'search;
                             }
@@ -280,18 +254,10 @@ pub fn build_surface(soup: &TriangleSoup) -> Result<Surface, SurfaceError> {
     }
     let mid = |e: (u32, u32)| (vertices[e.0 as usize] + vertices[e.1 as usize]) * 0.5;
     if let Some(&(e, _, t)) = nonmanifold.first() {
-        return Err(SurfaceError::NonManifold {
-            count: nonmanifold.len(),
-            near: mid(e),
-            triangle: source[t as usize],
-        });
+        return Err(SurfaceError::NonManifold { count: nonmanifold.len(), near: mid(e), triangle: source[t as usize] });
     }
     if let Some(&(e, _, t)) = open.first() {
-        return Err(SurfaceError::Open {
-            count: open.len(),
-            near: mid(e),
-            triangle: source[t as usize],
-        });
+        return Err(SurfaceError::Open { count: open.len(), near: mid(e), triangle: source[t as usize] });
     }
 
     // Neighbour across each edge, then a breadth-first walk that flips disagreeing neighbours
@@ -339,9 +305,7 @@ pub fn build_surface(soup: &TriangleSoup) -> Result<Surface, SurfaceError> {
                     shell_of[u] = sid;
                     queue.push_back(u);
                 } else if !agrees {
-                    return Err(SurfaceError::NonOrientable {
-                        triangle: source[t],
-                    });
+                    return Err(SurfaceError::NonOrientable { triangle: source[t] });
                 }
             }
         }
@@ -350,23 +314,14 @@ pub fn build_surface(soup: &TriangleSoup) -> Result<Surface, SurfaceError> {
     // Nesting by exact parity, then orientation: outer shells positive, cavities negative.
     let pts: Vec<Vec<[DVec3; 3]>> = shells_tris
         .iter()
-        .map(|s| {
-            s.iter()
-                .map(|&t| triangles[t as usize].map(|i| vertices[i as usize]))
-                .collect()
-        })
+        .map(|s| s.iter().map(|&t| triangles[t as usize].map(|i| vertices[i as usize])).collect())
         .collect();
     let mut shells = Vec::with_capacity(shells_tris.len());
     for (i, tris) in shells_tris.iter().enumerate() {
         let probe = vertices[triangles[tris[0] as usize][0] as usize];
-        let depth = (0..shells_tris.len())
-            .filter(|&j| j != i && predicates::inside_by_parity(probe, pts[j].iter()))
-            .count();
-        let kind = if depth % 2 == 0 {
-            ShellKind::Outer
-        } else {
-            ShellKind::Cavity
-        };
+        let depth =
+            (0..shells_tris.len()).filter(|&j| j != i && predicates::inside_by_parity(probe, pts[j].iter())).count();
+        let kind = if depth % 2 == 0 { ShellKind::Outer } else { ShellKind::Cavity };
         let v = signed_volume(&vertices, &triangles, tris);
         if (v < 0.0) == (kind == ShellKind::Outer) {
             for &t in tris {
@@ -374,13 +329,7 @@ pub fn build_surface(soup: &TriangleSoup) -> Result<Surface, SurfaceError> {
             }
             report.shells_reversed += 1;
         }
-        shells.push(Shell {
-            kind,
-            triangles: tris.clone(),
-            triangle_count: tris.len(),
-            volume: v.abs(),
-            depth,
-        });
+        shells.push(Shell { kind, triangles: tris.clone(), triangle_count: tris.len(), volume: v.abs(), depth });
     }
     let all: Vec<u32> = (0..n as u32).collect();
     let volume = signed_volume(&vertices, &triangles, &all);
@@ -395,14 +344,5 @@ pub fn build_surface(soup: &TriangleSoup) -> Result<Surface, SurfaceError> {
         })
         .sum();
     let bbox = Aabb::of(vertices.iter().copied());
-    Ok(Surface {
-        vertices,
-        triangles,
-        source,
-        shells,
-        bbox,
-        volume,
-        area,
-        report,
-    })
+    Ok(Surface { vertices, triangles, source, shells, bbox, volume, area, report })
 }

@@ -8,11 +8,7 @@ pub(crate) mod ffi {
 
         type SurfaceQuery;
 
-        fn new_surface_query(
-            coords: &[f64],
-            triangles: &[u32],
-            with_side: bool,
-        ) -> Result<UniquePtr<SurfaceQuery>>;
+        fn new_surface_query(coords: &[f64], triangles: &[u32], with_side: bool) -> Result<UniquePtr<SurfaceQuery>>;
         fn side_of(self: &SurfaceQuery, points: &[f64], out: &mut [i8]) -> Result<()>;
         fn closest_points(
             self: &SurfaceQuery,

@@ -43,11 +43,7 @@ fn flatten(points: &[DVec3]) -> Vec<f64> {
 impl SurfaceQuery {
     /// Build the query structures for `triangles` over `vertices`. With `with_side`, the surface
     /// must be closed and manifold (it is then a solid's boundary) and `side_of` is available.
-    pub fn new(
-        vertices: &[DVec3],
-        triangles: &[[u32; 3]],
-        with_side: bool,
-    ) -> Result<Self, CgalError> {
+    pub fn new(vertices: &[DVec3], triangles: &[[u32; 3]], with_side: bool) -> Result<Self, CgalError> {
         let coords = flatten(vertices);
         let idx: Vec<u32> = triangles.iter().flatten().copied().collect();
         let inner = ffi::new_surface_query(&coords, &idx, with_side)?;
@@ -88,11 +84,7 @@ impl SurfaceQuery {
                 let mut out = vec![0f64; coords.len()];
                 let mut tri = vec![0u32; chunk.len()];
                 self.inner.closest_points(&coords, &mut out, &mut tri)?;
-                Ok(out
-                    .chunks_exact(3)
-                    .zip(tri)
-                    .map(|(c, t)| (DVec3::new(c[0], c[1], c[2]), t))
-                    .collect())
+                Ok(out.chunks_exact(3).zip(tri).map(|(c, t)| (DVec3::new(c[0], c[1], c[2]), t)).collect())
             })
             .collect();
         Ok(parts?.concat())
@@ -103,12 +95,7 @@ impl SurfaceQuery {
 pub fn oriented_bounding_box(points: &[DVec3]) -> Result<[DVec3; 8], CgalError> {
     let v = ffi::oriented_bounding_box(&flatten(points))?;
     if v.len() != 24 {
-        return Err(CgalError(format!(
-            "oriented bounding box returned {} values, not 24",
-            v.len()
-        )));
+        return Err(CgalError(format!("oriented bounding box returned {} values, not 24", v.len())));
     }
-    Ok(std::array::from_fn(|i| {
-        DVec3::new(v[3 * i], v[3 * i + 1], v[3 * i + 2])
-    }))
+    Ok(std::array::from_fn(|i| DVec3::new(v[3 * i], v[3 * i + 1], v[3 * i + 2])))
 }

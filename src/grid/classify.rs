@@ -52,9 +52,7 @@ pub struct CellClasses {
 
 impl CellClasses {
     pub fn validate(&self, frame: &GridFrame) -> Result<(), String> {
-        if self.nodes.len() as u64 != frame.node_count()
-            || self.keep.len() as u64 != frame.cell_count()
-        {
+        if self.nodes.len() as u64 != frame.node_count() || self.keep.len() as u64 != frame.cell_count() {
             return Err("class arrays do not match the grid".into());
         }
         // The padding layer is outside the solid's box, so the grid's outer faces are outside.
@@ -74,10 +72,7 @@ impl CellClasses {
 
 /// Index range `[lo, hi)` of coordinates in `c` that lie in the closed interval `[a, b]`.
 fn coord_range(c: &[f64], a: f64, b: f64) -> (usize, usize) {
-    (
-        c.partition_point(|&x| x < a),
-        c.partition_point(|&x| x <= b),
-    )
+    (c.partition_point(|&x| x < a), c.partition_point(|&x| x <= b))
 }
 
 /// Index range `[lo, hi)` of cells (between consecutive coordinates) that overlap `[a, b]`.
@@ -91,14 +86,9 @@ fn tri_bbox(t: &[DVec3; 3]) -> (DVec3, DVec3) {
     (t[0].min(t[1]).min(t[2]), t[0].max(t[1]).max(t[2]))
 }
 
-pub fn classify(
-    surface: &Surface,
-    frame: &GridFrame,
-    query: &SurfaceQuery,
-) -> Result<CellClasses, CgalError> {
-    let tris: Vec<[DVec3; 3]> = (0..surface.triangles.len())
-        .map(|t| surface.triangle(t).map(|p| frame.to_frame(p)))
-        .collect();
+pub fn classify(surface: &Surface, frame: &GridFrame, query: &SurfaceQuery) -> Result<CellClasses, CgalError> {
+    let tris: Vec<[DVec3; 3]> =
+        (0..surface.triangles.len()).map(|t| surface.triangle(t).map(|p| frame.to_frame(p))).collect();
     let [nx, ny, nz] = frame.node_dims();
     let xs = &frame.coords[0];
 
@@ -169,9 +159,8 @@ pub fn classify(
                 let (u, v) = across(a);
                 [p[u], p[v]]
             };
-            let axis = axes
-                .into_iter()
-                .find(|&a| predicates::orient2d(proj(a, t[0]), proj(a, t[1]), proj(a, t[2])) != 0);
+            let axis =
+                axes.into_iter().find(|&a| predicates::orient2d(proj(a, t[0]), proj(a, t[1]), proj(a, t[2])) != 0);
             let mut out = Vec::new();
             let Some(a) = axis else { return out };
             let (u, v) = across(a);
@@ -219,17 +208,8 @@ pub fn classify(
     let node_id = |i: usize, j: usize, k: usize| i + nx * (j + ny * k);
     let corner_ids = |c: usize| {
         let (i, j, k) = (c % cx, (c / cx) % cy, c / (cx * cy));
-        [
-            (0, 0, 0),
-            (1, 0, 0),
-            (0, 1, 0),
-            (1, 1, 0),
-            (0, 0, 1),
-            (1, 0, 1),
-            (0, 1, 1),
-            (1, 1, 1),
-        ]
-        .map(|(a, b, d)| node_id(i + a, j + b, k + d))
+        [(0, 0, 0), (1, 0, 0), (0, 1, 0), (1, 1, 0), (0, 0, 1), (1, 0, 1), (0, 1, 1), (1, 1, 1)]
+            .map(|(a, b, d)| node_id(i + a, j + b, k + d))
     };
     let mut keep: Vec<bool> = (0..cx * cy * cz)
         .into_par_iter()
@@ -242,8 +222,7 @@ pub fn classify(
         .par_iter()
         .flat_map_iter(|t| {
             let (lo, hi) = tri_bbox(t);
-            let r: [(usize, usize); 3] =
-                std::array::from_fn(|a| cell_range(&frame.coords[a], lo[a], hi[a]));
+            let r: [(usize, usize); 3] = std::array::from_fn(|a| cell_range(&frame.coords[a], lo[a], hi[a]));
             let mut out = Vec::new();
             for k in r[2].0..r[2].1 {
                 for j in r[1].0..r[1].1 {
@@ -273,12 +252,7 @@ pub fn classify(
 
     // Cells: corners only on the boundary or outside, nothing through them; ask for the centre.
     let doubtful: Vec<usize> = (0..keep.len())
-        .filter(|&c| {
-            !keep[c]
-                && corner_ids(c)
-                    .iter()
-                    .any(|&n| nodes[n] == NodeClass::Boundary)
-        })
+        .filter(|&c| !keep[c] && corner_ids(c).iter().any(|&n| nodes[n] == NodeClass::Boundary))
         .collect();
     if !doubtful.is_empty() {
         let centres: Vec<DVec3> = doubtful

@@ -14,14 +14,7 @@ pub enum GridError {
     #[error("cell size {0} is not a positive finite number")]
     BadSize(f64),
     #[error("a grid of {cells} cells ({nodes} nodes) at cell size {h:.6} needs about {need_mb} MB, more than the {avail_mb} MB available; a cell size of {suggest:.6} or more would fit")]
-    TooLarge {
-        cells: u64,
-        nodes: u64,
-        h: f64,
-        need_mb: u64,
-        avail_mb: u64,
-        suggest: f64,
-    },
+    TooLarge { cells: u64, nodes: u64, h: f64, need_mb: u64, avail_mb: u64, suggest: f64 },
 }
 
 #[derive(Debug, Clone)]
@@ -48,20 +41,12 @@ impl GridFrame {
             let half = n as f64 * 0.5 + 1.0;
             (0..=n + 2).map(|i| c[a] + (i as f64 - half) * h).collect()
         });
-        Ok(GridFrame {
-            rotation: DMat3::IDENTITY,
-            coords,
-            h,
-        })
+        Ok(GridFrame { rotation: DMat3::IDENTITY, coords, h })
     }
 
     /// Number of nodes along each axis.
     pub fn node_dims(&self) -> [usize; 3] {
-        [
-            self.coords[0].len(),
-            self.coords[1].len(),
-            self.coords[2].len(),
-        ]
+        [self.coords[0].len(), self.coords[1].len(), self.coords[2].len()]
     }
 
     /// Number of cells along each axis.
@@ -117,18 +102,12 @@ pub fn size_for_target(surface: &Surface, target: usize) -> f64 {
 pub fn check_fits(surface: &Surface, frame: &GridFrame, avail_bytes: u64) -> Result<(), GridError> {
     let per_hex = tolerance::BYTES_PER_HEX_ESTIMATE;
     // Node classes + cell flags, plus the mesh itself.
-    let need = frame.node_count() as f64 * 2.0
-        + frame.cell_count() as f64
-        + estimate_hexes(surface, frame.h) * per_hex;
+    let need = frame.node_count() as f64 * 2.0 + frame.cell_count() as f64 + estimate_hexes(surface, frame.h) * per_hex;
     let too_many = frame.node_count() > tolerance::MAX_NODES;
     if need > avail_bytes as f64 || too_many {
         // Memory scales with h^-3 at worst; suggest a size with 20 % headroom.
         let ratio = (need / (0.8 * avail_bytes as f64)).max(1.0);
-        let ratio = if too_many {
-            ratio.max(frame.node_count() as f64 / tolerance::MAX_NODES as f64)
-        } else {
-            ratio
-        };
+        let ratio = if too_many { ratio.max(frame.node_count() as f64 / tolerance::MAX_NODES as f64) } else { ratio };
         return Err(GridError::TooLarge {
             cells: frame.cell_count(),
             nodes: frame.node_count(),

@@ -44,25 +44,12 @@ pub fn fit_direct(mesh: HexMesh, surface: &SurfaceQuery, h: f64) -> Result<Fitte
         mesh.nodes[n as usize] = p;
         on_triangle[n as usize] = t;
     }
-    Ok(Fitted {
-        mesh,
-        on_triangle,
-        h,
-    })
+    Ok(Fitted { mesh, on_triangle, h })
 }
 
 /// Project the pillow layer onto the surface and tuck the layer below it inside.
-pub fn fit_pillowed(
-    p: Pillowed,
-    solid: &Surface,
-    surface: &SurfaceQuery,
-    h: f64,
-) -> Result<Fitted, CgalError> {
-    let Pillowed {
-        mut mesh,
-        copy_of,
-        first_copy,
-    } = p;
+pub fn fit_pillowed(p: Pillowed, solid: &Surface, surface: &SurfaceQuery, h: f64) -> Result<Fitted, CgalError> {
+    let Pillowed { mut mesh, copy_of, first_copy } = p;
     let pts: Vec<DVec3> = copy_of.iter().map(|&n| mesh.nodes[n as usize]).collect();
     let hits = surface.closest_points(&pts)?;
     let mut on_triangle = vec![u32::MAX; mesh.nodes.len()];
@@ -71,18 +58,11 @@ pub fn fit_pillowed(
         let copy = first_copy + i;
         let from = mesh.nodes[orig as usize];
         let away = from - p;
-        let out = if away.length() > tolerance::ON_SURFACE_REL_H * h {
-            away.normalize()
-        } else {
-            solid.normal(t as usize)
-        };
+        let out =
+            if away.length() > tolerance::ON_SURFACE_REL_H * h { away.normalize() } else { solid.normal(t as usize) };
         mesh.nodes[copy] = p;
         on_triangle[copy] = t;
         mesh.nodes[orig as usize] = p - out * depth;
     }
-    Ok(Fitted {
-        mesh,
-        on_triangle,
-        h,
-    })
+    Ok(Fitted { mesh, on_triangle, h })
 }

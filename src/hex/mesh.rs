@@ -16,30 +16,12 @@ use glam::DVec3;
 use rayon::prelude::*;
 
 /// The six faces, each ordered so that its right-hand normal points out of a positive hex.
-pub const HEX_FACES: [[usize; 4]; 6] = [
-    [0, 3, 2, 1],
-    [4, 5, 6, 7],
-    [0, 1, 5, 4],
-    [1, 2, 6, 5],
-    [2, 3, 7, 6],
-    [3, 0, 4, 7],
-];
+pub const HEX_FACES: [[usize; 4]; 6] =
+    [[0, 3, 2, 1], [4, 5, 6, 7], [0, 1, 5, 4], [1, 2, 6, 5], [2, 3, 7, 6], [3, 0, 4, 7]];
 
 /// The twelve edges.
-pub const HEX_EDGES: [[usize; 2]; 12] = [
-    [0, 1],
-    [1, 2],
-    [2, 3],
-    [3, 0],
-    [4, 5],
-    [5, 6],
-    [6, 7],
-    [7, 4],
-    [0, 4],
-    [1, 5],
-    [2, 6],
-    [3, 7],
-];
+pub const HEX_EDGES: [[usize; 2]; 12] =
+    [[0, 1], [1, 2], [2, 3], [3, 0], [4, 5], [5, 6], [6, 7], [7, 4], [0, 4], [1, 5], [2, 6], [3, 7]];
 
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct HexMesh {
@@ -58,7 +40,9 @@ pub enum MeshDefect {
     OvershardFace { face: [u32; 4], count: usize },
     #[error("face {face:?} is shared by two hexes with the same orientation")]
     FaceOrientation { face: [u32; 4] },
-    #[error("boundary edge ({0}, {1}) is not matched by exactly one opposite boundary edge (open or non-manifold boundary)")]
+    #[error(
+        "boundary edge ({0}, {1}) is not matched by exactly one opposite boundary edge (open or non-manifold boundary)"
+    )]
     BoundaryEdge(u32, u32),
     #[error("boundary is non-manifold at node {0} (its boundary faces form {1} fans)")]
     NonManifoldVertex(u32, usize),
@@ -92,21 +76,15 @@ impl HexMesh {
     /// Boundary faces as `(hex, local face)`, in hex order; with them, their outward quads.
     pub fn boundary_faces(&self) -> Vec<(u32, u8)> {
         let faces = self.sorted_faces();
-        let mut out: Vec<(u32, u8)> = faces
-            .chunk_by(|a, b| a.0 == b.0)
-            .filter(|g| g.len() == 1)
-            .map(|g| (g[0].1, g[0].2))
-            .collect();
+        let mut out: Vec<(u32, u8)> =
+            faces.chunk_by(|a, b| a.0 == b.0).filter(|g| g.len() == 1).map(|g| (g[0].1, g[0].2)).collect();
         out.sort_unstable();
         out
     }
 
     /// Outward boundary quads, in hex order.
     pub fn boundary_quads(&self) -> Vec<[u32; 4]> {
-        self.boundary_faces()
-            .into_iter()
-            .map(|(h, f)| self.face_nodes(h as usize, f as usize))
-            .collect()
+        self.boundary_faces().into_iter().map(|(h, f)| self.face_nodes(h as usize, f as usize)).collect()
     }
 
     /// Incident hexes of every node, as CSR (`offsets`, `hexes`), in hex order.
@@ -136,11 +114,7 @@ impl HexMesh {
         let mut pairs: Vec<(u32, u32)> = self
             .hexes
             .par_iter()
-            .flat_map_iter(|h| {
-                HEX_EDGES
-                    .iter()
-                    .flat_map(move |e| [(h[e[0]], h[e[1]]), (h[e[1]], h[e[0]])])
-            })
+            .flat_map_iter(|h| HEX_EDGES.iter().flat_map(move |e| [(h[e[0]], h[e[1]]), (h[e[1]], h[e[0]])]))
             .collect();
         pairs.par_sort_unstable();
         pairs.dedup();
@@ -163,11 +137,7 @@ impl HexMesh {
         for (h, hex) in self.hexes.iter().enumerate() {
             for (a, &n) in hex.iter().enumerate() {
                 if n as usize >= self.nodes.len() {
-                    return Err(MeshDefect::NodeOutOfRange {
-                        hex: h,
-                        node: n,
-                        nodes: self.nodes.len(),
-                    });
+                    return Err(MeshDefect::NodeOutOfRange { hex: h, node: n, nodes: self.nodes.len() });
                 }
                 if hex[..a].contains(&n) {
                     return Err(MeshDefect::RepeatedNode { hex: h, node: n });
@@ -187,19 +157,12 @@ impl HexMesh {
                         return Err(MeshDefect::FaceOrientation { face: g[0].0 });
                     }
                 }
-                n => {
-                    return Err(MeshDefect::OvershardFace {
-                        face: g[0].0,
-                        count: n,
-                    })
-                }
+                n => return Err(MeshDefect::OvershardFace { face: g[0].0, count: n }),
             }
         }
         // Directed boundary edges: each (u, v) once, and its reverse once.
-        let mut directed: Vec<(u32, u32)> = boundary
-            .iter()
-            .flat_map(|q| (0..4).map(move |i| (q[i], q[(i + 1) % 4])))
-            .collect();
+        let mut directed: Vec<(u32, u32)> =
+            boundary.iter().flat_map(|q| (0..4).map(move |i| (q[i], q[(i + 1) % 4]))).collect();
         directed.sort_unstable();
         for w in directed.windows(2) {
             if w[0] == w[1] {
@@ -213,10 +176,8 @@ impl HexMesh {
         }
         // Fans: around node v each boundary quad maps its next neighbour to its previous one;
         // that map must be a single cycle.
-        let mut wedges: Vec<(u32, u32, u32)> = boundary
-            .iter()
-            .flat_map(|q| (0..4).map(move |i| (q[i], q[(i + 1) % 4], q[(i + 3) % 4])))
-            .collect();
+        let mut wedges: Vec<(u32, u32, u32)> =
+            boundary.iter().flat_map(|q| (0..4).map(move |i| (q[i], q[(i + 1) % 4], q[(i + 3) % 4]))).collect();
         wedges.sort_unstable();
         for g in wedges.chunk_by(|a, b| a.0 == b.0) {
             let mut seen = vec![false; g.len()];
@@ -251,10 +212,7 @@ impl HexMesh {
             .map(|q| {
                 let p = q.map(|n| self.nodes[n as usize]);
                 let c = (p[0] + p[1] + p[2] + p[3]) * 0.25;
-                (0..4)
-                    .map(|i| c.dot(p[i].cross(p[(i + 1) % 4])))
-                    .sum::<f64>()
-                    / 6.0
+                (0..4).map(|i| c.dot(p[i].cross(p[(i + 1) % 4]))).sum::<f64>() / 6.0
             })
             .sum()
     }
@@ -265,22 +223,10 @@ mod tests {
     use super::*;
 
     pub fn unit_hex() -> HexMesh {
-        let nodes = [
-            (0, 0, 0),
-            (1, 0, 0),
-            (1, 1, 0),
-            (0, 1, 0),
-            (0, 0, 1),
-            (1, 0, 1),
-            (1, 1, 1),
-            (0, 1, 1),
-        ]
-        .map(|(x, y, z)| DVec3::new(x as f64, y as f64, z as f64))
-        .to_vec();
-        HexMesh {
-            nodes,
-            hexes: vec![[0, 1, 2, 3, 4, 5, 6, 7]],
-        }
+        let nodes = [(0, 0, 0), (1, 0, 0), (1, 1, 0), (0, 1, 0), (0, 0, 1), (1, 0, 1), (1, 1, 1), (0, 1, 1)]
+            .map(|(x, y, z)| DVec3::new(x as f64, y as f64, z as f64))
+            .to_vec();
+        HexMesh { nodes, hexes: vec![[0, 1, 2, 3, 4, 5, 6, 7]] }
     }
 
     #[test]
@@ -296,10 +242,7 @@ mod tests {
             let uses = HEX_FACES
                 .iter()
                 .filter(|f| {
-                    (0..4).any(|i| {
-                        (f[i] == e[0] && f[(i + 1) % 4] == e[1])
-                            || (f[i] == e[1] && f[(i + 1) % 4] == e[0])
-                    })
+                    (0..4).any(|i| (f[i] == e[0] && f[(i + 1) % 4] == e[1]) || (f[i] == e[1] && f[(i + 1) % 4] == e[0]))
                 })
                 .count();
             assert_eq!(uses, 2);
@@ -313,30 +256,17 @@ mod tests {
         assert!((m.volume() - 1.0).abs() < 1e-12);
         let mut bad = m.clone();
         bad.hexes[0][3] = 0;
-        assert!(matches!(
-            bad.validate(),
-            Err(MeshDefect::RepeatedNode { .. })
-        ));
+        assert!(matches!(bad.validate(), Err(MeshDefect::RepeatedNode { .. })));
         let mut bad = m.clone();
         bad.hexes[0][7] = 9;
-        assert!(matches!(
-            bad.validate(),
-            Err(MeshDefect::NodeOutOfRange { .. })
-        ));
+        assert!(matches!(bad.validate(), Err(MeshDefect::NodeOutOfRange { .. })));
         // Two hexes on top of each other share all six faces the same way round.
         let mut bad = m.clone();
         bad.hexes.push(bad.hexes[0]);
-        assert!(matches!(
-            bad.validate(),
-            Err(MeshDefect::FaceOrientation { .. })
-        ));
+        assert!(matches!(bad.validate(), Err(MeshDefect::FaceOrientation { .. })));
         // Two cubes sharing only an edge: non-manifold boundary.
         let mut two = m.clone();
-        let off: Vec<DVec3> = m
-            .nodes
-            .iter()
-            .map(|p| *p + DVec3::new(1.0, 1.0, 0.0))
-            .collect();
+        let off: Vec<DVec3> = m.nodes.iter().map(|p| *p + DVec3::new(1.0, 1.0, 0.0)).collect();
         // Reuse the shared edge nodes (1,1,0) = node 2 and (1,1,1) = node 6.
         let mut ids = [0u32; 8];
         for (i, p) in off.iter().enumerate() {

@@ -33,20 +33,7 @@ pub fn pillow(mesh: &HexMesh) -> Pillowed {
     }
     let mut hexes = mesh.hexes.clone();
     hexes.extend(quads.iter().map(|q| {
-        [
-            q[0],
-            q[1],
-            q[2],
-            q[3],
-            copy[q[0] as usize],
-            copy[q[1] as usize],
-            copy[q[2] as usize],
-            copy[q[3] as usize],
-        ]
+        [q[0], q[1], q[2], q[3], copy[q[0] as usize], copy[q[1] as usize], copy[q[2] as usize], copy[q[3] as usize]]
     }));
-    Pillowed {
-        mesh: HexMesh { nodes, hexes },
-        copy_of,
-        first_copy: n,
-    }
+    Pillowed { mesh: HexMesh { nodes, hexes }, copy_of, first_copy: n }
 }

@@ -73,19 +73,10 @@ pub fn sculpt(classes: &CellClasses, frame: &GridFrame) -> Sculpted {
                         cells_added += 1;
                     }
                     // The corners of every cell of the block may have changed.
-                    for (ex, ey, ez) in [
-                        (0, 0, 0),
-                        (1, 0, 0),
-                        (0, 1, 0),
-                        (1, 1, 0),
-                        (0, 0, 1),
-                        (1, 0, 1),
-                        (0, 1, 1),
-                        (1, 1, 1),
-                    ] {
-                        next.push(
-                            (i - 1 + dx + ex) + nx * ((j - 1 + dy + ey) + ny * (k - 1 + dz + ez)),
-                        );
+                    for (ex, ey, ez) in
+                        [(0, 0, 0), (1, 0, 0), (0, 1, 0), (1, 1, 0), (0, 0, 1), (1, 0, 1), (0, 1, 1), (1, 1, 1)]
+                    {
+                        next.push((i - 1 + dx + ex) + nx * ((j - 1 + dy + ey) + ny * (k - 1 + dz + ez)));
                     }
                 }
             }
@@ -97,16 +88,7 @@ pub fn sculpt(classes: &CellClasses, frame: &GridFrame) -> Sculpted {
 
     // Number the nodes used by kept cells in grid order.
     let mut used = vec![false; nx * ny * nz];
-    let corners = [
-        (0, 0, 0),
-        (1, 0, 0),
-        (1, 1, 0),
-        (0, 1, 0),
-        (0, 0, 1),
-        (1, 0, 1),
-        (1, 1, 1),
-        (0, 1, 1),
-    ];
+    let corners = [(0, 0, 0), (1, 0, 0), (1, 1, 0), (0, 1, 0), (0, 0, 1), (1, 0, 1), (1, 1, 1), (0, 1, 1)];
     let kept: Vec<usize> = (0..keep.len()).filter(|&c| keep[c]).collect();
     for &c in &kept {
         let (i, j, k) = (c % cx, (c / cx) % cy, c / (cx * cy));
@@ -132,11 +114,7 @@ pub fn sculpt(classes: &CellClasses, frame: &GridFrame) -> Sculpted {
             corners.map(|(a, b, d)| id[(i + a) + nx * ((j + b) + ny * (k + d))])
         })
         .collect();
-    Sculpted {
-        mesh: HexMesh { nodes, hexes },
-        grid_node,
-        cells_added,
-    }
+    Sculpted { mesh: HexMesh { nodes, hexes }, grid_node, cells_added }
 }
 
 #[cfg(test)]

@@ -56,13 +56,7 @@ fn local_min(f: &Fitted, topo: &Topology, n: usize, p: DVec3) -> f64 {
     let mut worst = f64::INFINITY;
     for &h in topo.hexes(n) {
         let hex = &f.mesh.hexes[h as usize];
-        let pts = hex.map(|m| {
-            if m as usize == n {
-                p
-            } else {
-                f.mesh.nodes[m as usize]
-            }
-        });
+        let pts = hex.map(|m| if m as usize == n { p } else { f.mesh.nodes[m as usize] });
         worst = worst.min(scaled_jacobian_or(&pts, DEGENERATE_VALUE));
     }
     worst
@@ -70,26 +64,14 @@ fn local_min(f: &Fitted, topo: &Topology, n: usize, p: DVec3) -> f64 {
 
 fn shortest_edge(f: &Fitted, topo: &Topology, n: usize) -> f64 {
     let p = f.mesh.nodes[n];
-    topo.neighbours(n)
-        .iter()
-        .map(|&m| (f.mesh.nodes[m as usize] - p).length())
-        .fold(f64::INFINITY, f64::min)
+    topo.neighbours(n).iter().map(|&m| (f.mesh.nodes[m as usize] - p).length()).fold(f64::INFINITY, f64::min)
 }
 
-pub fn smooth(
-    mut f: Fitted,
-    solid: &Surface,
-    query: &SurfaceQuery,
-) -> Result<(Fitted, SmoothStats), CgalError> {
+pub fn smooth(mut f: Fitted, solid: &Surface, query: &SurfaceQuery) -> Result<(Fitted, SmoothStats), CgalError> {
     let mut stats = SmoothStats::default();
     let (hex_off, hex_list) = f.mesh.node_hexes();
     let (nb_off, nb_list) = f.mesh.node_neighbours();
-    let topo = Topology {
-        hex_off,
-        hex_list,
-        nb_off,
-        nb_list,
-    };
+    let topo = Topology { hex_off, hex_list, nb_off, nb_list };
     let n_nodes = f.mesh.nodes.len();
 
     // Band of free nodes near the surface, by breadth-first hops.
@@ -109,9 +91,7 @@ pub fn smooth(
         next.sort_unstable();
         front = next;
     }
-    let band: Vec<usize> = (0..n_nodes)
-        .filter(|&n| hops[n] != usize::MAX && hops[n] > 0)
-        .collect();
+    let band: Vec<usize> = (0..n_nodes).filter(|&n| hops[n] != usize::MAX && hops[n] > 0).collect();
     stats.band_nodes = band.len();
 
     // 1. Laplacian (Jacobi) on the band.
@@ -154,9 +134,9 @@ pub fn smooth(
             // A node on top of a neighbour (several nodes projected to one point of a sharp edge)
             // makes a degenerate hex: it moves whatever the quality says.
             let collapsed = topo.hexes(n).iter().any(|&h| {
-                f.mesh.hexes[h as usize].iter().any(|&m| {
-                    m as usize != n && (f.mesh.nodes[m as usize] - here).length() <= coincident
-                })
+                f.mesh.hexes[h as usize]
+                    .iter()
+                    .any(|&m| m as usize != n && (f.mesh.nodes[m as usize] - here).length() <= coincident)
             });
             if collapsed || local_min(&f, &topo, n, p) >= local_min(&f, &topo, n, here) {
                 f.mesh.nodes[n] = p;
@@ -183,11 +163,7 @@ pub fn smooth(
         }
         let mut moves = 0;
         // Surface nodes: candidates along the tangent plane, projected in one batch.
-        let surf: Vec<usize> = flagged
-            .iter()
-            .copied()
-            .filter(|&n| f.is_surface(n))
-            .collect();
+        let surf: Vec<usize> = flagged.iter().copied().filter(|&n| f.is_surface(n)).collect();
         const DIRS: usize = 8;
         let cands: Vec<DVec3> = surf
             .par_iter()
@@ -226,37 +202,21 @@ pub fn smooth(
             }
         }
         // Free nodes: pattern search in space.
-        let free: Vec<usize> = flagged
-            .iter()
-            .copied()
-            .filter(|&n| !f.is_surface(n))
-            .collect();
+        let free: Vec<usize> = flagged.iter().copied().filter(|&n| !f.is_surface(n)).collect();
         for n in free {
             let mut p = f.mesh.nodes[n];
             let mut best = local_min(&f, &topo, n, p);
             let l = shortest_edge(&f, &topo, n);
             let nb = topo.neighbours(n);
-            let centroid =
-                nb.iter().map(|&m| f.mesh.nodes[m as usize]).sum::<DVec3>() / nb.len() as f64;
+            let centroid = nb.iter().map(|&m| f.mesh.nodes[m as usize]).sum::<DVec3>() / nb.len() as f64;
             let mut moved = false;
             for s in tolerance::OPTIMISE_STEPS {
                 let step = s * l;
                 for _ in 0..3 {
-                    let dirs = [
-                        DVec3::X,
-                        -DVec3::X,
-                        DVec3::Y,
-                        -DVec3::Y,
-                        DVec3::Z,
-                        -DVec3::Z,
-                    ];
+                    let dirs = [DVec3::X, -DVec3::X, DVec3::Y, -DVec3::Y, DVec3::Z, -DVec3::Z];
                     let mut pick = None;
                     let lap = centroid - p;
-                    let lap_try = if lap.length() > 0.0 {
-                        Some(p + lap * (s * 2.0).min(1.0))
-                    } else {
-                        None
-                    };
+                    let lap_try = if lap.length() > 0.0 { Some(p + lap * (s * 2.0).min(1.0)) } else { None };
                     for q in dirs.iter().map(|d| p + *d * step).chain(lap_try) {
                         let v = local_min(&f, &topo, n, q);
                         if v > best {

@@ -11,10 +11,7 @@ where
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => Path::new("."),
     };
-    let tmp = tempfile::Builder::new()
-        .prefix(".hexsculpt-")
-        .suffix(".part")
-        .tempfile_in(dir)?;
+    let tmp = tempfile::Builder::new().prefix(".hexsculpt-").suffix(".part").tempfile_in(dir)?;
     {
         let mut w = BufWriter::with_capacity(1 << 20, tmp.as_file());
         fill(&mut w)?;

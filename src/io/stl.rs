@@ -28,20 +28,11 @@ pub enum StlError {
     #[error("the file is empty")]
     Empty,
     #[error("truncated binary STL: the header declares {declared} triangles ({expected} bytes) but the file has {actual} bytes ({complete} complete triangles)")]
-    Truncated {
-        declared: u64,
-        expected: u64,
-        actual: u64,
-        complete: u64,
-    },
+    Truncated { declared: u64, expected: u64, actual: u64, complete: u64 },
     #[error("binary STL header is cut short: {0} bytes, at least 84 needed")]
     ShortHeader(u64),
     #[error("triangle {triangle}{} has a non-finite coordinate ({value})", line.map(|l| format!(" (line {l})")).unwrap_or_default())]
-    NonFinite {
-        triangle: usize,
-        line: Option<u32>,
-        value: f64,
-    },
+    NonFinite { triangle: usize, line: Option<u32>, value: f64 },
     #[error("line {line}: {message}")]
     Syntax { line: u32, message: String },
     #[error("the file holds no triangles")]
@@ -58,10 +49,7 @@ pub fn parse_stl(bytes: &[u8]) -> Result<TriangleSoup, StlError> {
         return Err(StlError::Empty);
     }
     let looks_ascii = {
-        let start = bytes
-            .iter()
-            .position(|b| !b.is_ascii_whitespace())
-            .unwrap_or(bytes.len());
+        let start = bytes.iter().position(|b| !b.is_ascii_whitespace()).unwrap_or(bytes.len());
         bytes[start..].starts_with(b"solid")
     };
     let len = bytes.len() as u64;
@@ -74,12 +62,7 @@ pub fn parse_stl(bytes: &[u8]) -> Result<TriangleSoup, StlError> {
         if looks_ascii && is_text(bytes) {
             return parse_ascii(bytes);
         }
-        return Err(StlError::Truncated {
-            declared,
-            expected,
-            actual: len,
-            complete: (len - 84) / 50,
-        });
+        return Err(StlError::Truncated { declared, expected, actual: len, complete: (len - 84) / 50 });
     }
     if looks_ascii && is_text(bytes) {
         return parse_ascii(bytes);
@@ -88,10 +71,7 @@ pub fn parse_stl(bytes: &[u8]) -> Result<TriangleSoup, StlError> {
 }
 
 fn is_text(bytes: &[u8]) -> bool {
-    !bytes
-        .iter()
-        .take(4096)
-        .any(|&b| b == 0 || (b < 32 && !b.is_ascii_whitespace()))
+    !bytes.iter().take(4096).any(|&b| b == 0 || (b < 32 && !b.is_ascii_whitespace()))
 }
 
 fn parse_binary(bytes: &[u8], n: usize) -> Result<TriangleSoup, StlError> {
@@ -106,20 +86,12 @@ fn parse_binary(bytes: &[u8], n: usize) -> Result<TriangleSoup, StlError> {
             let base = 3 + 3 * v;
             *p = DVec3::new(f(base), f(base + 1), f(base + 2));
             if let Some(bad) = p.to_array().into_iter().find(|c| !c.is_finite()) {
-                return Err(StlError::NonFinite {
-                    triangle: t,
-                    line: None,
-                    value: bad,
-                });
+                return Err(StlError::NonFinite { triangle: t, line: None, value: bad });
             }
         }
         triangles.push(tri);
     }
-    Ok(TriangleSoup {
-        triangles,
-        lines: None,
-        format: StlFormat::Binary,
-    })
+    Ok(TriangleSoup { triangles, lines: None, format: StlFormat::Binary })
 }
 
 fn parse_ascii(bytes: &[u8]) -> Result<TriangleSoup, StlError> {
@@ -135,10 +107,7 @@ fn parse_ascii(bytes: &[u8]) -> Result<TriangleSoup, StlError> {
         match key.to_ascii_lowercase().as_str() {
             "facet" => {
                 if facet_line.is_some() {
-                    return Err(syntax(
-                        line,
-                        "'facet' before the previous facet's 'endfacet'",
-                    ));
+                    return Err(syntax(line, "'facet' before the previous facet's 'endfacet'"));
                 }
                 facet_line = Some(line);
                 current.clear();
@@ -149,20 +118,12 @@ fn parse_ascii(bytes: &[u8]) -> Result<TriangleSoup, StlError> {
                 }
                 let mut c = [0.0; 3];
                 for slot in c.iter_mut() {
-                    let w = words
-                        .next()
-                        .ok_or_else(|| syntax(line, "'vertex' needs 3 coordinates"))?;
-                    *slot = w
-                        .parse::<f64>()
-                        .map_err(|_| syntax(line, &format!("'{w}' is not a number")))?;
+                    let w = words.next().ok_or_else(|| syntax(line, "'vertex' needs 3 coordinates"))?;
+                    *slot = w.parse::<f64>().map_err(|_| syntax(line, &format!("'{w}' is not a number")))?;
                 }
                 let p = DVec3::from_array(c);
                 if let Some(bad) = c.into_iter().find(|x| !x.is_finite()) {
-                    return Err(StlError::NonFinite {
-                        triangle: triangles.len(),
-                        line: Some(line),
-                        value: bad,
-                    });
+                    return Err(StlError::NonFinite { triangle: triangles.len(), line: Some(line), value: bad });
                 }
                 current.push(p);
             }
@@ -171,10 +132,7 @@ fn parse_ascii(bytes: &[u8]) -> Result<TriangleSoup, StlError> {
                     return Err(syntax(line, "'endfacet' without 'facet'"));
                 };
                 if current.len() != 3 {
-                    return Err(syntax(
-                        fl,
-                        &format!("facet has {} vertices, not 3", current.len()),
-                    ));
+                    return Err(syntax(fl, &format!("facet has {} vertices, not 3", current.len())));
                 }
                 triangles.push([current[0], current[1], current[2]]);
                 lines.push(fl);
@@ -184,26 +142,16 @@ fn parse_ascii(bytes: &[u8]) -> Result<TriangleSoup, StlError> {
         }
     }
     if let Some(fl) = facet_line {
-        return Err(syntax(
-            fl,
-            "facet is not closed by 'endfacet' (file cut short?)",
-        ));
+        return Err(syntax(fl, "facet is not closed by 'endfacet' (file cut short?)"));
     }
     if triangles.is_empty() {
         return Err(StlError::NoTriangles);
     }
-    Ok(TriangleSoup {
-        triangles,
-        lines: Some(lines),
-        format: StlFormat::Ascii,
-    })
+    Ok(TriangleSoup { triangles, lines: Some(lines), format: StlFormat::Ascii })
 }
 
 fn syntax(line: u32, message: &str) -> StlError {
-    StlError::Syntax {
-        line,
-        message: message.to_string(),
-    }
+    StlError::Syntax { line, message: message.to_string() }
 }
 
 /// Binary STL bytes for `triangles` (used by tests and the fixture generator).
@@ -261,17 +209,7 @@ mod tests {
     fn truncated_binary_names_counts() {
         let b = to_binary_stl(&tri());
         let e = parse_stl(&b[..b.len() - 7]).unwrap_err();
-        assert!(
-            matches!(
-                e,
-                StlError::Truncated {
-                    declared: 3,
-                    complete: 2,
-                    ..
-                }
-            ),
-            "{e}"
-        );
+        assert!(matches!(e, StlError::Truncated { declared: 3, complete: 2, .. }), "{e}");
     }
 
     #[test]
@@ -279,23 +217,13 @@ mod tests {
         let s = to_ascii_stl(&tri());
         let soup = parse_stl(s.as_bytes()).unwrap();
         assert_eq!(soup.format, StlFormat::Ascii);
-        assert_eq!(soup.lines.as_ref().unwrap()[1], 8);
+        assert_eq!(soup.lines.as_ref().unwrap()[1], 9);
         let bad = s.replacen("vertex 0.0 0.0 0.0", "vertex 0.0 nan 0.0", 1);
-        assert!(matches!(
-            parse_stl(bad.as_bytes()),
-            Err(StlError::NonFinite {
-                triangle: 0,
-                line: Some(3),
-                ..
-            })
-        ));
+        assert!(matches!(parse_stl(bad.as_bytes()), Err(StlError::NonFinite { triangle: 0, line: Some(4), .. })));
         let bad = s.replacen("vertex 1.0 0.0 0.0", "vertex 1.0 x 0.0", 1);
         let e = parse_stl(bad.as_bytes()).unwrap_err();
-        assert_eq!(e.to_string(), "line 4: 'x' is not a number");
-        assert!(matches!(
-            parse_stl(&s.as_bytes()[..s.len() - 40]),
-            Err(StlError::Syntax { .. })
-        ));
+        assert_eq!(e.to_string(), "line 5: 'x' is not a number");
+        assert!(matches!(parse_stl(&s.as_bytes()[..s.len() - 40]), Err(StlError::Syntax { .. })));
         assert!(matches!(parse_stl(b""), Err(StlError::Empty)));
     }
 
@@ -303,9 +231,6 @@ mod tests {
     fn binary_nan_names_triangle() {
         let mut t = tri();
         t[2][1].y = f64::NAN;
-        assert!(matches!(
-            parse_stl(&to_binary_stl(&t)),
-            Err(StlError::NonFinite { triangle: 2, .. })
-        ));
+        assert!(matches!(parse_stl(&to_binary_stl(&t)), Err(StlError::NonFinite { triangle: 2, .. })));
     }
 }

@@ -9,25 +9,12 @@ use std::path::Path;
 /// VTK's cell type number for a linear hexahedron.
 const VTK_HEXAHEDRON: u8 = 12;
 
-fn data_array(
-    w: &mut dyn Write,
-    name: &str,
-    ty: &str,
-    comps: usize,
-    bytes: &[u8],
-) -> std::io::Result<()> {
+fn data_array(w: &mut dyn Write, name: &str, ty: &str, comps: usize, bytes: &[u8]) -> std::io::Result<()> {
     let mut raw = Vec::with_capacity(8 + bytes.len());
     raw.extend_from_slice(&(bytes.len() as u64).to_le_bytes());
     raw.extend_from_slice(bytes);
-    writeln!(
-        w,
-        r#"        <DataArray type="{ty}" Name="{name}" NumberOfComponents="{comps}" format="binary">"#
-    )?;
-    w.write_all(
-        base64::engine::general_purpose::STANDARD
-            .encode(&raw)
-            .as_bytes(),
-    )?;
+    writeln!(w, r#"        <DataArray type="{ty}" Name="{name}" NumberOfComponents="{comps}" format="binary">"#)?;
+    w.write_all(base64::engine::general_purpose::STANDARD.encode(&raw).as_bytes())?;
     writeln!(w, "\n        </DataArray>")
 }
 
@@ -35,12 +22,7 @@ fn le<T: Copy, const N: usize>(v: &[T], f: impl Fn(T) -> [u8; N]) -> Vec<u8> {
     v.iter().flat_map(|&x| f(x)).collect()
 }
 
-pub fn write_vtu(
-    path: &Path,
-    mesh: &HexMesh,
-    scaled_jacobian: &[f64],
-    on_triangle: &[u32],
-) -> std::io::Result<()> {
+pub fn write_vtu(path: &Path, mesh: &HexMesh, scaled_jacobian: &[f64], on_triangle: &[u32]) -> std::io::Result<()> {
     crate::io::atomic::write_atomic(path, |w| {
         writeln!(w, r#"<?xml version="1.0"?>"#)?;
         writeln!(
@@ -48,12 +30,7 @@ pub fn write_vtu(
             r#"<VTKFile type="UnstructuredGrid" version="1.0" byte_order="LittleEndian" header_type="UInt64">"#
         )?;
         writeln!(w, "  <UnstructuredGrid>")?;
-        writeln!(
-            w,
-            r#"    <Piece NumberOfPoints="{}" NumberOfCells="{}">"#,
-            mesh.nodes.len(),
-            mesh.hexes.len()
-        )?;
+        writeln!(w, r#"    <Piece NumberOfPoints="{}" NumberOfCells="{}">"#, mesh.nodes.len(), mesh.hexes.len())?;
         writeln!(w, "      <Points>")?;
         let pts: Vec<f64> = mesh.nodes.iter().flat_map(|p| p.to_array()).collect();
         data_array(w, "Points", "Float64", 3, &le(&pts, f64::to_le_bytes))?;
@@ -63,35 +40,14 @@ pub fn write_vtu(
         data_array(w, "connectivity", "Int64", 1, &le(&conn, i64::to_le_bytes))?;
         let offsets: Vec<i64> = (1..=mesh.hexes.len() as i64).map(|i| 8 * i).collect();
         data_array(w, "offsets", "Int64", 1, &le(&offsets, i64::to_le_bytes))?;
-        data_array(
-            w,
-            "types",
-            "UInt8",
-            1,
-            &vec![VTK_HEXAHEDRON; mesh.hexes.len()],
-        )?;
+        data_array(w, "types", "UInt8", 1, &vec![VTK_HEXAHEDRON; mesh.hexes.len()])?;
         writeln!(w, "      </Cells>")?;
         writeln!(w, r#"      <CellData Scalars="scaled_jacobian">"#)?;
-        data_array(
-            w,
-            "scaled_jacobian",
-            "Float64",
-            1,
-            &le(scaled_jacobian, f64::to_le_bytes),
-        )?;
+        data_array(w, "scaled_jacobian", "Float64", 1, &le(scaled_jacobian, f64::to_le_bytes))?;
         writeln!(w, "      </CellData>")?;
         writeln!(w, "      <PointData>")?;
-        let tri: Vec<i32> = on_triangle
-            .iter()
-            .map(|&t| if t == u32::MAX { -1 } else { t as i32 })
-            .collect();
-        data_array(
-            w,
-            "surface_triangle",
-            "Int32",
-            1,
-            &le(&tri, i32::to_le_bytes),
-        )?;
+        let tri: Vec<i32> = on_triangle.iter().map(|&t| if t == u32::MAX { -1 } else { t as i32 }).collect();
+        data_array(w, "surface_triangle", "Int32", 1, &le(&tri, i32::to_le_bytes))?;
         writeln!(w, "      </PointData>")?;
         writeln!(w, "    </Piece>")?;
         writeln!(w, "  </UnstructuredGrid>")?;
@@ -105,9 +61,7 @@ pub fn read_vtu(path: &Path) -> std::io::Result<HexMesh> {
     let bad = |m: &str| std::io::Error::new(std::io::ErrorKind::InvalidData, m.to_string());
     let array = |name: &str| -> std::io::Result<Vec<u8>> {
         let tag = format!(r#"Name="{name}""#);
-        let at = text
-            .find(&tag)
-            .ok_or_else(|| bad(&format!("no array {name}")))?;
+        let at = text.find(&tag).ok_or_else(|| bad(&format!("no array {name}")))?;
         let start = text[at..].find('>').unwrap() + at + 1;
         let end = text[start..].find("</DataArray>").unwrap() + start;
         let raw = base64::engine::general_purpose::STANDARD
@@ -124,10 +78,7 @@ pub fn read_vtu(path: &Path) -> std::io::Result<HexMesh> {
             glam::DVec3::new(f(0), f(1), f(2))
         })
         .collect();
-    let ids: Vec<u32> = conn
-        .chunks_exact(8)
-        .map(|c| i64::from_le_bytes(c.try_into().unwrap()) as u32)
-        .collect();
+    let ids: Vec<u32> = conn.chunks_exact(8).map(|c| i64::from_le_bytes(c.try_into().unwrap()) as u32).collect();
     let hexes = ids.chunks_exact(8).map(|c| c.try_into().unwrap()).collect();
     Ok(HexMesh { nodes, hexes })
 }

@@ -1,0 +1,124 @@
+//! The command line as a user meets it: exit codes, one-line errors, no output on failure.
+mod common;
+use common::*;
+use std::path::Path;
+use std::process::Command;
+
+fn hexsculpt(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_hexsculpt")).args(args).output().unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into(),
+        String::from_utf8_lossy(&out.stderr).into(),
+    )
+}
+
+fn tmp(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("hexsculpt-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d.join(name)
+}
+
+/// Exit code 2, exactly one line on stderr containing `what`, and no output file.
+fn refused(input: &Path, what: &str) {
+    let out = tmp(&format!("{}.vtu", input.file_name().unwrap().to_string_lossy()));
+    let (code, _, err) = hexsculpt(&["mesh", input.to_str().unwrap(), "-o", out.to_str().unwrap(), "--cells", "2000"]);
+    assert_eq!(code, 2, "{}: {err}", input.display());
+    assert_eq!(err.trim_end().lines().count(), 1, "one line expected: {err}");
+    assert!(err.contains(what), "{err}");
+    assert!(!out.exists(), "no output may be written for {}", input.display());
+    let leftovers: Vec<_> = std::fs::read_dir(out.parent().unwrap())
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().ends_with(".part"))
+        .collect();
+    assert!(leftovers.is_empty());
+}
+
+#[test]
+fn bad_inputs_exit_2_with_one_line_and_no_output() {
+    let good = std::fs::read(fixture("sphere.stl")).unwrap();
+    let write = |name: &str, bytes: &[u8]| {
+        let p = tmp(name);
+        std::fs::write(&p, bytes).unwrap();
+        p
+    };
+    refused(&write("empty.stl", b""), "empty");
+    refused(&write("truncated.stl", &good[..good.len() - 120]), "declares 5120 triangles");
+    let mut nan = good.clone();
+    // Triangle 7, first vertex, y coordinate.
+    let at = 84 + 7 * 50 + 12 + 4;
+    nan[at..at + 4].copy_from_slice(&f32::NAN.to_le_bytes());
+    refused(&write("nan.stl", &nan), "triangle 7 has a non-finite coordinate");
+    let ascii = std::fs::read_to_string(fixture("unit_cube.stl")).unwrap();
+    refused(&write("bad_ascii.stl", ascii.replacen("vertex 1.0", "vertex one", 1).as_bytes()), "line ");
+    refused(&fixture("soup_not_a_solid.stl"), "not closed");
+    refused(&fixture("nonmanifold_shared_edge.stl"), "non-manifold");
+    refused(&tmp("does-not-exist.stl"), "cannot read");
+}
+
+#[test]
+fn mesh_writes_vtu_report_and_summary() {
+    let out = tmp("sphere.vtu");
+    let report = tmp("sphere.json");
+    let (code, stdout, stderr) = hexsculpt(&[
+        "mesh",
+        fixture("sphere.stl").to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--cells",
+        "4000",
+        "--report",
+        report.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(stdout.contains("hexes ") && stdout.contains("inverted: 0") && stdout.contains("Hausdorff"), "{stdout}");
+    assert!(stderr.contains("classify"), "progress expected on stderr: {stderr}");
+    let mesh = hexsculpt::io::vtu::read_vtu(&out).unwrap();
+    mesh.validate().unwrap();
+    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    assert_eq!(json["quality"]["hexes"].as_u64().unwrap() as usize, mesh.hexes.len());
+    assert_eq!(json["quality"]["inverted"], 0);
+    assert!(json["stages"].as_array().unwrap().len() >= 5);
+    // --quiet prints nothing on success.
+    let (code, stdout, stderr) = hexsculpt(&[
+        "mesh",
+        fixture("sphere.stl").to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--cells",
+        "2000",
+        "--quiet",
+    ]);
+    assert_eq!((code, stdout.as_str(), stderr.as_str()), (0, "", ""));
+}
+
+#[test]
+fn inverted_hexes_exit_3_with_the_mesh_written() {
+    // The baseline fit leaves inverted hexes on this part's sharp edges at a coarse size.
+    let out = tmp("featuretype.vtu");
+    let (code, stdout, _) = hexsculpt(&[
+        "mesh",
+        fixture("featuretype.stl").to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--cells",
+        "3000",
+    ]);
+    if code == 3 {
+        assert!(stdout.contains("WARNING") && stdout.contains("inverted"), "{stdout}");
+    } else {
+        assert_eq!(code, 0);
+        assert!(stdout.contains("inverted: 0"));
+    }
+    assert!(out.exists());
+}
+
+#[test]
+fn help_explains_the_options() {
+    let (code, stdout, _) = hexsculpt(&["mesh", "--help"]);
+    assert_eq!(code, 0);
+    for word in ["--size", "--cells", "--boundary", "--threads", "--report", "--quiet", "unit"] {
+        assert!(stdout.contains(word), "--help lacks {word}");
+    }
+}

@@ -1,0 +1,20 @@
+#![allow(dead_code)]
+use hexsculpt::io::stl::{parse_stl, TriangleSoup};
+use std::path::PathBuf;
+
+pub fn fixture(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("fixtures").join(name)
+}
+
+pub fn soup(name: &str) -> TriangleSoup {
+    parse_stl(&std::fs::read(fixture(name)).unwrap()).unwrap()
+}
+
+pub fn soup_of(tris: Vec<[glam::DVec3; 3]>) -> TriangleSoup {
+    TriangleSoup { triangles: tris, lines: None, format: hexsculpt::io::stl::StlFormat::Binary }
+}
+
+/// Run `f` on a rayon pool of `n` threads.
+pub fn with_threads<T: Send>(n: usize, f: impl FnOnce() -> T + Send) -> T {
+    rayon::ThreadPoolBuilder::new().num_threads(n).build().unwrap().install(f)
+}

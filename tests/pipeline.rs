@@ -1,0 +1,86 @@
+//! End to end: fixtures in, valid all-hex meshes out.
+mod common;
+use common::*;
+use hexsculpt::hex::HexMesh;
+use hexsculpt::pipeline::{run, Boundary, Params, RunOutput, Size};
+
+fn params(cells: usize) -> Params {
+    Params { size: Size::Cells(cells), validate: true, ..Params::default() }
+}
+
+fn mesh(name: &str, p: &Params) -> RunOutput {
+    run(&soup(name), p, &|_| {}).unwrap_or_else(|e| panic!("{name}: {e}"))
+}
+
+/// Conformal, closed, all-hex: what every mode must give on every part.
+fn assert_valid(name: &str, m: &HexMesh) {
+    m.validate().unwrap_or_else(|e| panic!("{name}: {e}"));
+    assert!(!m.hexes.is_empty());
+}
+
+#[test]
+fn smooth_parts_mesh_without_inverted_hexes() {
+    // (fixture, volume tolerance): the coarse meshes cut a little off convex parts.
+    for (name, vol_tol) in [("unit_cube.stl", 0.01), ("sphere.stl", 0.02), ("torus.stl", 0.03), ("cylinder.stl", 0.03)]
+    {
+        let out = mesh(name, &params(8000));
+        assert_valid(name, &out.fitted.mesh);
+        let q = &out.report.quality;
+        assert_eq!(q.inverted, 0, "{name}: {} inverted, min SJ {}", q.inverted, q.min_scaled_jacobian);
+        assert!(q.min_scaled_jacobian > 0.2, "{name}: min SJ {}", q.min_scaled_jacobian);
+        assert!(q.mean_scaled_jacobian > 0.8, "{name}: mean SJ {}", q.mean_scaled_jacobian);
+        assert!((out.report.volume_ratio - 1.0).abs() < vol_tol, "{name}: volume ratio {}", out.report.volume_ratio);
+        assert!(out.report.fidelity.hausdorff_rel < 0.02, "{name}: Hausdorff {}", out.report.fidelity.hausdorff_rel);
+        // The summary's numbers are the mesh's.
+        assert_eq!(q.hexes, out.fitted.mesh.hexes.len());
+        assert_eq!(q.nodes, out.fitted.mesh.nodes.len());
+        let (hexes, cells) = (q.hexes as f64, 8000.0);
+        assert!(hexes > 0.5 * cells && hexes < 2.0 * cells, "{name}: {hexes} hexes for a target of {cells}");
+    }
+}
+
+#[test]
+fn cad_parts_mesh_conformal_and_closed_in_both_boundary_modes() {
+    for name in ["featuretype.stl", "plate_holes.stl", "box_rotated.stl"] {
+        for boundary in [Boundary::Pillow, Boundary::None] {
+            let out = mesh(name, &Params { boundary, ..params(6000) });
+            assert_valid(name, &out.fitted.mesh);
+            let q = &out.report.quality;
+            assert_eq!(q.inverted, out.scaled_jacobian.iter().filter(|&&s| s <= 0.0).count());
+        }
+    }
+}
+
+#[test]
+fn one_and_two_threads_give_identical_meshes() {
+    for name in ["torus.stl", "featuretype.stl"] {
+        let a = with_threads(1, || mesh(name, &params(5000)));
+        let b = with_threads(2, || mesh(name, &params(5000)));
+        assert_eq!(a.fitted.mesh, b.fitted.mesh, "{name}");
+        assert_eq!(a.fitted.on_triangle, b.fitted.on_triangle, "{name}");
+    }
+}
+
+#[test]
+fn absolute_size_sets_the_grid() {
+    let out = mesh("unit_cube.stl", &Params { size: Size::Absolute(0.125), ..params(0) });
+    assert_eq!(out.report.grid.cell_size, 0.125);
+    // 8 x 8 x 8 cells inside, and a pillow layer of 6 x 64 hexes.
+    assert_eq!(out.report.grid.sculpted_hexes, 512);
+    assert_eq!(out.report.quality.hexes, 512 + 6 * 64);
+}
+
+#[test]
+fn a_grid_too_large_for_memory_is_refused_with_a_size_that_fits() {
+    let p = Params { size: Size::Absolute(1e-4), memory_limit: Some(1 << 30), ..params(0) };
+    let e = run(&soup("unit_cube.stl"), &p, &|_| {}).err().expect("must be refused");
+    assert!(e.is_input_error());
+    let msg = e.to_string();
+    assert!(msg.contains("would fit"), "{msg}");
+    // The suggested size fits.
+    let suggested: f64 = msg.rsplit("size of ").next().unwrap().split(' ').next().unwrap().parse().unwrap();
+    let p = Params { size: Size::Absolute(suggested), memory_limit: Some(1 << 30), ..params(0) };
+    let cube = hexsculpt::surface::build_surface(&soup("unit_cube.stl")).unwrap();
+    let frame = hexsculpt::grid::GridFrame::axis_aligned(&cube.bbox, suggested).unwrap();
+    assert!(hexsculpt::grid::frame::check_fits(&cube, &frame, p.memory_limit.unwrap()).is_ok());
+}
