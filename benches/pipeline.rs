@@ -10,15 +10,6 @@ use hexsculpt::pipeline::{run, Params, Size};
 use hexsculpt::{shapes, surface};
 use std::time::Instant;
 
-fn peak_rss_bytes() -> u64 {
-    std::fs::read_to_string("/proc/self/status")
-        .ok()
-        .and_then(|s| s.lines().find(|l| l.starts_with("VmHWM:")).map(|l| l.to_string()))
-        .and_then(|l| l.split_whitespace().nth(1).and_then(|kb| kb.parse::<u64>().ok()))
-        .map(|kb| kb * 1024)
-        .unwrap_or(0)
-}
-
 fn main() {
     let target: usize = std::env::var("HEXSCULPT_BENCH_HEXES").ok().and_then(|s| s.parse().ok()).unwrap_or(1_000_000);
     let soup = TriangleSoup { triangles: shapes::torus(2.0, 0.7, 192, 96), lines: None, format: StlFormat::Binary };
@@ -55,9 +46,15 @@ fn main() {
         total
     );
     for s in &out.report.stages {
-        println!("  {:<9} {:7.3} s  {:8.2} k hexes/s", s.stage, s.seconds, q.hexes as f64 / s.seconds.max(1e-9) / 1e3);
+        println!(
+            "  {:<9} {:7.3} s  {:8.2} k hexes/s  peak so far {:6.1} MB",
+            s.stage,
+            s.seconds,
+            q.hexes as f64 / s.seconds.max(1e-9) / 1e3,
+            s.peak_memory as f64 / 1e6
+        );
     }
-    let peak = peak_rss_bytes();
+    let peak = hexsculpt::pipeline::peak_memory();
     println!("peak memory: {:.1} MB = {:.0} bytes per hex", peak as f64 / 1e6, peak as f64 / q.hexes as f64);
     println!(
         "quality: min SJ {:.3}, mean {:.3}, inverted {}; smoothing optimised {} nodes",

@@ -76,6 +76,18 @@ impl PipelineError {
 pub struct StageTime {
     pub stage: &'static str,
     pub seconds: f64,
+    /// Peak resident memory of the process so far, in bytes (0 where the system does not say).
+    pub peak_memory: u64,
+}
+
+/// Peak resident memory of this process so far (Linux `VmHWM`), in bytes; 0 if unknown.
+pub fn peak_memory() -> u64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines().find(|l| l.starts_with("VmHWM:")).and_then(|l| l.split_whitespace().nth(1)?.parse::<u64>().ok())
+        })
+        .map_or(0, |kb| kb * 1024)
 }
 
 #[derive(Debug, Clone, serde::Serialize)]
@@ -132,17 +144,26 @@ impl Clock<'_> {
     fn done(&mut self, stage: &'static str, what: String) {
         let now = Instant::now();
         let seconds = (now - self.last).as_secs_f64();
-        self.stages.push(StageTime { stage, seconds });
-        (self.progress)(&format!("[{:7.2} s] {stage:<9} {what}", (now - self.start).as_secs_f64()));
+        self.stages.push(StageTime { stage, seconds, peak_memory: peak_memory() });
+        (self.progress)(&format!(
+            "[{:7.2} s] {stage:<9} {what} (peak memory {} MB)",
+            (now - self.start).as_secs_f64(),
+            peak_memory() / 1_000_000
+        ));
         self.last = now;
     }
 }
 
-fn check<E: ToString>(on: bool, stage: &'static str, r: Result<(), E>) -> Result<(), PipelineError> {
-    match r {
-        Err(e) if on => Err(PipelineError::Invalid { stage, defect: e.to_string() }),
-        _ => Ok(()),
+/// Run a stage result's `validate()` when validation is on.
+fn check<E: ToString>(
+    on: bool,
+    stage: &'static str,
+    validate: impl FnOnce() -> Result<(), E>,
+) -> Result<(), PipelineError> {
+    if !on {
+        return Ok(());
     }
+    validate().map_err(|e| PipelineError::Invalid { stage, defect: e.to_string() })
 }
 
 /// The cell size `params` asks for on `surface`.
@@ -161,7 +182,7 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
     let v = params.validate;
 
     let solid = surface::build_surface(soup)?;
-    check(v, "surface", solid.validate())?;
+    check(v, "surface", || solid.validate())?;
     let query = SurfaceQuery::new(&solid.vertices, &solid.triangles, true)?;
     clock.done(
         "surface",
@@ -172,14 +193,14 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
     let frame = GridFrame::axis_aligned(&solid.bbox, h)?;
     frame::check_fits(&solid, &frame, params.memory_limit.unwrap_or_else(frame::available_memory))?;
     let classes = grid::classify(&solid, &frame, &query)?;
-    check(v, "classify", classes.validate(&frame))?;
+    check(v, "classify", || classes.validate(&frame))?;
     clock.done(
         "classify",
         format!("h = {h:.6}, {} nodes, {} cells kept", classes.stats.nodes, classes.stats.cells_kept),
     );
 
     let sculpted = hex::sculpt::sculpt(&classes, &frame);
-    check(v, "sculpt", sculpted.mesh.validate())?;
+    check(v, "sculpt", || sculpted.mesh.validate())?;
     let grid_summary = GridSummary {
         cell_size: h,
         cells: frame.cell_dims(),
@@ -195,21 +216,21 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
 
     let fitted = match params.boundary {
         Boundary::Pillow => {
-            let p = hex::pillow::pillow(&sculpted.mesh);
-            check(v, "pillow", p.mesh.validate())?;
+            let p = hex::pillow::pillow(sculpted.mesh);
+            check(v, "pillow", || p.mesh.validate())?;
             hex::fit::fit_pillowed(p, &solid, &query, h)?
         }
         Boundary::None => hex::fit::fit_direct(sculpted.mesh, &query, h)?,
     };
-    check(v, "fit", fitted.mesh.validate())?;
+    check(v, "fit", || fitted.mesh.validate())?;
     clock.done("fit", format!("{} hexes, boundary on the surface", fitted.mesh.hexes.len()));
 
-    let (fitted, smoothing) = hex::smooth::smooth(fitted, &solid, &query)?;
-    check(v, "smooth", fitted.mesh.validate())?;
+    let (fitted, smoothing) = hex::smooth::smooth(fitted, &solid, &query, progress)?;
+    check(v, "smooth", || fitted.mesh.validate())?;
     clock.done("smooth", format!("{} nodes optimised", smoothing.optimised_nodes));
 
     let scaled_jacobian = quality::scaled_jacobians(&fitted.mesh);
-    let quality = quality::quality(&fitted.mesh);
+    let quality = quality::quality(&fitted.mesh, &scaled_jacobian);
     let fidelity = fidelity::fidelity(&fitted.mesh, &solid, &query)?;
     clock.done(
         "quality",

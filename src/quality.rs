@@ -92,11 +92,11 @@ pub struct QualityReport {
     pub mesh_volume: f64,
 }
 
-pub fn quality(mesh: &HexMesh) -> QualityReport {
-    let sj = scaled_jacobians(mesh);
+/// The summary of `mesh`, whose scaled Jacobians are `sj` (from [`scaled_jacobians`]).
+pub fn quality(mesh: &HexMesh, sj: &[f64]) -> QualityReport {
     let n = sj.len().max(1) as f64;
     let mut histogram = [0usize; 10];
-    for &s in &sj {
+    for &s in sj {
         if s > 0.0 {
             histogram[((s * 10.0) as usize).min(9)] += 1;
         }

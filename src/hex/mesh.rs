@@ -48,38 +48,39 @@ pub enum MeshDefect {
     NonManifoldVertex(u32, usize),
 }
 
-/// A face of a hex: `(sorted node ids, hex, local face)`.
-type FaceKey = ([u32; 4], u32, u8);
-
 impl HexMesh {
     pub fn face_nodes(&self, hex: usize, face: usize) -> [u32; 4] {
         HEX_FACES[face].map(|c| self.hexes[hex][c])
     }
 
-    fn sorted_faces(&self) -> Vec<FaceKey> {
-        let mut faces: Vec<FaceKey> = self
-            .hexes
-            .par_iter()
-            .enumerate()
-            .flat_map_iter(|(h, _)| {
-                (0..6).map(move |f| {
-                    let mut k = self.face_nodes(h, f);
-                    k.sort_unstable();
-                    (k, h as u32, f as u8)
-                })
-            })
-            .collect();
-        faces.par_sort_unstable();
-        faces
+    /// The other hexes that hold all four nodes of face `face` of hex `hex` (at most one in a
+    /// conformal mesh), found through the node-to-hex incidence of the face's first node.
+    fn face_partners<'a>(
+        &'a self,
+        inc: &'a (Vec<u32>, Vec<u32>),
+        hex: usize,
+        face: usize,
+    ) -> impl Iterator<Item = u32> + 'a {
+        let q = self.face_nodes(hex, face);
+        let (off, list) = inc;
+        list[off[q[0] as usize] as usize..off[q[0] as usize + 1] as usize]
+            .iter()
+            .copied()
+            .filter(move |&g| g as usize != hex && q[1..].iter().all(|n| self.hexes[g as usize].contains(n)))
     }
 
-    /// Boundary faces as `(hex, local face)`, in hex order; with them, their outward quads.
+    /// Boundary faces as `(hex, local face)`, in hex order.
     pub fn boundary_faces(&self) -> Vec<(u32, u8)> {
-        let faces = self.sorted_faces();
-        let mut out: Vec<(u32, u8)> =
-            faces.chunk_by(|a, b| a.0 == b.0).filter(|g| g.len() == 1).map(|g| (g[0].1, g[0].2)).collect();
-        out.sort_unstable();
-        out
+        let inc = self.node_hexes();
+        (0..self.hexes.len())
+            .into_par_iter()
+            .flat_map_iter(|h| {
+                let inc = &inc;
+                (0..6)
+                    .filter(move |&f| self.face_partners(inc, h, f).next().is_none())
+                    .map(move |f| (h as u32, f as u8))
+            })
+            .collect()
     }
 
     /// Outward boundary quads, in hex order.
@@ -109,23 +110,34 @@ impl HexMesh {
         (count, list)
     }
 
-    /// Edge neighbours of every node, as CSR, sorted and without repeats.
-    pub fn node_neighbours(&self) -> (Vec<u32>, Vec<u32>) {
-        let mut pairs: Vec<(u32, u32)> = self
-            .hexes
-            .par_iter()
-            .flat_map_iter(|h| HEX_EDGES.iter().flat_map(move |e| [(h[e[0]], h[e[1]]), (h[e[1]], h[e[0]])]))
+    /// Edge neighbours of every node, as CSR, sorted and without repeats, from the node-to-hex
+    /// incidence (`node_hexes`): no array of all edges is ever built.
+    pub fn node_neighbours(&self, hex_off: &[u32], hex_list: &[u32]) -> (Vec<u32>, Vec<u32>) {
+        let lists: Vec<Vec<u32>> = (0..self.nodes.len())
+            .into_par_iter()
+            .map(|n| {
+                let mut nb = Vec::with_capacity(8);
+                for &h in &hex_list[hex_off[n] as usize..hex_off[n + 1] as usize] {
+                    let hex = &self.hexes[h as usize];
+                    for e in HEX_EDGES {
+                        if hex[e[0]] as usize == n {
+                            nb.push(hex[e[1]]);
+                        } else if hex[e[1]] as usize == n {
+                            nb.push(hex[e[0]]);
+                        }
+                    }
+                }
+                nb.sort_unstable();
+                nb.dedup();
+                nb
+            })
             .collect();
-        pairs.par_sort_unstable();
-        pairs.dedup();
-        let mut offsets = vec![0u32; self.nodes.len() + 1];
-        for &(a, _) in &pairs {
-            offsets[a as usize + 1] += 1;
+        let mut offsets = Vec::with_capacity(lists.len() + 1);
+        offsets.push(0u32);
+        for l in &lists {
+            offsets.push(offsets.last().unwrap() + l.len() as u32);
         }
-        for i in 0..self.nodes.len() {
-            offsets[i + 1] += offsets[i];
-        }
-        (offsets, pairs.into_iter().map(|p| p.1).collect())
+        (offsets, lists.into_iter().flatten().collect())
     }
 
     /// Topological checks: node ids in range and distinct in each hex; every face in at most two
@@ -144,20 +156,41 @@ impl HexMesh {
                 }
             }
         }
-        let faces = self.sorted_faces();
+        let inc = self.node_hexes();
         let mut boundary = Vec::new();
-        for g in faces.chunk_by(|a, b| a.0 == b.0) {
-            match g.len() {
-                1 => boundary.push(self.face_nodes(g[0].1 as usize, g[0].2 as usize)),
-                2 => {
-                    let a = self.face_nodes(g[0].1 as usize, g[0].2 as usize);
-                    let b = self.face_nodes(g[1].1 as usize, g[1].2 as usize);
-                    let rb = [b[3], b[2], b[1], b[0]];
-                    if !(0..4).any(|r| (0..4).all(|i| a[i] == rb[(i + r) % 4])) {
-                        return Err(MeshDefect::FaceOrientation { face: g[0].0 });
+        for h in 0..self.hexes.len() {
+            for f in 0..6 {
+                let partners: Vec<u32> = self.face_partners(&inc, h, f).collect();
+                let a = self.face_nodes(h, f);
+                match partners.as_slice() {
+                    [] => boundary.push(a),
+                    &[g] => {
+                        let Some(gf) = (0..6).find(|&gf| {
+                            let mut x = self.face_nodes(g as usize, gf);
+                            let mut y = a;
+                            x.sort_unstable();
+                            y.sort_unstable();
+                            x == y
+                        }) else {
+                            // Four nodes of a face of h in g, but not as one of g's faces.
+                            let mut face = a;
+                            face.sort_unstable();
+                            return Err(MeshDefect::OvershardFace { face, count: 2 });
+                        };
+                        let b = self.face_nodes(g as usize, gf);
+                        let rb = [b[3], b[2], b[1], b[0]];
+                        if !(0..4).any(|r| (0..4).all(|i| a[i] == rb[(i + r) % 4])) {
+                            let mut face = a;
+                            face.sort_unstable();
+                            return Err(MeshDefect::FaceOrientation { face });
+                        }
+                    }
+                    more => {
+                        let mut face = a;
+                        face.sort_unstable();
+                        return Err(MeshDefect::OvershardFace { face, count: more.len() + 1 });
                     }
                 }
-                n => return Err(MeshDefect::OvershardFace { face: g[0].0, count: n }),
             }
         }
         // Directed boundary edges: each (u, v) once, and its reverse once.

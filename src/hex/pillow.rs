@@ -15,23 +15,22 @@ pub struct Pillowed {
     pub first_copy: usize,
 }
 
-pub fn pillow(mesh: &HexMesh) -> Pillowed {
+pub fn pillow(mesh: HexMesh) -> Pillowed {
     let quads = mesh.boundary_quads();
     let n = mesh.nodes.len();
     let mut copy = vec![u32::MAX; n];
     let mut copy_of = Vec::new();
-    let mut nodes = mesh.nodes.clone();
+    let HexMesh { mut nodes, mut hexes } = mesh;
     // Copies numbered in order of first use by the (hex-ordered) boundary quads.
     for q in &quads {
         for &v in q {
             if copy[v as usize] == u32::MAX {
                 copy[v as usize] = nodes.len() as u32;
-                nodes.push(mesh.nodes[v as usize]);
+                nodes.push(nodes[v as usize]);
                 copy_of.push(v);
             }
         }
     }
-    let mut hexes = mesh.hexes.clone();
     hexes.extend(quads.iter().map(|q| {
         [q[0], q[1], q[2], q[3], copy[q[0] as usize], copy[q[1] as usize], copy[q[2] as usize], copy[q[3] as usize]]
     }));

@@ -1,15 +1,20 @@
 //! Smoothing and quality optimisation with the boundary held on the surface.
 //!
 //! 1. Laplacian sweeps of the free (interior) nodes within a band of the boundary; the
-//!    grid's interior is already perfect and is left alone. Jacobi sweeps, so the result does not
-//!    depend on the order or the thread count.
+//!    grid's interior is already perfect and is left alone. Jacobi sweeps.
 //! 2. Tangential sweeps of the surface nodes: each goes towards the mean of its surface
 //!    neighbours and is projected back onto the surface (one batched CGAL query a sweep); a move is
-//!    kept only if the worst incident hex does not get worse.
-//! 3. Optimisation of the nodes of poor hexes: a pattern search (axis and tangent directions,
-//!    shrinking steps) that maximises the smallest scaled Jacobian of the node's hexes; it never
-//!    accepts a move that makes that minimum worse, so it untangles inverted hexes when it can and
-//!    never tangles valid ones. Gauss-Seidel in node order: deterministic.
+//!    kept only if the worst incident hex does not get worse (a node sitting on top of another one
+//!    of its hexes always moves).
+//! 3. Optimisation of the nodes of poor hexes: a pattern search (axis directions and the
+//!    Laplacian direction for free nodes, tangent directions projected onto the surface for surface
+//!    nodes, shrinking steps) that maximises the smallest scaled Jacobian of the node's hexes; it
+//!    never accepts a move that makes that minimum worse, so it untangles inverted hexes when it can
+//!    and never tangles valid ones.
+//!
+//! Sweeps 2 and 3 move nodes in colour classes: no two nodes of one class share a hex, so a class
+//! moves in parallel and the result is what a sequential sweep in class order would give, on any
+//! number of threads.
 //!
 //! Not guaranteed: that every hex ends with a positive scaled Jacobian (the quality stage counts
 //! what is left), nor any particular minimum.
@@ -27,12 +32,18 @@ const DEGENERATE_VALUE: f64 = -2.0;
 /// Hops from the surface within which free nodes are smoothed.
 const BAND_LAYERS: usize = 4;
 
+/// Tangent directions tried per surface node and step, and the steps (fractions of the node's
+/// shortest edge).
+const SURFACE_DIRS: usize = 8;
+const SURFACE_STEPS: [f64; 2] = [0.2, 0.05];
+
 #[derive(Debug, Clone, Default, serde::Serialize)]
 pub struct SmoothStats {
     pub band_nodes: usize,
     pub surface_moves_kept: usize,
     pub optimised_nodes: usize,
     pub optimisation_moves: usize,
+    pub optimisation_passes: usize,
 }
 
 struct Topology {
@@ -67,10 +78,96 @@ fn shortest_edge(f: &Fitted, topo: &Topology, n: usize) -> f64 {
     topo.neighbours(n).iter().map(|&m| (f.mesh.nodes[m as usize] - p).length()).fold(f64::INFINITY, f64::min)
 }
 
-pub fn smooth(mut f: Fitted, solid: &Surface, query: &SurfaceQuery) -> Result<(Fitted, SmoothStats), CgalError> {
+/// Split `nodes` (sorted) into classes of which no two members share a hex: greedy, in order.
+fn colour_classes(nodes: &[usize], f: &Fitted, topo: &Topology) -> Vec<Vec<usize>> {
+    let mut colour = vec![u8::MAX; f.mesh.nodes.len()];
+    let mut classes: Vec<Vec<usize>> = Vec::new();
+    for &n in nodes {
+        let mut used = 0u128;
+        for &h in topo.hexes(n) {
+            for &m in &f.mesh.hexes[h as usize] {
+                let c = colour[m as usize];
+                if c != u8::MAX {
+                    used |= 1 << c;
+                }
+            }
+        }
+        let c = (!used).trailing_zeros() as usize;
+        assert!(c < 128, "a node shares hexes with nodes of 128 colours");
+        colour[n] = c as u8;
+        if c == classes.len() {
+            classes.push(Vec::new());
+        }
+        classes[c].push(n);
+    }
+    classes
+}
+
+/// Move each node of each class (in parallel within a class) to what `propose` says, if anything.
+/// Returns how many nodes moved.
+fn sweep_classes<F>(f: &mut Fitted, classes: &[Vec<usize>], propose: F) -> usize
+where
+    F: Fn(&Fitted, usize) -> Option<(DVec3, u32)> + Sync,
+{
+    let mut moved = 0;
+    for class in classes {
+        let moves: Vec<(usize, (DVec3, u32))> =
+            class.par_iter().filter_map(|&n| propose(f, n).map(|m| (n, m))).collect();
+        moved += moves.len();
+        for (n, (p, t)) in moves {
+            f.mesh.nodes[n] = p;
+            if f.on_triangle[n] != u32::MAX {
+                f.on_triangle[n] = t;
+            }
+        }
+    }
+    moved
+}
+
+/// Best pattern-search position for free node `n`, if better than where it is.
+fn optimise_free(f: &Fitted, topo: &Topology, n: usize) -> Option<(DVec3, u32)> {
+    let mut p = f.mesh.nodes[n];
+    let mut best = local_min(f, topo, n, p);
+    let l = shortest_edge(f, topo, n);
+    let nb = topo.neighbours(n);
+    let centroid = nb.iter().map(|&m| f.mesh.nodes[m as usize]).sum::<DVec3>() / nb.len() as f64;
+    let mut moved = false;
+    for s in tolerance::OPTIMISE_STEPS {
+        let step = s * l;
+        for _ in 0..3 {
+            let dirs = [DVec3::X, -DVec3::X, DVec3::Y, -DVec3::Y, DVec3::Z, -DVec3::Z];
+            let lap = centroid - p;
+            let lap_try = (lap.length() > 0.0).then(|| p + lap * (s * 2.0).min(1.0));
+            let mut pick = None;
+            for q in dirs.iter().map(|d| p + *d * step).chain(lap_try) {
+                let v = local_min(f, topo, n, q);
+                if v > best {
+                    best = v;
+                    pick = Some(q);
+                }
+            }
+            match pick {
+                Some(q) => {
+                    p = q;
+                    moved = true;
+                }
+                None => break,
+            }
+        }
+    }
+    moved.then_some((p, u32::MAX))
+}
+
+/// `progress` receives a line after each optimisation pass.
+pub fn smooth(
+    mut f: Fitted,
+    solid: &Surface,
+    query: &SurfaceQuery,
+    progress: &dyn Fn(&str),
+) -> Result<(Fitted, SmoothStats), CgalError> {
     let mut stats = SmoothStats::default();
     let (hex_off, hex_list) = f.mesh.node_hexes();
-    let (nb_off, nb_list) = f.mesh.node_neighbours();
+    let (nb_off, nb_list) = f.mesh.node_neighbours(&hex_off, &hex_list);
     let topo = Topology { hex_off, hex_list, nb_off, nb_list };
     let n_nodes = f.mesh.nodes.len();
 
@@ -111,44 +208,44 @@ pub fn smooth(mut f: Fitted, solid: &Surface, query: &SurfaceQuery) -> Result<(F
     // 2. Tangential smoothing of the surface nodes.
     let coincident = tolerance::ON_SURFACE_REL_H * f.h;
     let surface_nodes: Vec<usize> = (0..n_nodes).filter(|&n| f.is_surface(n)).collect();
+    let surface_classes = colour_classes(&surface_nodes, &f, &topo);
     for _ in 0..tolerance::SURFACE_SWEEPS {
         let targets: Vec<DVec3> = surface_nodes
             .par_iter()
             .map(|&n| {
-                let nb: Vec<DVec3> = topo
+                let (sum, k) = topo
                     .neighbours(n)
                     .iter()
                     .filter(|&&m| f.is_surface(m as usize))
-                    .map(|&m| f.mesh.nodes[m as usize])
-                    .collect();
-                if nb.is_empty() {
+                    .fold((DVec3::ZERO, 0usize), |(s, k), &m| (s + f.mesh.nodes[m as usize], k + 1));
+                if k == 0 {
                     f.mesh.nodes[n]
                 } else {
-                    nb.iter().sum::<DVec3>() / nb.len() as f64
+                    sum / k as f64
                 }
             })
             .collect();
         let projected = query.closest_points(&targets)?;
-        for (&n, &(p, t)) in surface_nodes.iter().zip(&projected) {
+        let mut slot = vec![u32::MAX; n_nodes];
+        surface_nodes.iter().enumerate().for_each(|(i, &n)| slot[n] = i as u32);
+        stats.surface_moves_kept += sweep_classes(&mut f, &surface_classes, |f, n| {
+            let (p, t) = projected[slot[n] as usize];
             let here = f.mesh.nodes[n];
-            // A node on top of a neighbour (several nodes projected to one point of a sharp edge)
-            // makes a degenerate hex: it moves whatever the quality says.
+            // A node on top of another node of its hexes (several nodes projected to one point of
+            // a sharp edge) makes a degenerate hex: it moves whatever the quality says.
             let collapsed = topo.hexes(n).iter().any(|&h| {
                 f.mesh.hexes[h as usize]
                     .iter()
                     .any(|&m| m as usize != n && (f.mesh.nodes[m as usize] - here).length() <= coincident)
             });
-            if collapsed || local_min(&f, &topo, n, p) >= local_min(&f, &topo, n, here) {
-                f.mesh.nodes[n] = p;
-                f.on_triangle[n] = t;
-                stats.surface_moves_kept += 1;
-            }
-        }
+            (collapsed || local_min(f, &topo, n, p) >= local_min(f, &topo, n, here)).then_some((p, t))
+        });
     }
 
     // 3. Optimisation of the nodes of poor hexes.
     let mut optimised = vec![false; n_nodes];
     for _ in 0..tolerance::OPTIMISE_PASSES {
+        stats.optimisation_passes += 1;
         let sj: Vec<f64> = crate::quality::scaled_jacobians(&f.mesh);
         let mut flagged: Vec<usize> = sj
             .iter()
@@ -161,10 +258,9 @@ pub fn smooth(mut f: Fitted, solid: &Surface, query: &SurfaceQuery) -> Result<(F
         if flagged.is_empty() {
             break;
         }
-        let mut moves = 0;
-        // Surface nodes: candidates along the tangent plane, projected in one batch.
+        // Surface nodes: candidates in the tangent plane, projected in one batch.
         let surf: Vec<usize> = flagged.iter().copied().filter(|&n| f.is_surface(n)).collect();
-        const DIRS: usize = 8;
+        let per_node = SURFACE_DIRS * SURFACE_STEPS.len();
         let cands: Vec<DVec3> = surf
             .par_iter()
             .flat_map_iter(|&n| {
@@ -173,73 +269,43 @@ pub fn smooth(mut f: Fitted, solid: &Surface, query: &SurfaceQuery) -> Result<(F
                 let t1 = normal.any_orthonormal_vector();
                 let t2 = normal.cross(t1);
                 let l = shortest_edge(&f, &topo, n);
-                let mut out = Vec::with_capacity(DIRS * 2);
-                for s in [0.2, 0.05] {
-                    for k in 0..DIRS {
-                        let a = k as f64 * std::f64::consts::TAU / DIRS as f64;
-                        out.push(p + (t1 * a.cos() + t2 * a.sin()) * (s * l));
-                    }
-                }
-                out
+                SURFACE_STEPS.into_iter().flat_map(move |s| {
+                    (0..SURFACE_DIRS).map(move |k| {
+                        let a = k as f64 * std::f64::consts::TAU / SURFACE_DIRS as f64;
+                        p + (t1 * a.cos() + t2 * a.sin()) * (s * l)
+                    })
+                })
             })
             .collect();
         let proj = query.closest_points(&cands)?;
-        for (i, &n) in surf.iter().enumerate() {
-            let mut best = local_min(&f, &topo, n, f.mesh.nodes[n]);
+        let mut slot = vec![u32::MAX; n_nodes];
+        surf.iter().enumerate().for_each(|(i, &n)| slot[n] = i as u32);
+        let classes = colour_classes(&surf, &f, &topo);
+        let mut moves = sweep_classes(&mut f, &classes, |f, n| {
+            let i = slot[n] as usize;
+            let mut best = local_min(f, &topo, n, f.mesh.nodes[n]);
             let mut pick = None;
-            for (p, t) in &proj[i * 2 * DIRS..(i + 1) * 2 * DIRS] {
-                let v = local_min(&f, &topo, n, *p);
+            for &(p, t) in &proj[i * per_node..(i + 1) * per_node] {
+                let v = local_min(f, &topo, n, p);
                 if v > best {
                     best = v;
-                    pick = Some((*p, *t));
+                    pick = Some((p, t));
                 }
             }
-            if let Some((p, t)) = pick {
-                f.mesh.nodes[n] = p;
-                f.on_triangle[n] = t;
-                optimised[n] = true;
-                moves += 1;
-            }
-        }
+            pick
+        });
+        surf.iter().for_each(|&n| optimised[n] = true);
         // Free nodes: pattern search in space.
         let free: Vec<usize> = flagged.iter().copied().filter(|&n| !f.is_surface(n)).collect();
-        for n in free {
-            let mut p = f.mesh.nodes[n];
-            let mut best = local_min(&f, &topo, n, p);
-            let l = shortest_edge(&f, &topo, n);
-            let nb = topo.neighbours(n);
-            let centroid = nb.iter().map(|&m| f.mesh.nodes[m as usize]).sum::<DVec3>() / nb.len() as f64;
-            let mut moved = false;
-            for s in tolerance::OPTIMISE_STEPS {
-                let step = s * l;
-                for _ in 0..3 {
-                    let dirs = [DVec3::X, -DVec3::X, DVec3::Y, -DVec3::Y, DVec3::Z, -DVec3::Z];
-                    let mut pick = None;
-                    let lap = centroid - p;
-                    let lap_try = if lap.length() > 0.0 { Some(p + lap * (s * 2.0).min(1.0)) } else { None };
-                    for q in dirs.iter().map(|d| p + *d * step).chain(lap_try) {
-                        let v = local_min(&f, &topo, n, q);
-                        if v > best {
-                            best = v;
-                            pick = Some(q);
-                        }
-                    }
-                    match pick {
-                        Some(q) => {
-                            p = q;
-                            moved = true;
-                        }
-                        None => break,
-                    }
-                }
-            }
-            if moved {
-                f.mesh.nodes[n] = p;
-                optimised[n] = true;
-                moves += 1;
-            }
-        }
+        let classes = colour_classes(&free, &f, &topo);
+        moves += sweep_classes(&mut f, &classes, |f, n| optimise_free(f, &topo, n));
+        free.iter().for_each(|&n| optimised[n] = true);
         stats.optimisation_moves += moves;
+        progress(&format!(
+            "            optimisation pass {}: {} nodes of poor hexes, {moves} moved",
+            stats.optimisation_passes,
+            flagged.len()
+        ));
         if moves == 0 {
             break;
         }
