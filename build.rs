@@ -6,7 +6,7 @@
 //! Only `cpp/` and the bridge file trigger a rebuild, so editing other Rust never recompiles CGAL.
 use std::path::Path;
 
-const CPP_FILES: &[&str] = &["cpp/surface_query.cc", "cpp/obb.cc"];
+const CPP_FILES: &[&str] = &["cpp/surface_query.cc", "cpp/obb.cc", "cpp/self_intersect.cc"];
 const HEADERS: &[&str] = &["cpp/surface_query.h", "cpp/cgal_kernel.h"];
 const BRIDGE: &str = "src/cgal/bridge.rs";
 

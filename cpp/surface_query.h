@@ -37,6 +37,11 @@ std::unique_ptr<SurfaceQuery> new_surface_query(rust::Slice<const double> coords
                                                 rust::Slice<const uint32_t> triangles,
                                                 bool with_side);
 
+// Pairs of triangles (by index) that intersect other than along a shared edge or vertex, at most
+// `max_pairs` of them, flattened (a0 b0 a1 b1 ...). The surface must be manifold.
+rust::Vec<uint32_t> self_intersections(rust::Slice<const double> coords, rust::Slice<const uint32_t> triangles,
+                                       uint32_t max_pairs);
+
 // The 8 corners (24 doubles) of a tight oriented bounding box of the points, in CGAL's order.
 rust::Vec<double> oriented_bounding_box(rust::Slice<const double> coords);
 

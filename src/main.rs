@@ -1,6 +1,7 @@
 //! The `hexsculpt` command: a thin front end over [`hexsculpt::pipeline`].
 use anyhow::Context;
 use clap::{Parser, Subcommand, ValueEnum};
+use hexsculpt::inspect::InspectError;
 use hexsculpt::pipeline::{self, Boundary, Params, PipelineError, Size};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -31,6 +32,20 @@ struct Cli {
 enum Command {
     /// Mesh a solid: `hexsculpt mesh part.stl -o part.vtu`.
     Mesh(MeshArgs),
+    /// Describe a solid without meshing it: shells, repairs, CAD features, boxes, a cell size.
+    Inspect(InspectArgs),
+}
+
+#[derive(clap::Args)]
+struct InspectArgs {
+    /// Input surface: an STL file (ASCII or binary).
+    input: PathBuf,
+    /// Print JSON (with every patch, curve and corner) instead of text.
+    #[arg(long)]
+    json: bool,
+    /// Feature angle in degrees: edges whose faces turn by more are sharp CAD edges.
+    #[arg(long, default_value_t = hexsculpt::tolerance::FEATURE_ANGLE_DEG)]
+    feature_angle: f64,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -63,6 +78,9 @@ struct MeshArgs {
     /// Also write the run's summary, statistics and stage times as JSON to this file.
     #[arg(long)]
     report: Option<PathBuf>,
+    /// Feature angle in degrees: edges whose faces turn by more are sharp CAD edges.
+    #[arg(long, default_value_t = hexsculpt::tolerance::FEATURE_ANGLE_DEG)]
+    feature_angle: f64,
     /// Print nothing but errors.
     #[arg(short, long)]
     quiet: bool,
@@ -70,21 +88,35 @@ struct MeshArgs {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    match cli.command {
-        Command::Mesh(args) => match mesh(&args) {
-            Ok(code) => ExitCode::from(code),
-            Err(e) => {
-                let code = match e.downcast_ref::<PipelineError>() {
-                    Some(p) if !p.is_input_error() => EXIT_FAILURE,
-                    Some(_) => EXIT_BAD_INPUT,
-                    None if e.downcast_ref::<hexsculpt::io::stl::StlError>().is_some() => EXIT_BAD_INPUT,
-                    None => EXIT_FAILURE,
-                };
-                eprintln!("error: {}: {e:#}", args.input.display());
-                ExitCode::from(code)
-            }
-        },
+    let (input, result) = match &cli.command {
+        Command::Mesh(args) => (&args.input, mesh(args)),
+        Command::Inspect(args) => (&args.input, inspect(args)),
+    };
+    match result {
+        Ok(code) => ExitCode::from(code),
+        Err(e) => {
+            let bad_input = match e.downcast_ref::<PipelineError>() {
+                Some(p) => p.is_input_error(),
+                None => {
+                    e.downcast_ref::<hexsculpt::io::stl::StlError>().is_some()
+                        || matches!(e.downcast_ref::<InspectError>(), Some(InspectError::Surface(_)))
+                }
+            };
+            eprintln!("error: {}: {e:#}", input.display());
+            ExitCode::from(if bad_input { EXIT_BAD_INPUT } else { EXIT_FAILURE })
+        }
     }
+}
+
+fn inspect(args: &InspectArgs) -> anyhow::Result<u8> {
+    let soup = hexsculpt::io::stl::read_stl(&args.input)?;
+    let report = hexsculpt::inspect::inspect(&soup, args.feature_angle)?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        println!("{}: {}", args.input.display(), report.text());
+    }
+    Ok(0)
 }
 
 fn mesh(args: &MeshArgs) -> anyhow::Result<u8> {
@@ -105,6 +137,7 @@ fn mesh(args: &MeshArgs) -> anyhow::Result<u8> {
             BoundaryArg::Pillow => Boundary::Pillow,
             BoundaryArg::None => Boundary::None,
         },
+        feature_angle: args.feature_angle,
         ..Params::default()
     };
     let soup = hexsculpt::io::stl::read_stl(&args.input)?;

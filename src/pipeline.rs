@@ -13,6 +13,7 @@ use crate::hex::{self, fit::Fitted};
 use crate::io::stl::TriangleSoup;
 use crate::quality::{self, QualityReport};
 use crate::surface::{self, RepairReport, Shell, Surface, SurfaceError};
+use crate::features::{self, FeatureModel};
 use crate::{fidelity, tolerance};
 use std::time::Instant;
 
@@ -43,13 +44,21 @@ pub struct Params {
     pub boundary: Boundary,
     /// Memory the run may use, in bytes; `None`: what the system says is available.
     pub memory_limit: Option<u64>,
+    /// Feature angle in degrees (see [`tolerance::FEATURE_ANGLE_DEG`]).
+    pub feature_angle: f64,
     /// Run every stage's `validate()` (always on in debug builds).
     pub validate: bool,
 }
 
 impl Default for Params {
     fn default() -> Self {
-        Params { size: Size::Auto, boundary: Boundary::Pillow, memory_limit: None, validate: cfg!(debug_assertions) }
+        Params {
+            size: Size::Auto,
+            boundary: Boundary::Pillow,
+            memory_limit: None,
+            feature_angle: tolerance::FEATURE_ANGLE_DEG,
+            validate: cfg!(debug_assertions),
+        }
     }
 }
 
@@ -93,6 +102,8 @@ pub fn peak_memory() -> u64 {
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct SurfaceSummary {
     pub triangles: usize,
+    /// Triangles in the input file.
+    pub input_triangles: usize,
     pub vertices: usize,
     pub shells: Vec<Shell>,
     pub volume: f64,
@@ -113,10 +124,55 @@ pub struct GridSummary {
 }
 
 #[derive(Debug, Clone, serde::Serialize)]
+pub struct FeatureSummary {
+    pub feature_angle_deg: f64,
+    pub sharp_edges: usize,
+    pub patches: usize,
+    pub planar_patches: usize,
+    pub curves: usize,
+    pub closed_curves: usize,
+    pub straight_curves: usize,
+    pub corners: usize,
+}
+
+impl FeatureSummary {
+    pub fn of(f: &FeatureModel) -> Self {
+        FeatureSummary {
+            feature_angle_deg: f.feature_angle_deg,
+            sharp_edges: f.sharp_edges,
+            patches: f.patches.len(),
+            planar_patches: f.planar_patches(),
+            curves: f.curves.len(),
+            closed_curves: f.curves.iter().filter(|c| c.closed).count(),
+            straight_curves: f.curves.iter().filter(|c| c.straight).count(),
+            corners: f.corners.len(),
+        }
+    }
+}
+
+impl SurfaceSummary {
+    pub fn of(solid: &Surface, input_triangles: usize) -> Self {
+        SurfaceSummary {
+            triangles: solid.triangles.len(),
+            input_triangles,
+            vertices: solid.vertices.len(),
+            shells: solid.shells.clone(),
+            volume: solid.volume,
+            area: solid.area,
+            bbox_min: solid.bbox.min.to_array(),
+            bbox_max: solid.bbox.max.to_array(),
+            diagonal: solid.bbox.diagonal(),
+            repairs: solid.report.clone(),
+        }
+    }
+}
+
+#[derive(Debug, Clone, serde::Serialize)]
 pub struct RunReport {
     pub hexsculpt_version: &'static str,
     pub boundary: Boundary,
     pub surface: SurfaceSummary,
+    pub features: FeatureSummary,
     pub grid: GridSummary,
     pub smoothing: hex::smooth::SmoothStats,
     pub quality: QualityReport,
@@ -184,9 +240,27 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
     let solid = surface::build_surface(soup)?;
     check(v, "surface", || solid.validate())?;
     let query = SurfaceQuery::new(&solid.vertices, &solid.triangles, true)?;
+    let repairs = solid.report.lines();
     clock.done(
         "surface",
-        format!("{} triangles, {} shells, volume {:.6}", solid.triangles.len(), solid.shells.len(), solid.volume),
+        format!(
+            "{} triangles, {} shells, volume {:.6}{}",
+            solid.triangles.len(),
+            solid.shells.len(),
+            solid.volume,
+            if repairs.is_empty() { String::new() } else { format!("; repaired: {}", repairs.join(", ")) }
+        ),
+    );
+
+    let feature_model = features::features(&solid, params.feature_angle);
+    check(v, "features", || feature_model.validate())?;
+    let feature_summary = FeatureSummary::of(&feature_model);
+    clock.done(
+        "features",
+        format!(
+            "{} patches ({} planar), {} curves, {} corners",
+            feature_summary.patches, feature_summary.planar_patches, feature_summary.curves, feature_summary.corners
+        ),
     );
 
     let h = cell_size(&solid, params.size);
@@ -241,22 +315,13 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
         ),
     );
 
-    let surface_summary = SurfaceSummary {
-        triangles: solid.triangles.len(),
-        vertices: solid.vertices.len(),
-        shells: solid.shells.clone(),
-        volume: solid.volume,
-        area: solid.area,
-        bbox_min: solid.bbox.min.to_array(),
-        bbox_max: solid.bbox.max.to_array(),
-        diagonal: solid.bbox.diagonal(),
-        repairs: solid.report.clone(),
-    };
+    let surface_summary = SurfaceSummary::of(&solid, soup.triangles.len());
     let report = RunReport {
         hexsculpt_version: env!("CARGO_PKG_VERSION"),
         boundary: params.boundary,
         volume_ratio: quality.mesh_volume / solid.volume,
         surface: surface_summary,
+        features: feature_summary,
         grid: grid_summary,
         smoothing,
         quality,

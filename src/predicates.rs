@@ -82,6 +82,35 @@ pub fn past_crossing(t: &[DVec3; 3], axis: usize, p: DVec3) -> bool {
     s != 0 && s == -n_axis
 }
 
+/// Does `p` lie exactly on the closed triangle `t`? (On its plane, and inside or on the edges of
+/// its projection along the axis where that projection has the largest area.)
+pub fn on_triangle(t: &[DVec3; 3], p: DVec3) -> bool {
+    if orient3d(t[0], t[1], t[2], p) != 0 {
+        return false;
+    }
+    let n = (t[1] - t[0]).cross(t[2] - t[0]).abs();
+    let mut axes = [0usize, 1, 2];
+    axes.sort_by(|&a, &b| n[b].total_cmp(&n[a]));
+    for a in axes {
+        let (u, v) = across(a);
+        let q = |x: DVec3| [x[u], x[v]];
+        let (a2, b2, c2, p2) = (q(t[0]), q(t[1]), q(t[2]), q(p));
+        if orient2d(a2, b2, c2) == 0 {
+            continue;
+        }
+        let s = [orient2d(a2, b2, p2), orient2d(b2, c2, p2), orient2d(c2, a2, p2)];
+        return !(s.contains(&1) && s.contains(&-1));
+    }
+    // A zero-area triangle: on it iff on one of its edges' segments.
+    (0..3).any(|k| {
+        let (a, b) = (t[k], t[(k + 1) % 3]);
+        (0..3).all(|ax| {
+            let (u, v) = across(ax);
+            orient2d([a[u], a[v]], [b[u], b[v]], [p[u], p[v]]) == 0
+        }) && (0..3).all(|ax| p[ax] >= a[ax].min(b[ax]) && p[ax] <= a[ax].max(b[ax]))
+    })
+}
+
 /// Exact parity test: is `p` inside the closed surface made of `triangles`? (Ray along +x with
 /// the perturbation rules above.)
 pub fn inside_by_parity<'a>(p: DVec3, triangles: impl IntoIterator<Item = &'a [DVec3; 3]>) -> bool {

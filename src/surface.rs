@@ -53,22 +53,53 @@ pub struct Shell {
     pub volume: f64,
     /// How many other shells enclose this one.
     pub depth: usize,
+    /// Number of handles (through holes): 0 for a sphere-like shell, 1 for a torus.
+    pub genus: i64,
 }
 
 /// What the surface stage changed, with the first place of each kind.
 #[derive(Debug, Clone, Default, serde::Serialize)]
 pub struct RepairReport {
-    /// Triangle corners merged into an earlier vertex by welding (3 x triangles - vertices).
+    /// Triangle corners merged into an earlier vertex at a different position (within the weld
+    /// tolerance; exact copies, which every STL has, are not counted).
     pub vertices_welded: usize,
     /// Triangles dropped because two of their corners welded into one.
     pub collapsed_triangles_dropped: usize,
     /// Exact duplicate triangles dropped (same three vertices).
     pub duplicate_triangles_dropped: usize,
+    /// Zero-area triangles (three distinct but collinear corners) dropped.
+    pub sliver_triangles_dropped: usize,
+    /// Triangles split at a vertex lying on one of their edges (T-junctions, "split edges").
+    pub triangles_split: usize,
     /// Triangles flipped to agree with their neighbours' orientation.
     pub triangles_flipped: usize,
     /// Shells reversed as a whole so that the solid lies on their inside.
     pub shells_reversed: usize,
     pub first_dropped_triangle: Option<u32>,
+    /// Shells nested an odd number of times (so bounding a void) that the input oriented outwards,
+    /// as a body would be: taken as voids.
+    pub nested_shells_oriented_outward: usize,
+}
+
+impl RepairReport {
+    /// One line per kind of change, empty when the input needed none.
+    pub fn lines(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        let mut say = |n: usize, what: &str| {
+            if n > 0 {
+                out.push(format!("{n} {what}"));
+            }
+        };
+        say(self.vertices_welded, "near-coincident vertices welded");
+        say(self.collapsed_triangles_dropped, "triangles collapsed by welding dropped");
+        say(self.duplicate_triangles_dropped, "duplicate triangles dropped");
+        say(self.sliver_triangles_dropped, "zero-area triangles dropped");
+        say(self.triangles_split, "triangles split at T-junctions");
+        say(self.triangles_flipped, "triangles flipped to match their neighbours");
+        say(self.shells_reversed, "shells reversed to face away from the solid");
+        say(self.nested_shells_oriented_outward, "nested shells oriented like bodies taken as voids");
+        out
+    }
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -81,6 +112,16 @@ pub enum SurfaceError {
     NonOrientable { triangle: u32 },
     #[error("the solid has no volume (all triangles are flat or cancel out)")]
     NoVolume,
+    #[error("not a solid but a triangle soup: {triangles} triangles in {pieces} unconnected pieces, {open_edges} edges without a neighbour")]
+    Soup { triangles: usize, pieces: usize, open_edges: usize },
+    #[error("the surface intersects itself: {count} pairs of triangles cross, the first triangles {a} and {b} near ({})", fmt_point(.near))]
+    SelfIntersecting { count: usize, a: u32, b: u32, near: DVec3 },
+    #[error("bodies overlap: shells {shell_a} and {shell_b} (of {shells}) cross each other ({count} pairs of crossing triangles, the first triangles {a} and {b} near ({})); mesh them one at a time or unite them first", fmt_point(.near))]
+    OverlappingBodies { shells: usize, shell_a: usize, shell_b: usize, count: usize, a: u32, b: u32, near: DVec3 },
+    #[error("the surface is non-manifold at a vertex ({0})")]
+    NonManifoldVertex(String),
+    #[error(transparent)]
+    Cgal(#[from] crate::cgal::CgalError),
 }
 
 pub(crate) fn fmt_point(p: &DVec3) -> String {
@@ -154,58 +195,142 @@ fn signed_volume(vertices: &[DVec3], tris: &[[u32; 3]], which: &[u32]) -> f64 {
         .sum()
 }
 
-/// Weld, check and orient a triangle soup into a solid's boundary.
-pub fn build_surface(soup: &TriangleSoup) -> Result<Surface, SurfaceError> {
-    let mut report = RepairReport::default();
-    // Welding: a vertex within `weld` of an earlier one becomes that vertex (first one wins, in
-    // file order, so the result does not depend on hashing). Buckets of size `weld`; a match is
-    // looked for in the 27 buckets around a point.
-    let bbox_in = Aabb::of(soup.triangles.iter().flatten().copied());
-    let weld = tolerance::WELD_REL_DIAG * bbox_in.diagonal();
+/// Are the three points exactly collinear (zero area)? Exact: all three coordinate-plane
+/// projections are degenerate.
+fn collinear(a: DVec3, b: DVec3, c: DVec3) -> bool {
+    (0..3).all(|axis| {
+        let (u, v) = predicates::across(axis);
+        predicates::orient2d([a[u], a[v]], [b[u], b[v]], [c[u], c[v]]) == 0
+    })
+}
+
+/// Weld vertices within `weld` of an earlier one (first one wins, in file order, so the result
+/// does not depend on hashing). Buckets of size `weld`; a match is looked for in the 27
+/// buckets around a point. Returns the vertices and the welded corner ids of every triangle.
+fn weld(soup: &TriangleSoup, weld: f64, origin: DVec3) -> (Vec<DVec3>, Vec<[u32; 3]>, usize) {
     let bucket = |p: DVec3| -> [i64; 3] {
         if weld > 0.0 {
-            ((p - bbox_in.min) / weld).floor().to_array().map(|c| c as i64)
+            ((p - origin) / weld).floor().to_array().map(|c| c as i64)
         } else {
             [0; 3]
         }
     };
     let mut buckets: HashMap<[i64; 3], Vec<u32>> = HashMap::with_capacity(soup.triangles.len());
     let mut vertices: Vec<DVec3> = Vec::new();
-    let mut triangles = Vec::with_capacity(soup.triangles.len());
-    let mut source = Vec::with_capacity(soup.triangles.len());
-    for (t, tri) in soup.triangles.iter().enumerate() {
-        let idx = tri.map(|p| {
-            let p = p + DVec3::ZERO; // -0 becomes +0
-            let b = bucket(p);
-            let mut found = None;
-            'search: for dz in -1..=1 {
-                for dy in -1..=1 {
-                    for dx in -1..=1 {
-                        if let Some(list) = buckets.get(&[b[0] + dx, b[1] + dy, b[2] + dz]) {
-                            if let Some(&v) = list.iter().find(|&&v| (vertices[v as usize] - p).length() <= weld) {
-                                found = Some(v);
-                                break 'search;
+    let mut moved = 0;
+    let ids = soup
+        .triangles
+        .iter()
+        .map(|tri| {
+            tri.map(|p| {
+                let p = p + DVec3::ZERO; // -0 becomes +0
+                let b = bucket(p);
+                for dz in -1..=1 {
+                    for dy in -1..=1 {
+                        for dx in -1..=1 {
+                            if let Some(list) = buckets.get(&[b[0] + dx, b[1] + dy, b[2] + dz]) {
+                                if let Some(&v) = list.iter().find(|&&v| (vertices[v as usize] - p).length() <= weld) {
+                                    if vertices[v as usize] != p {
+                                        moved += 1;
+                                    }
+                                    return v;
+                                }
                             }
                         }
                     }
                 }
-            }
-            found.unwrap_or_else(|| {
                 vertices.push(p);
                 let v = (vertices.len() - 1) as u32;
                 buckets.entry(b).or_default().push(v);
                 v
             })
-        });
+        })
+        .collect();
+    (vertices, ids, moved)
+}
+
+/// Split triangles at vertices that lie on their open edges (T-junctions: one side of an edge
+/// has an extra vertex). A vertex `b` on the open edge `a -> c` of triangle `(a, c, x)`, within
+/// `tol` of the segment, splits it into `(a, b, x)` and `(b, c, x)`. Repeats until no open edge
+/// has such a vertex. Returns how many splits were made.
+fn split_t_junctions(vertices: &[DVec3], tris: &mut Vec<[u32; 3]>, source: &mut Vec<u32>, tol: f64) -> usize {
+    let mut splits = 0;
+    for _ in 0..64 {
+        let edges = directed_edges(tris);
+        let open: Vec<((u32, u32), bool, u32)> =
+            edges.chunk_by(|x, y| x.0 == y.0).filter(|g| g.len() == 1).map(|g| g[0]).collect();
+        if open.is_empty() {
+            break;
+        }
+        let mut ends: Vec<u32> = open.iter().flat_map(|e| [e.0 .0, e.0 .1]).collect();
+        ends.sort_unstable();
+        ends.dedup();
+        let mut changed = false;
+        let mut taken = vec![false; tris.len()];
+        for &((p, q), _, t) in &open {
+            if taken[t as usize] {
+                continue;
+            }
+            let (a, c) = (vertices[p as usize], vertices[q as usize]);
+            let d = c - a;
+            let len2 = d.length_squared();
+            // The vertex on the segment closest to `a`, strictly between the ends.
+            let best = ends
+                .iter()
+                .filter(|&&b| b != p && b != q)
+                .filter_map(|&b| {
+                    let s = (vertices[b as usize] - a).dot(d) / len2;
+                    let off = (a + d * s - vertices[b as usize]).length();
+                    (s > 0.0 && s < 1.0 && off <= tol).then_some((s, b))
+                })
+                .min_by(|x, y| x.0.total_cmp(&y.0));
+            let Some((_, b)) = best else { continue };
+            let tri = tris[t as usize];
+            let k = (0..3).find(|&k| (tri[k] == p && tri[(k + 1) % 3] == q) || (tri[k] == q && tri[(k + 1) % 3] == p)).unwrap();
+            let (u, v, x) = (tri[k], tri[(k + 1) % 3], tri[(k + 2) % 3]);
+            tris[t as usize] = [u, b, x];
+            tris.push([b, v, x]);
+            source.push(source[t as usize]);
+            taken[t as usize] = true;
+            taken.push(true);
+            splits += 1;
+            changed = true;
+        }
+        if !changed {
+            break;
+        }
+    }
+    splits
+}
+
+/// Weld, repair, check and orient a triangle soup into a solid's boundary.
+///
+/// Order of work: weld; drop collapsed, zero-area and duplicate triangles; split T-junctions;
+/// put vertices and triangles in a canonical order (so the result depends on neither the order of
+/// the triangles in the file nor their orientation); check that every edge has exactly two
+/// triangles; orient each shell consistently; nest shells by exact parity and orient outer shells
+/// outwards and cavities inwards; refuse self-intersections (CGAL).
+pub fn build_surface(soup: &TriangleSoup) -> Result<Surface, SurfaceError> {
+    let mut report = RepairReport::default();
+    let bbox_in = Aabb::of(soup.triangles.iter().flatten().copied());
+    let tol = tolerance::WELD_REL_DIAG * bbox_in.diagonal();
+    let (vertices, welded, moved) = weld(soup, tol, bbox_in.min);
+    report.vertices_welded = moved;
+
+    let mut triangles = Vec::with_capacity(welded.len());
+    let mut source = Vec::with_capacity(welded.len());
+    for (t, idx) in welded.into_iter().enumerate() {
         if idx[0] == idx[1] || idx[1] == idx[2] || idx[0] == idx[2] {
             report.collapsed_triangles_dropped += 1;
             report.first_dropped_triangle.get_or_insert(t as u32);
-            continue;
+        } else if collinear(vertices[idx[0] as usize], vertices[idx[1] as usize], vertices[idx[2] as usize]) {
+            report.sliver_triangles_dropped += 1;
+            report.first_dropped_triangle.get_or_insert(t as u32);
+        } else {
+            triangles.push(idx);
+            source.push(t as u32);
         }
-        triangles.push(idx);
-        source.push(t as u32);
     }
-    report.vertices_welded = soup.triangles.len() * 3 - vertices.len();
 
     // Exact duplicates (same vertex set): keep the first.
     {
@@ -219,27 +344,47 @@ pub fn build_surface(soup: &TriangleSoup) -> Result<Surface, SurfaceError> {
             })
             .collect();
         keyed.sort_unstable();
-        let mut drop = vec![false; triangles.len()];
+        let mut keep = vec![true; triangles.len()];
         for w in keyed.windows(2) {
             if w[0].0 == w[1].0 {
-                drop[w[1].1 as usize] = true;
+                keep[w[1].1 as usize] = false;
             }
         }
-        let n_drop = drop.iter().filter(|&&d| d).count();
-        if n_drop > 0 {
-            report.duplicate_triangles_dropped = n_drop;
-            let mut k = 0;
-            triangles.retain(|_| {
-                k += 1;
-                !drop[k - 1]
-            });
-            let mut k = 0;
-            source.retain(|_| {
-                k += 1;
-                !drop[k - 1]
-            });
-        }
+        report.duplicate_triangles_dropped = keep.iter().filter(|&&k| !k).count();
+        let mut it = keep.iter();
+        triangles.retain(|_| *it.next().unwrap());
+        let mut it = keep.iter();
+        source.retain(|_| *it.next().unwrap());
     }
+    report.triangles_split = split_t_junctions(&vertices, &mut triangles, &mut source, tol);
+
+    // Canonical order: vertices by coordinates, triangles by their smallest vertex first.
+    let used: Vec<bool> = {
+        let mut u = vec![false; vertices.len()];
+        triangles.iter().flatten().for_each(|&v| u[v as usize] = true);
+        u
+    };
+    let mut order: Vec<u32> = (0..vertices.len() as u32).filter(|&v| used[v as usize]).collect();
+    let key = |v: u32| vertices[v as usize].to_array();
+    order.sort_by(|&a, &b| {
+        let (ka, kb) = (key(a), key(b));
+        ka[0].total_cmp(&kb[0]).then(ka[1].total_cmp(&kb[1])).then(ka[2].total_cmp(&kb[2]))
+    });
+    let mut remap = vec![u32::MAX; vertices.len()];
+    order.iter().enumerate().for_each(|(new, &old)| remap[old as usize] = new as u32);
+    let vertices: Vec<DVec3> = order.iter().map(|&v| vertices[v as usize]).collect();
+    let mut keyed: Vec<([u32; 3], u32)> = triangles
+        .iter()
+        .zip(&source)
+        .map(|(t, &s)| {
+            let t = t.map(|v| remap[v as usize]);
+            let r = (0..3).min_by_key(|&k| t[k]).unwrap();
+            ([t[r], t[(r + 1) % 3], t[(r + 2) % 3]], s)
+        })
+        .collect();
+    keyed.sort_unstable();
+    let mut triangles: Vec<[u32; 3]> = keyed.iter().map(|k| k.0).collect();
+    let source: Vec<u32> = keyed.iter().map(|k| k.1).collect();
 
     // Edge structure: every edge in exactly two triangles.
     let edges = directed_edges(&triangles);
@@ -257,6 +402,14 @@ pub fn build_surface(soup: &TriangleSoup) -> Result<Surface, SurfaceError> {
         return Err(SurfaceError::NonManifold { count: nonmanifold.len(), near: mid(e), triangle: source[t as usize] });
     }
     if let Some(&(e, _, t)) = open.first() {
+        // Most triangles without any neighbour: a soup, not a solid with holes.
+        let mut open_sides = vec![0u8; triangles.len()];
+        open.iter().for_each(|o| open_sides[o.2 as usize] += 1);
+        let isolated = open_sides.iter().filter(|&&k| k == 3).count();
+        if triangles.is_empty() || 2 * isolated >= triangles.len() {
+            let pieces = components(&triangles).1;
+            return Err(SurfaceError::Soup { triangles: triangles.len(), pieces, open_edges: open.len() });
+        }
         return Err(SurfaceError::Open { count: open.len(), near: mid(e), triangle: source[t as usize] });
     }
 
@@ -277,6 +430,7 @@ pub fn build_surface(soup: &TriangleSoup) -> Result<Surface, SurfaceError> {
     }
     let mut shell_of = vec![u32::MAX; n];
     let mut shells_tris: Vec<Vec<u32>> = Vec::new();
+    let mut flipped_in_shell: Vec<usize> = Vec::new();
     let mut queue = std::collections::VecDeque::new();
     for seed in 0..n {
         if shell_of[seed] != u32::MAX {
@@ -284,6 +438,7 @@ pub fn build_surface(soup: &TriangleSoup) -> Result<Surface, SurfaceError> {
         }
         let sid = shells_tris.len() as u32;
         shells_tris.push(Vec::new());
+        flipped_in_shell.push(0);
         shell_of[seed] = sid;
         queue.push_back(seed);
         while let Some(t) = queue.pop_front() {
@@ -300,7 +455,7 @@ pub fn build_surface(soup: &TriangleSoup) -> Result<Surface, SurfaceError> {
                         // Slots follow edges: after swapping corners 1 and 2, edge 0 (v0v1) is
                         // now v0v2 (old slot 2), edge 2 is old slot 0, edge 1 keeps its place.
                         nbr[u] = [s[2], s[1], s[0]];
-                        report.triangles_flipped += 1;
+                        flipped_in_shell[sid as usize] += 1;
                     }
                     shell_of[u] = sid;
                     queue.push_back(u);
@@ -309,6 +464,7 @@ pub fn build_surface(soup: &TriangleSoup) -> Result<Surface, SurfaceError> {
                 }
             }
         }
+        shells_tris[sid as usize].sort_unstable();
     }
 
     // Nesting by exact parity, then orientation: outer shells positive, cavities negative.
@@ -323,19 +479,62 @@ pub fn build_surface(soup: &TriangleSoup) -> Result<Surface, SurfaceError> {
             (0..shells_tris.len()).filter(|&j| j != i && predicates::inside_by_parity(probe, pts[j].iter())).count();
         let kind = if depth % 2 == 0 { ShellKind::Outer } else { ShellKind::Cavity };
         let v = signed_volume(&vertices, &triangles, tris);
+        // The input's own orientation of this shell: that of the majority of its triangles.
+        let flipped = flipped_in_shell[i];
+        let input_outward = (v > 0.0) == (2 * flipped < tris.len());
+        if kind == ShellKind::Cavity && input_outward {
+            report.nested_shells_oriented_outward += 1;
+        }
+        report.triangles_flipped += flipped.min(tris.len() - flipped);
         if (v < 0.0) == (kind == ShellKind::Outer) {
             for &t in tris {
                 triangles[t as usize].swap(1, 2);
             }
+        }
+        if input_outward != (kind == ShellKind::Outer) {
             report.shells_reversed += 1;
         }
-        shells.push(Shell { kind, triangles: tris.clone(), triangle_count: tris.len(), volume: v.abs(), depth });
+        let mut verts: Vec<u32> = tris.iter().flat_map(|&t| triangles[t as usize]).collect();
+        verts.sort_unstable();
+        verts.dedup();
+        // Euler: V - E + F = 2 - 2 g, with E = 3F / 2 on a closed triangulation.
+        let chi = verts.len() as i64 - (3 * tris.len() / 2) as i64 + tris.len() as i64;
+        let genus = (2 - chi) / 2;
+        shells.push(Shell { kind, triangles: tris.clone(), triangle_count: tris.len(), volume: v.abs(), depth, genus });
     }
     let all: Vec<u32> = (0..n as u32).collect();
     let volume = signed_volume(&vertices, &triangles, &all);
     if volume <= 0.0 || !volume.is_finite() {
         return Err(SurfaceError::NoVolume);
     }
+
+    match crate::cgal::self_intersections(&vertices, &triangles, 1_000_000) {
+        Ok(pairs) if !pairs.is_empty() => {
+            let (a, b) = pairs[0];
+            let [p, q, r] = triangles[a as usize].map(|v| vertices[v as usize]);
+            let near = (p + q + r) / 3.0;
+            let (sa, sb) = (shell_of[a as usize] as usize, shell_of[b as usize] as usize);
+            let (ta, tb) = (source[a as usize], source[b as usize]);
+            if sa != sb {
+                return Err(SurfaceError::OverlappingBodies {
+                    shells: shells.len(),
+                    shell_a: sa.min(sb),
+                    shell_b: sa.max(sb),
+                    count: pairs.len(),
+                    a: ta,
+                    b: tb,
+                    near,
+                });
+            }
+            return Err(SurfaceError::SelfIntersecting { count: pairs.len(), a: ta, b: tb, near });
+        }
+        Ok(_) => {}
+        Err(e) if e.to_string().contains("non-manifold at a vertex") => {
+            return Err(SurfaceError::NonManifoldVertex(e.to_string()))
+        }
+        Err(e) => return Err(e.into()),
+    }
+
     let area = triangles
         .iter()
         .map(|t| {
@@ -345,4 +544,30 @@ pub fn build_surface(soup: &TriangleSoup) -> Result<Surface, SurfaceError> {
         .sum();
     let bbox = Aabb::of(vertices.iter().copied());
     Ok(Surface { vertices, triangles, source, shells, bbox, volume, area, report })
+}
+
+/// Connected components of triangles across shared edges: (component of each triangle, count).
+fn components(tris: &[[u32; 3]]) -> (Vec<u32>, usize) {
+    let mut parent: Vec<u32> = (0..tris.len() as u32).collect();
+    fn find(p: &mut [u32], mut x: u32) -> u32 {
+        while p[x as usize] != x {
+            p[x as usize] = p[p[x as usize] as usize];
+            x = p[x as usize];
+        }
+        x
+    }
+    let edges = directed_edges(tris);
+    for g in edges.chunk_by(|x, y| x.0 == y.0) {
+        for w in g.windows(2) {
+            let (a, b) = (find(&mut parent, w[0].2), find(&mut parent, w[1].2));
+            if a != b {
+                parent[a.max(b) as usize] = a.min(b);
+            }
+        }
+    }
+    let roots: Vec<u32> = (0..tris.len() as u32).map(|t| find(&mut parent, t)).collect();
+    let mut distinct = roots.clone();
+    distinct.sort_unstable();
+    distinct.dedup();
+    (roots, distinct.len())
 }

@@ -62,3 +62,22 @@ pub const OPTIMISE_STEPS: [f64; 4] = [0.25, 0.1, 0.04, 0.015];
 
 /// Quality summary threshold for "poor" hexes, as in the project's bar.
 pub const POOR_SJ: f64 = 0.2;
+
+/// Default feature angle, degrees: an edge is sharp when its two triangles' normals differ by
+/// more than this. CAD exporters tessellate fillets and cylinders with steps of a few degrees to
+/// about 20 (a quarter-round fillet in four or more facets), which stay smooth; machined edges are
+/// 90 degrees or close to it, and chamfers 45. 30 degrees splits the two groups with room on
+/// both sides.
+pub const FEATURE_ANGLE_DEG: f64 = 30.0;
+
+/// A patch is planar when every vertex lies within this fraction of the diagonal of its
+/// best-fit plane: a few f32 round-offs of a CAD export (same reason as the weld tolerance).
+pub const PLANAR_REL_DIAG: f64 = 1.0e-5;
+
+/// A planar patch's area vectors add up to at least this fraction of its area (all normals within
+/// about 0.8 degrees of each other on average); symmetric curved patches add up to much less.
+pub const PLANAR_NORMAL_COS: f64 = 0.9999;
+
+/// A curve is straight when every vertex lies within this fraction of the diagonal of the
+/// segment between its ends.
+pub const STRAIGHT_REL_DIAG: f64 = 1.0e-5;

@@ -18,6 +18,7 @@ pub(crate) mod ffi {
         ) -> Result<()>;
         fn has_side_query(self: &SurfaceQuery) -> bool;
         fn oriented_bounding_box(coords: &[f64]) -> Result<Vec<f64>>;
+        fn self_intersections(coords: &[f64], triangles: &[u32], max_pairs: u32) -> Result<Vec<u32>>;
     }
 }
 

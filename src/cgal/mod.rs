@@ -99,3 +99,15 @@ pub fn oriented_bounding_box(points: &[DVec3]) -> Result<[DVec3; 8], CgalError> 
     }
     Ok(std::array::from_fn(|i| DVec3::new(v[3 * i], v[3 * i + 1], v[3 * i + 2])))
 }
+
+/// Pairs of triangles that intersect other than along a shared edge or vertex (CGAL
+/// `self_intersections`), at most `max_pairs`. The surface must be manifold.
+pub fn self_intersections(
+    vertices: &[DVec3],
+    triangles: &[[u32; 3]],
+    max_pairs: u32,
+) -> Result<Vec<(u32, u32)>, CgalError> {
+    let idx: Vec<u32> = triangles.iter().flatten().copied().collect();
+    let v = ffi::self_intersections(&flatten(vertices), &idx, max_pairs)?;
+    Ok(v.chunks_exact(2).map(|p| (p[0], p[1])).collect())
+}

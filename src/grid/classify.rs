@@ -70,6 +70,19 @@ impl CellClasses {
     }
 }
 
+/// Exact class of one point against the closed surface (brute force over all triangles: for
+/// tests and single queries; the grid uses the row passes).
+pub fn classify_point(surface: &Surface, p: DVec3) -> NodeClass {
+    let tris = surface.triangle_points();
+    if tris.iter().any(|t| predicates::on_triangle(t, p)) {
+        NodeClass::Boundary
+    } else if predicates::inside_by_parity(p, tris.iter()) {
+        NodeClass::Inside
+    } else {
+        NodeClass::Outside
+    }
+}
+
 /// Index range `[lo, hi)` of coordinates in `c` that lie in the closed interval `[a, b]`.
 fn coord_range(c: &[f64], a: f64, b: f64) -> (usize, usize) {
     (c.partition_point(|&x| x < a), c.partition_point(|&x| x <= b))

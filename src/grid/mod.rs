@@ -3,5 +3,5 @@
 pub mod classify;
 pub mod frame;
 
-pub use classify::{classify, CellClasses, NodeClass};
+pub use classify::{classify, classify_point, CellClasses, NodeClass};
 pub use frame::{GridError, GridFrame};

@@ -1,0 +1,256 @@
+//! The feature graph of a solid's triangulation: what the CAD model's B-rep was, recovered.
+//!
+//! - **Sharp edges**: triangle edges whose two normals differ by more than the feature angle.
+//! - **Patches**: maximal sets of triangles connected across edges that are not sharp; each knows
+//!   its area, whether it is planar and (if so) its normal.
+//! - **Corners**: vertices with three or more sharp edges, with exactly one (a curve ends
+//!   there), or with two that turn by more than the feature angle or separate different patches.
+//! - **Curves**: maximal chains of sharp edges between corners; chains with no corner are closed
+//!   loops. Each curve knows its two patches and whether it is straight.
+//!
+//! Numbers are in the order of the surface's canonical triangle and vertex order, so the graph
+//! does not depend on the order of the input file.
+use crate::surface::Surface;
+use crate::tolerance;
+use glam::DVec3;
+
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct Patch {
+    pub triangles: usize,
+    pub area: f64,
+    pub planar: bool,
+    /// Area-weighted mean outward normal (unit).
+    pub normal: [f64; 3],
+}
+
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct Curve {
+    /// Surface vertex ids along the curve; for a closed curve the first is not repeated.
+    pub vertices: Vec<u32>,
+    pub closed: bool,
+    /// The patches on its two sides (equal for a seam inside one patch).
+    pub patches: [u32; 2],
+    pub straight: bool,
+    pub length: f64,
+}
+
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct Corner {
+    pub vertex: u32,
+    pub position: [f64; 3],
+    /// How many sharp edges meet there.
+    pub valence: usize,
+}
+
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct FeatureModel {
+    pub feature_angle_deg: f64,
+    pub sharp_edges: usize,
+    pub patches: Vec<Patch>,
+    /// Patch of every triangle.
+    #[serde(skip)]
+    pub triangle_patch: Vec<u32>,
+    pub curves: Vec<Curve>,
+    pub corners: Vec<Corner>,
+}
+
+impl FeatureModel {
+    pub fn planar_patches(&self) -> usize {
+        self.patches.iter().filter(|p| p.planar).count()
+    }
+
+    /// Each curve's patches exist, every corner ends at least one curve, curves are chains of
+    /// distinct vertices.
+    pub fn validate(&self) -> Result<(), String> {
+        for (i, c) in self.curves.iter().enumerate() {
+            if c.patches.iter().any(|&p| p as usize >= self.patches.len()) {
+                return Err(format!("curve {i} refers to a missing patch"));
+            }
+            if c.vertices.len() < 2 {
+                return Err(format!("curve {i} has fewer than two vertices"));
+            }
+            let mut v = c.vertices.clone();
+            v.sort_unstable();
+            v.dedup();
+            if v.len() != c.vertices.len() {
+                return Err(format!("curve {i} visits a vertex twice"));
+            }
+        }
+        for k in &self.corners {
+            let ends = self.curves.iter().filter(|c| !c.closed && (c.vertices[0] == k.vertex || *c.vertices.last().unwrap() == k.vertex)).count();
+            if ends == 0 {
+                return Err(format!("corner at vertex {} ends no curve", k.vertex));
+            }
+        }
+        Ok(())
+    }
+}
+
+struct Edge {
+    v: [u32; 2],
+    t: [u32; 2],
+}
+
+pub fn features(s: &Surface, feature_angle_deg: f64) -> FeatureModel {
+    let cos_limit = feature_angle_deg.to_radians().cos();
+    // Undirected edges with their two triangles (the surface guarantees exactly two).
+    let mut half: Vec<((u32, u32), u32)> = Vec::with_capacity(s.triangles.len() * 3);
+    for (t, tri) in s.triangles.iter().enumerate() {
+        for k in 0..3 {
+            let (a, b) = (tri[k], tri[(k + 1) % 3]);
+            half.push(((a.min(b), a.max(b)), t as u32));
+        }
+    }
+    half.sort_unstable();
+    let edges: Vec<Edge> = half.chunks_exact(2).map(|w| Edge { v: [w[0].0 .0, w[0].0 .1], t: [w[0].1, w[1].1] }).collect();
+    let normals: Vec<DVec3> = (0..s.triangles.len()).map(|t| s.normal(t)).collect();
+    let sharp: Vec<bool> = edges.iter().map(|e| normals[e.t[0] as usize].dot(normals[e.t[1] as usize]) < cos_limit).collect();
+
+    // Patches: union-find across smooth edges; numbered by their smallest triangle.
+    let mut parent: Vec<u32> = (0..s.triangles.len() as u32).collect();
+    fn find(p: &mut [u32], mut x: u32) -> u32 {
+        while p[x as usize] != x {
+            p[x as usize] = p[p[x as usize] as usize];
+            x = p[x as usize];
+        }
+        x
+    }
+    for (e, &sh) in edges.iter().zip(&sharp) {
+        if !sh {
+            let (a, b) = (find(&mut parent, e.t[0]), find(&mut parent, e.t[1]));
+            if a != b {
+                parent[a.max(b) as usize] = a.min(b);
+            }
+        }
+    }
+    let mut patch_of_root = vec![u32::MAX; s.triangles.len()];
+    let mut triangle_patch = vec![0u32; s.triangles.len()];
+    let mut n_patches = 0u32;
+    for t in 0..s.triangles.len() {
+        let r = find(&mut parent, t as u32) as usize;
+        if patch_of_root[r] == u32::MAX {
+            patch_of_root[r] = n_patches;
+            n_patches += 1;
+        }
+        triangle_patch[t] = patch_of_root[r];
+    }
+    let mut area = vec![0.0; n_patches as usize];
+    let mut nsum = vec![DVec3::ZERO; n_patches as usize];
+    let mut count = vec![0usize; n_patches as usize];
+    let mut centroid = vec![DVec3::ZERO; n_patches as usize];
+    for t in 0..s.triangles.len() {
+        let [a, b, c] = s.triangle(t);
+        let cr = (b - a).cross(c - a);
+        let p = triangle_patch[t] as usize;
+        area[p] += cr.length() * 0.5;
+        nsum[p] += cr * 0.5;
+        centroid[p] += (a + b + c) / 3.0 * cr.length() * 0.5;
+        count[p] += 1;
+    }
+    let plane_tol = tolerance::PLANAR_REL_DIAG * s.bbox.diagonal();
+    let mut max_dev = vec![0.0f64; n_patches as usize];
+    let unit: Vec<DVec3> = nsum.iter().map(|n| n.normalize_or_zero()).collect();
+    let centre: Vec<DVec3> = centroid.iter().zip(&area).map(|(c, a)| *c / a.max(f64::MIN_POSITIVE)).collect();
+    for (t, tri) in s.triangles.iter().enumerate() {
+        let p = triangle_patch[t] as usize;
+        for &v in tri {
+            max_dev[p] = max_dev[p].max((s.vertices[v as usize] - centre[p]).dot(unit[p]).abs());
+        }
+    }
+    let patches: Vec<Patch> = (0..n_patches as usize)
+        .map(|p| {
+            // Flat means: all normals agree (the area vectors add up to the area, which fails for
+            // curved patches even when they are symmetric) and no vertex is off the plane.
+            let aligned = nsum[p].length() >= area[p] * tolerance::PLANAR_NORMAL_COS;
+            Patch { triangles: count[p], area: area[p], planar: aligned && max_dev[p] <= plane_tol, normal: unit[p].to_array() }
+        })
+        .collect();
+
+    // Sharp edges around each vertex.
+    let mut at_vertex: Vec<Vec<u32>> = vec![Vec::new(); s.vertices.len()];
+    for (i, e) in edges.iter().enumerate() {
+        if sharp[i] {
+            at_vertex[e.v[0] as usize].push(i as u32);
+            at_vertex[e.v[1] as usize].push(i as u32);
+        }
+    }
+    let pair = |e: &Edge| {
+        let (a, b) = (triangle_patch[e.t[0] as usize], triangle_patch[e.t[1] as usize]);
+        [a.min(b), a.max(b)]
+    };
+    let other = |e: &Edge, v: u32| if e.v[0] == v { e.v[1] } else { e.v[0] };
+    let is_corner: Vec<bool> = (0..s.vertices.len())
+        .map(|v| match at_vertex[v].len() {
+            0 => false,
+            2 => {
+                let (e0, e1) = (&edges[at_vertex[v][0] as usize], &edges[at_vertex[v][1] as usize]);
+                let p = s.vertices[v];
+                let d0 = (p - s.vertices[other(e0, v as u32) as usize]).normalize_or_zero();
+                let d1 = (s.vertices[other(e1, v as u32) as usize] - p).normalize_or_zero();
+                d0.dot(d1) < cos_limit || pair(e0) != pair(e1)
+            }
+            _ => at_vertex[v].len() != 2,
+        })
+        .collect();
+    let corners: Vec<Corner> = (0..s.vertices.len())
+        .filter(|&v| is_corner[v])
+        .map(|v| Corner { vertex: v as u32, position: s.vertices[v].to_array(), valence: at_vertex[v].len() })
+        .collect();
+
+    // Curves: walk from every corner along each unvisited sharp edge to the next corner; what is
+    // left are closed loops.
+    let mut used = vec![false; edges.len()];
+    let mut curves = Vec::new();
+    let walk = |start_v: u32, start_e: u32, used: &mut Vec<bool>| -> Curve {
+        let mut verts = vec![start_v];
+        let (mut v, mut e) = (start_v, start_e);
+        let patches = pair(&edges[e as usize]);
+        loop {
+            used[e as usize] = true;
+            v = other(&edges[e as usize], v);
+            if v == start_v {
+                break; // closed loop
+            }
+            verts.push(v);
+            if is_corner[v as usize] {
+                break;
+            }
+            match at_vertex[v as usize].iter().find(|&&f| !used[f as usize]) {
+                Some(&f) => e = f,
+                None => break,
+            }
+        }
+        let closed = v == start_v && !is_corner[start_v as usize];
+        let length: f64 = verts.windows(2).map(|w| (s.vertices[w[1] as usize] - s.vertices[w[0] as usize]).length()).sum::<f64>()
+            + if closed { (s.vertices[verts[0] as usize] - s.vertices[*verts.last().unwrap() as usize]).length() } else { 0.0 };
+        let (a, b) = (s.vertices[verts[0] as usize], s.vertices[*verts.last().unwrap() as usize]);
+        let dir = (b - a).normalize_or_zero();
+        let straight = !closed
+            && verts.iter().all(|&w| {
+                let d = s.vertices[w as usize] - a;
+                (d - dir * d.dot(dir)).length() <= tolerance::STRAIGHT_REL_DIAG * s.bbox.diagonal()
+            });
+        Curve { vertices: verts, closed, patches, straight, length }
+    };
+    for k in &corners {
+        for &e in &at_vertex[k.vertex as usize] {
+            if !used[e as usize] {
+                curves.push(walk(k.vertex, e, &mut used));
+            }
+        }
+    }
+    for e in 0..edges.len() {
+        if sharp[e] && !used[e] {
+            let v = edges[e].v[0];
+            curves.push(walk(v, e as u32, &mut used));
+        }
+    }
+    FeatureModel {
+        feature_angle_deg,
+        sharp_edges: sharp.iter().filter(|&&x| x).count(),
+        patches,
+        triangle_patch,
+        curves,
+        corners,
+    }
+}
