@@ -77,7 +77,11 @@ impl FeatureModel {
             }
         }
         for k in &self.corners {
-            let ends = self.curves.iter().filter(|c| !c.closed && (c.vertices[0] == k.vertex || *c.vertices.last().unwrap() == k.vertex)).count();
+            let ends = self
+                .curves
+                .iter()
+                .filter(|c| !c.closed && (c.vertices[0] == k.vertex || *c.vertices.last().unwrap() == k.vertex))
+                .count();
             if ends == 0 {
                 return Err(format!("corner at vertex {} ends no curve", k.vertex));
             }
@@ -102,9 +106,11 @@ pub fn features(s: &Surface, feature_angle_deg: f64) -> FeatureModel {
         }
     }
     half.sort_unstable();
-    let edges: Vec<Edge> = half.chunks_exact(2).map(|w| Edge { v: [w[0].0 .0, w[0].0 .1], t: [w[0].1, w[1].1] }).collect();
+    let edges: Vec<Edge> =
+        half.chunks_exact(2).map(|w| Edge { v: [w[0].0 .0, w[0].0 .1], t: [w[0].1, w[1].1] }).collect();
     let normals: Vec<DVec3> = (0..s.triangles.len()).map(|t| s.normal(t)).collect();
-    let sharp: Vec<bool> = edges.iter().map(|e| normals[e.t[0] as usize].dot(normals[e.t[1] as usize]) < cos_limit).collect();
+    let sharp: Vec<bool> =
+        edges.iter().map(|e| normals[e.t[0] as usize].dot(normals[e.t[1] as usize]) < cos_limit).collect();
 
     // Patches: union-find across smooth edges; numbered by their smallest triangle.
     let mut parent: Vec<u32> = (0..s.triangles.len() as u32).collect();
@@ -162,7 +168,12 @@ pub fn features(s: &Surface, feature_angle_deg: f64) -> FeatureModel {
             // Flat means: all normals agree (the area vectors add up to the area, which fails for
             // curved patches even when they are symmetric) and no vertex is off the plane.
             let aligned = nsum[p].length() >= area[p] * tolerance::PLANAR_NORMAL_COS;
-            Patch { triangles: count[p], area: area[p], planar: aligned && max_dev[p] <= plane_tol, normal: unit[p].to_array() }
+            Patch {
+                triangles: count[p],
+                area: area[p],
+                planar: aligned && max_dev[p] <= plane_tol,
+                normal: unit[p].to_array(),
+            }
         })
         .collect();
 
@@ -221,8 +232,13 @@ pub fn features(s: &Surface, feature_angle_deg: f64) -> FeatureModel {
             }
         }
         let closed = v == start_v && !is_corner[start_v as usize];
-        let length: f64 = verts.windows(2).map(|w| (s.vertices[w[1] as usize] - s.vertices[w[0] as usize]).length()).sum::<f64>()
-            + if closed { (s.vertices[verts[0] as usize] - s.vertices[*verts.last().unwrap() as usize]).length() } else { 0.0 };
+        let length: f64 =
+            verts.windows(2).map(|w| (s.vertices[w[1] as usize] - s.vertices[w[0] as usize]).length()).sum::<f64>()
+                + if closed {
+                    (s.vertices[verts[0] as usize] - s.vertices[*verts.last().unwrap() as usize]).length()
+                } else {
+                    0.0
+                };
         let (a, b) = (s.vertices[verts[0] as usize], s.vertices[*verts.last().unwrap() as usize]);
         let dir = (b - a).normalize_or_zero();
         let straight = !closed

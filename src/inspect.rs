@@ -91,7 +91,8 @@ impl Inspection {
             s.input_triangles, self.format, s.triangles, s.vertices
         );
         let repairs = s.repairs.lines();
-        out += &format!("repairs: {}\n", if repairs.is_empty() { "none needed".to_string() } else { repairs.join(", ") });
+        out +=
+            &format!("repairs: {}\n", if repairs.is_empty() { "none needed".to_string() } else { repairs.join(", ") });
         out += &format!("shells: {} ({} bodies, {} cavities)\n", s.shells.len(), self.outer_shells, self.cavities);
         for (i, sh) in s.shells.iter().enumerate() {
             out += &format!(

@@ -8,12 +8,12 @@
 //! Each stage is a function from one typed result to the next; in debug builds and tests every
 //! result is validated before the next stage starts.
 use crate::cgal::{CgalError, SurfaceQuery};
+use crate::features::{self, FeatureModel};
 use crate::grid::{self, frame, GridError, GridFrame};
 use crate::hex::{self, fit::Fitted};
 use crate::io::stl::TriangleSoup;
 use crate::quality::{self, QualityReport};
 use crate::surface::{self, RepairReport, Shell, Surface, SurfaceError};
-use crate::features::{self, FeatureModel};
 use crate::{fidelity, tolerance};
 use std::time::Instant;
 

@@ -204,8 +204,8 @@ fn collinear(a: DVec3, b: DVec3, c: DVec3) -> bool {
     })
 }
 
-/// Weld vertices within `weld` of an earlier one (first one wins, in file order, so the result
-/// does not depend on hashing). Buckets of size `weld`; a match is looked for in the 27
+/// Weld vertices within `weld` of an earlier one; each weld cluster sits at its smallest member
+/// (by coordinates), so the result depends neither on hashing nor on the order of the file. Buckets of size `weld`; a match is looked for in the 27
 /// buckets around a point. Returns the vertices and the welded corner ids of every triangle.
 fn weld(soup: &TriangleSoup, weld: f64, origin: DVec3) -> (Vec<DVec3>, Vec<[u32; 3]>, usize) {
     let bucket = |p: DVec3| -> [i64; 3] {
@@ -230,8 +230,20 @@ fn weld(soup: &TriangleSoup, weld: f64, origin: DVec3) -> (Vec<DVec3>, Vec<[u32;
                         for dx in -1..=1 {
                             if let Some(list) = buckets.get(&[b[0] + dx, b[1] + dy, b[2] + dz]) {
                                 if let Some(&v) = list.iter().find(|&&v| (vertices[v as usize] - p).length() <= weld) {
-                                    if vertices[v as usize] != p {
+                                    let q = &mut vertices[v as usize];
+                                    if *q != p {
                                         moved += 1;
+                                        // The cluster's smallest member (by coordinates) is its
+                                        // position, whatever the order of the file.
+                                        let (a, b) = (p.to_array(), q.to_array());
+                                        if a[0]
+                                            .total_cmp(&b[0])
+                                            .then(a[1].total_cmp(&b[1]))
+                                            .then(a[2].total_cmp(&b[2]))
+                                            .is_lt()
+                                        {
+                                            *q = p;
+                                        }
                                     }
                                     return v;
                                 }
@@ -286,7 +298,9 @@ fn split_t_junctions(vertices: &[DVec3], tris: &mut Vec<[u32; 3]>, source: &mut 
                 .min_by(|x, y| x.0.total_cmp(&y.0));
             let Some((_, b)) = best else { continue };
             let tri = tris[t as usize];
-            let k = (0..3).find(|&k| (tri[k] == p && tri[(k + 1) % 3] == q) || (tri[k] == q && tri[(k + 1) % 3] == p)).unwrap();
+            let k = (0..3)
+                .find(|&k| (tri[k] == p && tri[(k + 1) % 3] == q) || (tri[k] == q && tri[(k + 1) % 3] == p))
+                .unwrap();
             let (u, v, x) = (tri[k], tri[(k + 1) % 3], tri[(k + 2) % 3]);
             tris[t as usize] = [u, b, x];
             tris.push([b, v, x]);
@@ -373,18 +387,21 @@ pub fn build_surface(soup: &TriangleSoup) -> Result<Surface, SurfaceError> {
     let mut remap = vec![u32::MAX; vertices.len()];
     order.iter().enumerate().for_each(|(new, &old)| remap[old as usize] = new as u32);
     let vertices: Vec<DVec3> = order.iter().map(|&v| vertices[v as usize]).collect();
-    let mut keyed: Vec<([u32; 3], u32)> = triangles
+    // Sorted by vertex set, not by the corner order, so that orientation does not change the order.
+    let mut keyed: Vec<([u32; 3], [u32; 3], u32)> = triangles
         .iter()
         .zip(&source)
         .map(|(t, &s)| {
             let t = t.map(|v| remap[v as usize]);
             let r = (0..3).min_by_key(|&k| t[k]).unwrap();
-            ([t[r], t[(r + 1) % 3], t[(r + 2) % 3]], s)
+            let mut set = t;
+            set.sort_unstable();
+            (set, [t[r], t[(r + 1) % 3], t[(r + 2) % 3]], s)
         })
         .collect();
     keyed.sort_unstable();
-    let mut triangles: Vec<[u32; 3]> = keyed.iter().map(|k| k.0).collect();
-    let source: Vec<u32> = keyed.iter().map(|k| k.1).collect();
+    let mut triangles: Vec<[u32; 3]> = keyed.iter().map(|k| k.1).collect();
+    let source: Vec<u32> = keyed.iter().map(|k| k.2).collect();
 
     // Edge structure: every edge in exactly two triangles.
     let edges = directed_edges(&triangles);
@@ -467,6 +484,34 @@ pub fn build_surface(soup: &TriangleSoup) -> Result<Surface, SurfaceError> {
         shells_tris[sid as usize].sort_unstable();
     }
 
+    // Crossing triangles (CGAL), before nesting: overlapping bodies would look nested.
+    match crate::cgal::self_intersections(&vertices, &triangles, 1_000_000) {
+        Ok(pairs) if !pairs.is_empty() => {
+            let (a, b) = pairs[0];
+            let [p, q, r] = triangles[a as usize].map(|v| vertices[v as usize]);
+            let near = (p + q + r) / 3.0;
+            let (sa, sb) = (shell_of[a as usize] as usize, shell_of[b as usize] as usize);
+            let (ta, tb) = (source[a as usize], source[b as usize]);
+            if sa != sb {
+                return Err(SurfaceError::OverlappingBodies {
+                    shells: shells_tris.len(),
+                    shell_a: sa.min(sb),
+                    shell_b: sa.max(sb),
+                    count: pairs.len(),
+                    a: ta,
+                    b: tb,
+                    near,
+                });
+            }
+            return Err(SurfaceError::SelfIntersecting { count: pairs.len(), a: ta, b: tb, near });
+        }
+        Ok(_) => {}
+        Err(e) if e.to_string().contains("non-manifold at a vertex") => {
+            return Err(SurfaceError::NonManifoldVertex(e.to_string()))
+        }
+        Err(e) => return Err(e.into()),
+    }
+
     // Nesting by exact parity, then orientation: outer shells positive, cavities negative.
     let pts: Vec<Vec<[DVec3; 3]>> = shells_tris
         .iter()
@@ -506,33 +551,6 @@ pub fn build_surface(soup: &TriangleSoup) -> Result<Surface, SurfaceError> {
     let volume = signed_volume(&vertices, &triangles, &all);
     if volume <= 0.0 || !volume.is_finite() {
         return Err(SurfaceError::NoVolume);
-    }
-
-    match crate::cgal::self_intersections(&vertices, &triangles, 1_000_000) {
-        Ok(pairs) if !pairs.is_empty() => {
-            let (a, b) = pairs[0];
-            let [p, q, r] = triangles[a as usize].map(|v| vertices[v as usize]);
-            let near = (p + q + r) / 3.0;
-            let (sa, sb) = (shell_of[a as usize] as usize, shell_of[b as usize] as usize);
-            let (ta, tb) = (source[a as usize], source[b as usize]);
-            if sa != sb {
-                return Err(SurfaceError::OverlappingBodies {
-                    shells: shells.len(),
-                    shell_a: sa.min(sb),
-                    shell_b: sa.max(sb),
-                    count: pairs.len(),
-                    a: ta,
-                    b: tb,
-                    near,
-                });
-            }
-            return Err(SurfaceError::SelfIntersecting { count: pairs.len(), a: ta, b: tb, near });
-        }
-        Ok(_) => {}
-        Err(e) if e.to_string().contains("non-manifold at a vertex") => {
-            return Err(SurfaceError::NonManifoldVertex(e.to_string()))
-        }
-        Err(e) => return Err(e.into()),
     }
 
     let area = triangles

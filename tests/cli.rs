@@ -52,7 +52,7 @@ fn bad_inputs_exit_2_with_one_line_and_no_output() {
     refused(&write("nan.stl", &nan), "triangle 7 has a non-finite coordinate");
     let ascii = std::fs::read_to_string(fixture("unit_cube.stl")).unwrap();
     refused(&write("bad_ascii.stl", ascii.replacen("vertex 1.0", "vertex one", 1).as_bytes()), "line ");
-    refused(&fixture("soup_not_a_solid.stl"), "not closed");
+    refused(&fixture("soup_not_a_solid.stl"), "triangle soup");
     refused(&fixture("nonmanifold_shared_edge.stl"), "non-manifold");
     refused(&tmp("does-not-exist.stl"), "cannot read");
 }
@@ -121,4 +121,34 @@ fn help_explains_the_options() {
     for word in ["--size", "--cells", "--boundary", "--threads", "--report", "--quiet", "unit"] {
         assert!(stdout.contains(word), "--help lacks {word}");
     }
+}
+
+#[test]
+fn inspect_describes_the_solid() {
+    let (code, stdout, err) = hexsculpt(&["inspect", fixture("featuretype.stl").to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    for want in [
+        "3476 triangles",
+        "genus 9",
+        "57 patches (35 planar)",
+        "107 curves",
+        "46 corners",
+        "oriented box",
+        "suggested cell size",
+        "near-coincident vertices welded",
+    ] {
+        assert!(stdout.contains(want), "inspect lacks '{want}':\n{stdout}");
+    }
+    let (code, stdout, _) = hexsculpt(&["inspect", fixture("cylinder.stl").to_str().unwrap(), "--json"]);
+    assert_eq!(code, 0);
+    let j: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(j["features"]["patches"], 3);
+    assert_eq!(j["features"]["closed_curves"], 2);
+    assert_eq!(j["features"]["corners"], 0);
+    assert_eq!(j["feature_model"]["curves"].as_array().unwrap().len(), 2);
+    let e = j["oriented_box"]["extents"].as_array().unwrap();
+    assert!((e[0].as_f64().unwrap() - 8.0).abs() < 0.01, "{e:?}");
+    let (code, _, err) = hexsculpt(&["inspect", fixture("soup_not_a_solid.stl").to_str().unwrap()]);
+    assert_eq!(code, 2);
+    assert!(err.contains("triangle soup"), "{err}");
 }

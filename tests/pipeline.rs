@@ -56,8 +56,8 @@ fn one_and_two_threads_give_identical_meshes() {
     for name in ["torus.stl", "featuretype.stl"] {
         let a = with_threads(1, || mesh(name, &params(5000)));
         let b = with_threads(2, || mesh(name, &params(5000)));
-        assert_eq!(a.fitted.mesh, b.fitted.mesh, "{name}");
-        assert_eq!(a.fitted.on_triangle, b.fitted.on_triangle, "{name}");
+        assert!(a.fitted.mesh == b.fitted.mesh, "{name}: the meshes differ");
+        assert!(a.fitted.on_triangle == b.fitted.on_triangle, "{name}: the node-to-triangle maps differ");
     }
 }
 

@@ -71,7 +71,11 @@ fn rust_and_cgal_agree_on_degenerate_and_random_points() {
         .iter()
         .map(|n| (n.to_string(), build_surface(&soup(n)).unwrap()))
         .collect();
-    let rotated = shapes::transform(&shapes::cuboid(-DVec3::ONE, DVec3::ONE), shapes::rotation(0.0, 0.0, 0.25 * std::f64::consts::PI), DVec3::ZERO);
+    let rotated = shapes::transform(
+        &shapes::cuboid(-DVec3::ONE, DVec3::ONE),
+        shapes::rotation(0.0, 0.0, 0.25 * std::f64::consts::PI),
+        DVec3::ZERO,
+    );
     solids.push(("cube rotated 45 degrees".into(), build_surface(&soup_of(rotated)).unwrap()));
     solids.push(("coarse torus".into(), build_surface(&soup_of(shapes::torus(2.0, 0.5, 24, 12))).unwrap()));
     for (name, s) in &solids {

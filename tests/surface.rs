@@ -1,0 +1,190 @@
+//! The input as a solid: repair, refusal, shells and the feature graph.
+mod common;
+use common::*;
+use glam::DVec3;
+use hexsculpt::features::features;
+use hexsculpt::io::stl::{parse_stl, to_ascii_stl};
+use hexsculpt::pipeline::{run, Params, Size};
+use hexsculpt::shapes::{self, Tri};
+use hexsculpt::surface::{build_surface, ShellKind, SurfaceError};
+use hexsculpt::tolerance::FEATURE_ANGLE_DEG;
+
+fn counts(tris: Vec<Tri>) -> (usize, usize, usize, usize, usize, usize) {
+    let s = build_surface(&soup_of(tris)).unwrap();
+    let f = features(&s, FEATURE_ANGLE_DEG);
+    f.validate().unwrap();
+    (
+        f.patches.len(),
+        f.planar_patches(),
+        f.curves.len(),
+        f.curves.iter().filter(|c| c.straight).count(),
+        f.curves.iter().filter(|c| c.closed).count(),
+        f.corners.len(),
+    )
+}
+
+#[test]
+fn feature_counts_of_simple_solids() {
+    let cube = shapes::cuboid(DVec3::ZERO, DVec3::ONE);
+    assert_eq!(counts(cube.clone()), (6, 6, 12, 12, 0, 8));
+    let rotated = shapes::transform(&cube, shapes::rotation(0.4, -1.1, 2.3), DVec3::new(5.0, -3.0, 1.0));
+    assert_eq!(counts(rotated), (6, 6, 12, 12, 0, 8));
+    let cyl = soup("cylinder.stl").triangles;
+    assert_eq!(counts(cyl), (3, 2, 2, 0, 2, 0));
+    let (patches, planar, ..) = counts(shapes::sphere(DVec3::ZERO, 1.0, 3));
+    assert_eq!((patches, planar), (1, 0));
+}
+
+#[test]
+fn feature_counts_of_the_cad_parts() {
+    // plate_holes: the top face and a counterbore's floor are planar; the bottom runs into a
+    // rounded outer edge; 4 countersunk holes (cone + bore) and 1 counterbored hole.
+    let s = build_surface(&soup("plate_holes.stl")).unwrap();
+    let f = features(&s, FEATURE_ANGLE_DEG);
+    assert_eq!((f.patches.len(), f.planar_patches(), f.curves.len(), f.corners.len()), (13, 2, 17, 0));
+    assert!(f.curves.iter().all(|c| c.closed));
+    assert_eq!(s.shells[0].genus, 5);
+    let s = build_surface(&soup("featuretype.stl")).unwrap();
+    let f = features(&s, FEATURE_ANGLE_DEG);
+    f.validate().unwrap();
+    assert_eq!((f.patches.len(), f.planar_patches(), f.curves.len(), f.corners.len()), (57, 35, 107, 46));
+    assert_eq!(s.shells[0].genus, 9);
+}
+
+/// A deterministic shuffle (Fisher-Yates with a fixed LCG).
+fn shuffle<T>(v: &mut [T], mut seed: u64) {
+    for i in (1..v.len()).rev() {
+        seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        v.swap(i, (seed >> 33) as usize % (i + 1));
+    }
+}
+
+#[test]
+fn unwelded_shuffled_flipped_ascii_copy_meshes_exactly_like_the_clean_file() {
+    let clean = soup("featuretype.stl");
+    let mut tris = clean.triangles.clone();
+    shuffle(&mut tris, 7);
+    for (i, t) in tris.iter_mut().enumerate() {
+        if i % 10 == 3 {
+            t.swap(1, 2);
+        }
+    }
+    let copy = parse_stl(to_ascii_stl(&tris).as_bytes()).unwrap();
+    let p = Params { size: Size::Cells(4000), validate: true, ..Params::default() };
+    let a = run(&clean, &p, &|_| {}).unwrap();
+    let b = run(&copy, &p, &|_| {}).unwrap();
+    assert!(a.fitted.mesh == b.fitted.mesh, "the meshes differ");
+    assert!(a.fitted.on_triangle == b.fitted.on_triangle, "the node-to-triangle maps differ");
+    assert!(b.report.surface.repairs.triangles_flipped > 0);
+}
+
+#[test]
+fn jittered_vertices_are_welded() {
+    let clean = soup("featuretype.stl");
+    let diag = build_surface(&clean).unwrap().bbox.diagonal();
+    let mut seed = 11u64;
+    let mut jitter = || {
+        seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        ((seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 2e-6 * diag
+    };
+    let tris: Vec<Tri> =
+        clean.triangles.iter().map(|t| t.map(|p| p + DVec3::new(jitter(), jitter(), jitter()))).collect();
+    let s = build_surface(&soup_of(tris)).unwrap();
+    assert_eq!(s.triangles.len(), clean.triangles.len());
+    assert!(s.report.vertices_welded > 0);
+    let f = features(&s, FEATURE_ANGLE_DEG);
+    assert_eq!((f.patches.len(), f.curves.len(), f.corners.len()), (57, 107, 46));
+}
+
+/// A unit cube whose top face has an extra vertex on its edge y = 0 that the front face does
+/// not have (a T-junction, as a split edge leaves it).
+fn cube_with_split_edge() -> Vec<Tri> {
+    let mut t = shapes::cuboid(DVec3::ZERO, DVec3::ONE);
+    // Top face (z = 1) is quad [4, 5, 7, 6] = (0,0,1) (1,0,1) (1,1,1) (0,1,1): replace it.
+    t.retain(|tri| !tri.iter().all(|p| p.z == 1.0));
+    let (a, b, c, d, m) = (
+        DVec3::new(0.0, 0.0, 1.0),
+        DVec3::new(1.0, 0.0, 1.0),
+        DVec3::new(1.0, 1.0, 1.0),
+        DVec3::new(0.0, 1.0, 1.0),
+        DVec3::new(0.5, 0.0, 1.0),
+    );
+    t.extend([[a, m, d], [m, c, d], [m, b, c]]);
+    t
+}
+
+#[test]
+fn split_edges_and_slivers_are_repaired() {
+    let s = build_surface(&soup_of(cube_with_split_edge())).unwrap();
+    assert_eq!(s.report.triangles_split, 1);
+    assert!((s.volume - 1.0).abs() < 1e-12);
+    // The same, with the gap closed by a zero-area triangle (a, b, m) instead.
+    let mut t = cube_with_split_edge();
+    t.push([DVec3::new(1.0, 0.0, 1.0), DVec3::new(0.0, 0.0, 1.0), DVec3::new(0.5, 0.0, 1.0)]);
+    let s = build_surface(&soup_of(t)).unwrap();
+    assert_eq!((s.report.sliver_triangles_dropped, s.report.triangles_split), (1, 1));
+    let f = features(&s, FEATURE_ANGLE_DEG);
+    assert_eq!((f.patches.len(), f.corners.len()), (6, 8));
+}
+
+#[test]
+fn duplicates_are_dropped_and_missing_triangles_refused() {
+    let mut t = shapes::cuboid(DVec3::ZERO, DVec3::ONE);
+    t.push(t[3]);
+    let dup = t[5];
+    t.push([dup[1], dup[2], dup[0]]);
+    let s = build_surface(&soup_of(t)).unwrap();
+    assert_eq!(s.report.duplicate_triangles_dropped, 2);
+    let mut t = shapes::sphere(DVec3::ZERO, 1.0, 2);
+    t.remove(17);
+    match build_surface(&soup_of(t)) {
+        Err(e @ SurfaceError::Open { count: 3, .. }) => assert!(e.to_string().contains("not closed")),
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn non_solids_are_refused_naming_the_defect() {
+    let e = build_surface(&soup("nonmanifold_shared_edge.stl")).unwrap_err();
+    assert!(matches!(e, SurfaceError::NonManifold { count: 1, .. }), "{e}");
+    let e = build_surface(&soup("soup_not_a_solid.stl")).unwrap_err();
+    assert!(matches!(e, SurfaceError::Soup { triangles: 100, pieces: 100, .. }), "{e}");
+    // Two overlapping boxes: bodies that cross each other.
+    let mut t = shapes::cuboid(DVec3::ZERO, DVec3::ONE);
+    t.extend(shapes::cuboid(DVec3::splat(0.5), DVec3::splat(1.5)));
+    let e = build_surface(&soup_of(t)).unwrap_err();
+    assert!(matches!(e, SurfaceError::OverlappingBodies { shell_a: 0, shell_b: 1, .. }), "{e}");
+    // One body that cuts through itself: the right half of a sphere pushed through the left half.
+    let mut t = shapes::sphere(DVec3::ZERO, 1.0, 2);
+    for tri in t.iter_mut() {
+        for p in tri.iter_mut() {
+            if p.x > 0.0 {
+                p.x -= 1.5;
+            }
+        }
+    }
+    let e = build_surface(&soup_of(t)).unwrap_err();
+    assert!(matches!(e, SurfaceError::SelfIntersecting { .. }), "{e}");
+}
+
+#[test]
+fn cavities_and_separate_bodies() {
+    // A box with a spherical void, given with the void facing outwards like a body.
+    let mut t = shapes::cuboid(DVec3::splat(-2.0), DVec3::splat(2.0));
+    t.extend(shapes::sphere(DVec3::ZERO, 1.0, 3));
+    let s = build_surface(&soup_of(t.clone())).unwrap();
+    assert_eq!(s.shells.iter().map(|s| s.kind).collect::<Vec<_>>(), [ShellKind::Outer, ShellKind::Cavity]);
+    assert_eq!(s.report.nested_shells_oriented_outward, 1);
+    let sphere_vol = shapes::volume(&shapes::sphere(DVec3::ZERO, 1.0, 3));
+    assert!((s.volume - (64.0 - sphere_vol)).abs() < 1e-9);
+    let p = Params { size: Size::Absolute(0.2), validate: true, ..Params::default() };
+    let out = run(&soup_of(t), &p, &|_| {}).unwrap();
+    assert!((out.report.volume_ratio - 1.0).abs() < 0.02, "{}", out.report.volume_ratio);
+    // Two separate spheres mesh in one run.
+    let mut t = shapes::sphere(DVec3::ZERO, 1.0, 3);
+    t.extend(shapes::sphere(DVec3::new(3.0, 0.0, 0.0), 1.0, 3));
+    let out = run(&soup_of(t), &p, &|_| {}).unwrap();
+    assert_eq!(out.report.surface.shells.len(), 2);
+    assert_eq!(out.report.quality.inverted, 0);
+    assert!((out.report.volume_ratio - 1.0).abs() < 0.03);
+}
