@@ -148,8 +148,14 @@ fn mesh(args: &MeshArgs) -> anyhow::Result<u8> {
         }
     };
     let out = pipeline::run(&soup, &params, &progress)?;
-    hexsculpt::io::vtu::write_vtu(&args.output, &out.fitted.mesh, &out.scaled_jacobian, &out.fitted.on_triangle)
-        .with_context(|| format!("cannot write {}", args.output.display()))?;
+    hexsculpt::io::vtu::write_vtu(
+        &args.output,
+        &out.fitted.mesh,
+        &out.scaled_jacobian,
+        &out.region,
+        &out.fitted.on_triangle,
+    )
+    .with_context(|| format!("cannot write {}", args.output.display()))?;
     if let Some(r) = &args.report {
         hexsculpt::io::report::write_json(r, &out.report).with_context(|| format!("cannot write {}", r.display()))?;
     }

@@ -179,6 +179,10 @@ pub struct RunReport {
     pub fidelity: fidelity::Fidelity,
     /// Mesh volume divided by the solid's volume.
     pub volume_ratio: f64,
+    /// Bodies (outer shells) of the solid, and connected regions of the mesh. Fewer regions than
+    /// bodies means bodies closer than a cell were fused.
+    pub bodies: usize,
+    pub mesh_regions: usize,
     pub stages: Vec<StageTime>,
     pub total_seconds: f64,
 }
@@ -186,6 +190,8 @@ pub struct RunReport {
 pub struct RunOutput {
     pub fitted: Fitted,
     pub scaled_jacobian: Vec<f64>,
+    /// Region (body) of every hex.
+    pub region: Vec<u32>,
     pub report: RunReport,
 }
 
@@ -304,6 +310,8 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
     clock.done("smooth", format!("{} nodes optimised", smoothing.optimised_nodes));
 
     let scaled_jacobian = quality::scaled_jacobians(&fitted.mesh);
+    let (region, mesh_regions) = fitted.mesh.regions();
+    let bodies = solid.shells.iter().filter(|s| s.kind == crate::surface::ShellKind::Outer).count();
     let quality = quality::quality(&fitted.mesh, &scaled_jacobian);
     let fidelity = fidelity::fidelity(&fitted.mesh, &solid, &query)?;
     clock.done(
@@ -320,6 +328,8 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
         hexsculpt_version: env!("CARGO_PKG_VERSION"),
         boundary: params.boundary,
         volume_ratio: quality.mesh_volume / solid.volume,
+        bodies,
+        mesh_regions,
         surface: surface_summary,
         features: feature_summary,
         grid: grid_summary,
@@ -329,7 +339,7 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
         total_seconds: clock.start.elapsed().as_secs_f64(),
         stages: clock.stages,
     };
-    Ok(RunOutput { fitted, scaled_jacobian, report })
+    Ok(RunOutput { fitted, scaled_jacobian, region, report })
 }
 
 impl RunReport {
@@ -351,6 +361,12 @@ impl RunReport {
         );
         let stages: Vec<String> = self.stages.iter().map(|t| format!("{} {:.2}", t.stage, t.seconds)).collect();
         s += &format!("time {:.2} s: {}", self.total_seconds, stages.join(", "));
+        if self.mesh_regions != self.bodies {
+            s += &format!(
+                "\nWARNING: the solid has {} bodies but the mesh {} regions: bodies closer than the cell size were fused; use a smaller --size.",
+                self.bodies, self.mesh_regions
+            );
+        }
         if q.inverted > 0 {
             let w = &q.worst[0];
             s += &format!(

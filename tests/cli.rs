@@ -54,6 +54,7 @@ fn bad_inputs_exit_2_with_one_line_and_no_output() {
     refused(&write("bad_ascii.stl", ascii.replacen("vertex 1.0", "vertex one", 1).as_bytes()), "line ");
     refused(&fixture("soup_not_a_solid.stl"), "triangle soup");
     refused(&fixture("nonmanifold_shared_edge.stl"), "non-manifold");
+    refused(&fixture("overlapping_bodies.stl"), "bodies overlap: shells 0 and 3 (of 10)");
     refused(&tmp("does-not-exist.stl"), "cannot read");
 }
 

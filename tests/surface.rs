@@ -185,6 +185,8 @@ fn cavities_and_separate_bodies() {
     t.extend(shapes::sphere(DVec3::new(3.0, 0.0, 0.0), 1.0, 3));
     let out = run(&soup_of(t), &p, &|_| {}).unwrap();
     assert_eq!(out.report.surface.shells.len(), 2);
+    assert_eq!((out.report.bodies, out.report.mesh_regions), (2, 2));
+    assert_eq!(out.region.iter().filter(|&&r| r == 1).count() * 2, out.region.len());
     assert_eq!(out.report.quality.inverted, 0);
     assert!((out.report.volume_ratio - 1.0).abs() < 0.03);
 }

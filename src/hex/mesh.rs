@@ -237,6 +237,43 @@ impl HexMesh {
         Ok(())
     }
 
+    /// Connected regions (hexes linked through shared nodes): the region of every hex, numbered
+    /// by their first hex, and how many there are. One region per body of the solid, unless bodies
+    /// closer than a cell were fused.
+    pub fn regions(&self) -> (Vec<u32>, usize) {
+        let mut parent: Vec<u32> = (0..self.nodes.len() as u32).collect();
+        fn find(p: &mut [u32], mut x: u32) -> u32 {
+            while p[x as usize] != x {
+                p[x as usize] = p[p[x as usize] as usize];
+                x = p[x as usize];
+            }
+            x
+        }
+        for h in &self.hexes {
+            for &n in &h[1..] {
+                let (a, b) = (find(&mut parent, h[0]), find(&mut parent, n));
+                if a != b {
+                    parent[a.max(b) as usize] = a.min(b);
+                }
+            }
+        }
+        let mut id = vec![u32::MAX; self.nodes.len()];
+        let mut count = 0u32;
+        let region = self
+            .hexes
+            .iter()
+            .map(|h| {
+                let r = find(&mut parent, h[0]) as usize;
+                if id[r] == u32::MAX {
+                    id[r] = count;
+                    count += 1;
+                }
+                id[r]
+            })
+            .collect();
+        (region, count as usize)
+    }
+
     /// Enclosed volume from the boundary (each quad split into four triangles at its centroid,
     /// the same on both sides of every interior face, so inverted hexes count negatively).
     pub fn volume(&self) -> f64 {

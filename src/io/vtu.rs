@@ -1,5 +1,5 @@
 //! VTU (VTK XML UnstructuredGrid) output, binary base64 arrays with 64-bit headers, which
-//! ParaView, VTK and meshio read. Cell data: the scaled Jacobian; point data: the surface
+//! ParaView, VTK and meshio read. Cell data: the scaled Jacobian and the body; point data: the surface
 //! triangle each boundary node lies on (-1 for interior nodes).
 use crate::hex::HexMesh;
 use base64::Engine;
@@ -22,7 +22,13 @@ fn le<T: Copy, const N: usize>(v: &[T], f: impl Fn(T) -> [u8; N]) -> Vec<u8> {
     v.iter().flat_map(|&x| f(x)).collect()
 }
 
-pub fn write_vtu(path: &Path, mesh: &HexMesh, scaled_jacobian: &[f64], on_triangle: &[u32]) -> std::io::Result<()> {
+pub fn write_vtu(
+    path: &Path,
+    mesh: &HexMesh,
+    scaled_jacobian: &[f64],
+    region: &[u32],
+    on_triangle: &[u32],
+) -> std::io::Result<()> {
     crate::io::atomic::write_atomic(path, |w| {
         writeln!(w, r#"<?xml version="1.0"?>"#)?;
         writeln!(
@@ -44,6 +50,8 @@ pub fn write_vtu(path: &Path, mesh: &HexMesh, scaled_jacobian: &[f64], on_triang
         writeln!(w, "      </Cells>")?;
         writeln!(w, r#"      <CellData Scalars="scaled_jacobian">"#)?;
         data_array(w, "scaled_jacobian", "Float64", 1, &le(scaled_jacobian, f64::to_le_bytes))?;
+        let region: Vec<i32> = region.iter().map(|&r| r as i32).collect();
+        data_array(w, "body", "Int32", 1, &le(&region, i32::to_le_bytes))?;
         writeln!(w, "      </CellData>")?;
         writeln!(w, "      <PointData>")?;
         let tri: Vec<i32> = on_triangle.iter().map(|&t| if t == u32::MAX { -1 } else { t as i32 }).collect();
