@@ -20,7 +20,7 @@ fn main() {
     let frame = GridFrame::axis_aligned(&solid.bbox, solid.bbox.extent().max_element() / 250.0).unwrap();
     let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
     let t = Instant::now();
-    let classes = pool.install(|| classify(&solid, &frame, &query).unwrap());
+    let classes = pool.install(|| classify(&solid, &frame, &query, false).unwrap());
     let secs = t.elapsed().as_secs_f64();
     println!(
         "classify (1 thread): {} nodes, {} cells in {:.3} s = {:.1} M nodes/s (incl. cell flags and {} centre queries)",

@@ -14,5 +14,12 @@ fn main() -> std::io::Result<()> {
     )?;
     write("sphere.stl", &to_binary_stl(&shapes::sphere(DVec3::ZERO, 1.0, 4)))?;
     write("torus.stl", &to_binary_stl(&shapes::torus(2.0, 0.7, 96, 48)))?;
+    let r = shapes::rotation(0.2, -0.4, 1.1);
+    write(
+        "l_block_rotated.stl",
+        &to_binary_stl(&shapes::transform(&shapes::l_block(), r, DVec3::new(0.3, 0.1, -2.0))),
+    )?;
+    write("stepped_block_rotated.stl", &to_binary_stl(&shapes::transform(&shapes::stepped_block(), r, DVec3::ZERO)))?;
+    write("thin_ring.stl", &to_binary_stl(&shapes::torus(3.0, 0.35, 128, 24)))?;
     Ok(())
 }

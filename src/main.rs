@@ -1,6 +1,7 @@
 //! The `hexsculpt` command: a thin front end over [`hexsculpt::pipeline`].
 use anyhow::Context;
 use clap::{Parser, Subcommand, ValueEnum};
+use hexsculpt::grid::orient::FrameChoice;
 use hexsculpt::inspect::InspectError;
 use hexsculpt::pipeline::{self, Boundary, Params, PipelineError, Size};
 use std::path::PathBuf;
@@ -56,6 +57,16 @@ enum BoundaryArg {
     None,
 }
 
+#[derive(Clone, Copy, ValueEnum)]
+enum FrameArg {
+    /// The input's own x, y, z axes.
+    Aabb,
+    /// The tight oriented bounding box of the part.
+    Obb,
+    /// The box, or the frame of planar-face normals that aligns the most planar area.
+    Auto,
+}
+
 #[derive(clap::Args)]
 struct MeshArgs {
     /// Input surface: a closed, manifold STL file (ASCII or binary), in any length unit.
@@ -69,6 +80,12 @@ struct MeshArgs {
     /// Aim for about this many hexes instead of giving a cell size.
     #[arg(long)]
     cells: Option<usize>,
+    /// Orientation of the grid. Planar faces along its axes also get grid planes through them.
+    #[arg(long, value_enum, default_value = "auto")]
+    frame: FrameArg,
+    /// Classify the grid in sub-blocks that skip the space away from the surface (`off`: one box).
+    #[arg(long, value_parser = ["on", "off"], default_value = "on")]
+    blocks: String,
     /// Treatment of the boundary layer.
     #[arg(long, value_enum, default_value = "pillow")]
     boundary: BoundaryArg,
@@ -138,6 +155,12 @@ fn mesh(args: &MeshArgs) -> anyhow::Result<u8> {
             BoundaryArg::None => Boundary::None,
         },
         feature_angle: args.feature_angle,
+        blocks: args.blocks == "on",
+        frame: match args.frame {
+            FrameArg::Aabb => FrameChoice::Aabb,
+            FrameArg::Obb => FrameChoice::Obb,
+            FrameArg::Auto => FrameChoice::Auto,
+        },
         ..Params::default()
     };
     let soup = hexsculpt::io::stl::read_stl(&args.input)?;

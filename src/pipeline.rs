@@ -1,7 +1,8 @@
 //! The one place where the stages are chained:
 //!
 //! ```text
-//! TriangleSoup ─surface─▶ Surface ─frame─▶ GridFrame ─classify─▶ CellClasses ─sculpt─▶ HexMesh
+//! TriangleSoup ─surface─▶ Surface ─features─▶ FeatureModel ─orient, frame─▶ GridFrame (+ Surface in
+//!   the grid's frame) ─classify─▶ CellClasses ─sculpt─▶ HexMesh
 //!   ─pillow─▶ HexMesh ─fit─▶ Fitted ─smooth─▶ Fitted ─quality, fidelity─▶ RunReport
 //! ```
 //!
@@ -9,6 +10,7 @@
 //! result is validated before the next stage starts.
 use crate::cgal::{CgalError, SurfaceQuery};
 use crate::features::{self, FeatureModel};
+use crate::grid::orient::{self, FrameChoice};
 use crate::grid::{self, frame, GridError, GridFrame};
 use crate::hex::{self, fit::Fitted};
 use crate::io::stl::TriangleSoup;
@@ -46,6 +48,10 @@ pub struct Params {
     pub memory_limit: Option<u64>,
     /// Feature angle in degrees (see [`tolerance::FEATURE_ANGLE_DEG`]).
     pub feature_angle: f64,
+    /// How the grid is oriented.
+    pub frame: FrameChoice,
+    /// Classify the grid by sub-blocks, skipping the space away from the surface.
+    pub blocks: bool,
     /// Run every stage's `validate()` (always on in debug builds).
     pub validate: bool,
 }
@@ -57,6 +63,8 @@ impl Default for Params {
             boundary: Boundary::Pillow,
             memory_limit: None,
             feature_angle: tolerance::FEATURE_ANGLE_DEG,
+            frame: FrameChoice::Auto,
+            blocks: true,
             validate: cfg!(debug_assertions),
         }
     }
@@ -121,6 +129,8 @@ pub struct GridSummary {
     pub classify: grid::classify::ClassifyStats,
     pub cells_added_for_manifold_boundary: usize,
     pub sculpted_hexes: usize,
+    /// The sculpted boundary already lay on the surface (planar faces on grid planes): no pillow.
+    pub boundary_captured: bool,
 }
 
 #[derive(Debug, Clone, serde::Serialize)]
@@ -173,6 +183,7 @@ pub struct RunReport {
     pub boundary: Boundary,
     pub surface: SurfaceSummary,
     pub features: FeatureSummary,
+    pub frame: orient::FrameReport,
     pub grid: GridSummary,
     pub smoothing: hex::smooth::SmoothStats,
     pub quality: QualityReport,
@@ -243,22 +254,21 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
     let mut clock = Clock { start: now, last: now, stages: Vec::new(), progress };
     let v = params.validate;
 
-    let solid = surface::build_surface(soup)?;
-    check(v, "surface", || solid.validate())?;
-    let query = SurfaceQuery::new(&solid.vertices, &solid.triangles, true)?;
-    let repairs = solid.report.lines();
+    let world = surface::build_surface(soup)?;
+    check(v, "surface", || world.validate())?;
+    let repairs = world.report.lines();
     clock.done(
         "surface",
         format!(
             "{} triangles, {} shells, volume {:.6}{}",
-            solid.triangles.len(),
-            solid.shells.len(),
-            solid.volume,
+            world.triangles.len(),
+            world.shells.len(),
+            world.volume,
             if repairs.is_empty() { String::new() } else { format!("; repaired: {}", repairs.join(", ")) }
         ),
     );
 
-    let feature_model = features::features(&solid, params.feature_angle);
+    let feature_model = features::features(&world, params.feature_angle);
     check(v, "features", || feature_model.validate())?;
     let feature_summary = FeatureSummary::of(&feature_model);
     clock.done(
@@ -269,10 +279,28 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
         ),
     );
 
-    let h = cell_size(&solid, params.size);
-    let frame = GridFrame::axis_aligned(&solid.bbox, h)?;
+    let h = cell_size(&world, params.size);
+    let (rotation, mut frame_report) = orient::choose(&world, &feature_model, params.frame)?;
+    let (solid, planes) = orient::to_frame(&world, &feature_model, rotation, h, &mut frame_report);
+    let frame = GridFrame::through_planes(&solid.bbox, h, &planes)?;
     frame::check_fits(&solid, &frame, params.memory_limit.unwrap_or_else(frame::available_memory))?;
-    let classes = grid::classify(&solid, &frame, &query)?;
+    let query = SurfaceQuery::new(&solid.vertices, &solid.triangles, true)?;
+    clock.done(
+        "frame",
+        if frame_report.planar_area > 0.0 {
+            format!(
+                "{} frame aligns {:.1} % of the planar area; planes through faces {:?}, {} merged, largest snap {:.2e}",
+                frame_report.kind,
+                100.0 * frame_report.aligned_area / frame_report.planar_area,
+                frame_report.planes,
+                frame_report.merged_offsets,
+                frame_report.max_snap
+            )
+        } else {
+            format!("{} frame (no planar faces)", frame_report.kind)
+        },
+    );
+    let classes = grid::classify(&solid, &frame, &query, params.blocks)?;
     check(v, "classify", || classes.validate(&frame))?;
     clock.done(
         "classify",
@@ -281,13 +309,18 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
 
     let sculpted = hex::sculpt::sculpt(&classes, &frame);
     check(v, "sculpt", || sculpted.mesh.validate())?;
-    let grid_summary = GridSummary {
+    let mut grid_summary = GridSummary {
         cell_size: h,
         cells: frame.cell_dims(),
         classify: classes.stats.clone(),
         cells_added_for_manifold_boundary: sculpted.cells_added,
         sculpted_hexes: sculpted.mesh.hexes.len(),
+        boundary_captured: false,
     };
+    // A boundary already on the surface needs no pillow and no movement.
+    let captured = params.boundary == Boundary::Pillow
+        && hex::fit::boundary_captured(&sculpted.mesh, &sculpted.grid_node, &classes, &query, h)?;
+    grid_summary.boundary_captured = captured;
     drop(classes);
     clock.done(
         "sculpt",
@@ -295,25 +328,42 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
     );
 
     let fitted = match params.boundary {
-        Boundary::Pillow => {
+        Boundary::Pillow if !captured => {
             let p = hex::pillow::pillow(sculpted.mesh);
             check(v, "pillow", || p.mesh.validate())?;
             hex::fit::fit_pillowed(p, &solid, &query, h)?
         }
-        Boundary::None => hex::fit::fit_direct(sculpted.mesh, &query, h)?,
+        _ => hex::fit::fit_direct(sculpted.mesh, &query, h)?,
     };
     check(v, "fit", || fitted.mesh.validate())?;
-    clock.done("fit", format!("{} hexes, boundary on the surface", fitted.mesh.hexes.len()));
+    clock.done(
+        "fit",
+        format!(
+            "{} hexes, boundary on the surface{}",
+            fitted.mesh.hexes.len(),
+            if captured { " (the grid already captures every face: no pillow needed)" } else { "" }
+        ),
+    );
 
-    let (fitted, smoothing) = hex::smooth::smooth(fitted, &solid, &query, progress)?;
+    // A captured boundary leaves a grid of bricks: nothing to smooth.
+    let (mut fitted, smoothing) = if captured {
+        (fitted, hex::smooth::SmoothStats::default())
+    } else {
+        hex::smooth::smooth(fitted, &query, progress)?
+    };
     check(v, "smooth", || fitted.mesh.validate())?;
+    // Back to the input's coordinates.
+    let back = rotation.transpose();
+    fitted.mesh.nodes.iter_mut().for_each(|p| *p = back * *p);
     clock.done("smooth", format!("{} nodes optimised", smoothing.optimised_nodes));
 
     let scaled_jacobian = quality::scaled_jacobians(&fitted.mesh);
     let (region, mesh_regions) = fitted.mesh.regions();
-    let bodies = solid.shells.iter().filter(|s| s.kind == crate::surface::ShellKind::Outer).count();
+    let bodies = world.shells.iter().filter(|s| s.kind == crate::surface::ShellKind::Outer).count();
     let quality = quality::quality(&fitted.mesh, &scaled_jacobian);
-    let fidelity = fidelity::fidelity(&fitted.mesh, &solid, &query)?;
+    drop(query);
+    let world_query = SurfaceQuery::new(&world.vertices, &world.triangles, false)?;
+    let fidelity = fidelity::fidelity(&fitted.mesh, &world, &world_query)?;
     clock.done(
         "quality",
         format!(
@@ -323,15 +373,16 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
         ),
     );
 
-    let surface_summary = SurfaceSummary::of(&solid, soup.triangles.len());
+    let surface_summary = SurfaceSummary::of(&world, soup.triangles.len());
     let report = RunReport {
         hexsculpt_version: env!("CARGO_PKG_VERSION"),
         boundary: params.boundary,
-        volume_ratio: quality.mesh_volume / solid.volume,
+        volume_ratio: quality.mesh_volume / world.volume,
         bodies,
         mesh_regions,
         surface: surface_summary,
         features: feature_summary,
+        frame: frame_report,
         grid: grid_summary,
         smoothing,
         quality,

@@ -121,3 +121,65 @@ pub fn cylinder(r: f64, height: f64, n: usize) -> Vec<Tri> {
 pub fn volume(tris: &[Tri]) -> f64 {
     tris.iter().map(|[a, b, c]| a.dot(b.cross(*c)) / 6.0).sum()
 }
+
+/// A prism: the simple polygon `poly` (counter-clockwise, in the xy plane) extruded from z = 0 to
+/// `height`. Caps are triangulated by ear clipping.
+pub fn extrude(poly: &[(f64, f64)], height: f64) -> Vec<Tri> {
+    let n = poly.len();
+    let p = |i: usize, z: f64| DVec3::new(poly[i % n].0, poly[i % n].1, z);
+    let mut out = Vec::new();
+    for i in 0..n {
+        out.push([p(i, 0.0), p(i + 1, 0.0), p(i + 1, height)]);
+        out.push([p(i, 0.0), p(i + 1, height), p(i, height)]);
+    }
+    for [a, b, c] in ear_clip(poly) {
+        out.push([p(a, height), p(b, height), p(c, height)]);
+        out.push([p(a, 0.0), p(c, 0.0), p(b, 0.0)]);
+    }
+    out
+}
+
+/// Triangles (as index triples, counter-clockwise) of a simple counter-clockwise polygon.
+fn ear_clip(poly: &[(f64, f64)]) -> Vec<[usize; 3]> {
+    let cross = |o: (f64, f64), a: (f64, f64), b: (f64, f64)| (a.0 - o.0) * (b.1 - o.1) - (a.1 - o.1) * (b.0 - o.0);
+    let mut idx: Vec<usize> = (0..poly.len()).collect();
+    let mut out = Vec::new();
+    while idx.len() > 3 {
+        let m = idx.len();
+        let ear = (0..m).find(|&i| {
+            let (a, b, c) = (idx[(i + m - 1) % m], idx[i], idx[(i + 1) % m]);
+            if cross(poly[a], poly[b], poly[c]) <= 0.0 {
+                return false;
+            }
+            idx.iter().all(|&q| {
+                q == a
+                    || q == b
+                    || q == c
+                    || !(cross(poly[a], poly[b], poly[q]) >= 0.0
+                        && cross(poly[b], poly[c], poly[q]) >= 0.0
+                        && cross(poly[c], poly[a], poly[q]) >= 0.0)
+            })
+        });
+        let i = ear.expect("polygon is simple and counter-clockwise");
+        out.push([idx[(i + m - 1) % m], idx[i], idx[(i + 1) % m]]);
+        idx.remove(i);
+    }
+    out.push([idx[0], idx[1], idx[2]]);
+    out
+}
+
+/// An L-shaped block: a 3 x 2 profile with a 1.8 x 1.1 notch, 1.3 deep.
+pub fn l_block() -> Vec<Tri> {
+    extrude(&[(0.0, 0.0), (3.0, 0.0), (3.0, 0.9), (1.2, 0.9), (1.2, 2.0), (0.0, 2.0)], 1.3)
+}
+
+/// A block with three steps on top (x from 0 to 3, heights 1.5, 1.0, 0.6), 1.7 wide.
+pub fn stepped_block() -> Vec<Tri> {
+    let profile = [(0.0, 0.0), (3.0, 0.0), (3.0, 0.6), (2.1, 0.6), (2.1, 1.0), (1.05, 1.0), (1.05, 1.5), (0.0, 1.5)];
+    // Extrude in y: build in (x, z) and swap axes so the profile stands upright.
+    extrude(&profile, 1.7)
+        .into_iter()
+        .map(|t| t.map(|p| DVec3::new(p.x, p.z, p.y)))
+        .map(|[a, b, c]| [a, c, b])
+        .collect()
+}

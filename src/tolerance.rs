@@ -39,6 +39,11 @@ pub const MAX_NODES: u64 = u32::MAX as u64 - 1;
 /// projection. Half a cell keeps both the pillow hex and the next hex about half a cell thick.
 pub const PILLOW_DEPTH_REL_H: f64 = 0.5;
 
+/// Largest length, in units of the pillow depth, of a tucked node's offset: the least-squares
+/// offset grows without bound as two faces close into a knife edge; beyond a corner's sqrt(3) the
+/// extra length only pushes nodes through the opposite face.
+pub const PILLOW_MAX_OFFSET: f64 = 2.0;
+
 /// A boundary node closer than this (relative to `h`) to its closest surface point is "on" the
 /// surface, and the surface normal of its triangle is used as its outward direction.
 pub const ON_SURFACE_REL_H: f64 = 1.0e-6;
@@ -81,3 +86,24 @@ pub const PLANAR_NORMAL_COS: f64 = 0.9999;
 /// A curve is straight when every vertex lies within this fraction of the diagonal of the
 /// segment between its ends.
 pub const STRAIGHT_REL_DIAG: f64 = 1.0e-5;
+
+/// A planar patch is aligned with a grid axis when its normal is within this angle (degrees) of
+/// it. CAD faces meant to be parallel are so to f32 round-off; a degree catches them all and is
+/// still far from any intentional draft angle worth resolving with a rotated grid.
+pub const ALIGN_ANGLE_DEG: f64 = 1.0;
+
+/// Grid planes placed through aligned planar faces closer than this fraction of `h` to each other
+/// are merged (the larger face keeps its plane), so that no cell is thinner than this.
+pub const MIN_CELL_REL_H: f64 = 0.4;
+
+/// Candidate grid frames are built from pairs among this many largest planar patches.
+pub const FRAME_CANDIDATE_PATCHES: usize = 16;
+
+/// The oriented bounding box is computed on at most this many vertices (every k-th one of the
+/// canonical order): CGAL's optimisation costs seconds on 100k points, and a few thousand give a
+/// box within a fraction of a percent of the full one.
+pub const OBB_MAX_POINTS: usize = 2000;
+
+/// Sub-blocks: the grid is cut into blocks of this many cells a side; blocks that neither meet a
+/// triangle's bounding box nor lie inside the solid are skipped without classifying their nodes.
+pub const BLOCK_CELLS: usize = 4;

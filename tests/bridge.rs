@@ -10,13 +10,15 @@ use hexsculpt::surface::{build_surface, Surface};
 
 fn cross_check(surface: &Surface, frame: &GridFrame) -> (usize, usize) {
     let q = SurfaceQuery::new(&surface.vertices, &surface.triangles, true).unwrap();
-    let classes = classify(surface, frame, &q).unwrap();
+    let classes = classify(surface, frame, &q, true).unwrap();
+    let one_box = classify(surface, frame, &q, false).unwrap();
+    assert!(classes.nodes == one_box.nodes && classes.keep == one_box.keep, "sub-blocks change the classification");
     let [nx, ny, nz] = frame.node_dims();
     let mut pts = Vec::with_capacity(nx * ny * nz);
     for k in 0..nz {
         for j in 0..ny {
             for i in 0..nx {
-                pts.push(frame.to_world(frame.node(i, j, k)));
+                pts.push(frame.node(i, j, k));
             }
         }
     }
@@ -43,7 +45,7 @@ fn cross_check(surface: &Surface, frame: &GridFrame) -> (usize, usize) {
 fn uniform(lo: f64, hi: f64, h: f64) -> GridFrame {
     let n = ((hi - lo) / h).round() as usize;
     let c: Vec<f64> = (0..=n).map(|i| lo + i as f64 * h).collect();
-    GridFrame { rotation: glam::DMat3::IDENTITY, coords: [c.clone(), c.clone(), c], h }
+    GridFrame { coords: [c.clone(), c.clone(), c], h }
 }
 
 #[test]

@@ -65,9 +65,16 @@ fn one_and_two_threads_give_identical_meshes() {
 fn absolute_size_sets_the_grid() {
     let out = mesh("unit_cube.stl", &Params { size: Size::Absolute(0.125), ..params(0) });
     assert_eq!(out.report.grid.cell_size, 0.125);
-    // 8 x 8 x 8 cells inside, and a pillow layer of 6 x 64 hexes.
+    // 8 x 8 x 8 cells, grid planes on the faces: the boundary is captured, no pillow.
     assert_eq!(out.report.grid.sculpted_hexes, 512);
-    assert_eq!(out.report.quality.hexes, 512 + 6 * 64);
+    assert!(out.report.grid.boundary_captured);
+    assert_eq!(out.report.quality.hexes, 512);
+    assert_eq!(out.report.quality.min_scaled_jacobian, 1.0);
+    // With the input's axes and no planes through faces (a box off-centre in its grid) the
+    // pillow layer is needed.
+    let off = Params { frame: hexsculpt::grid::orient::FrameChoice::Aabb, ..params(3000) };
+    let out = run(&soup_of(hexsculpt::shapes::sphere(glam::DVec3::ZERO, 1.0, 3)), &off, &|_| {}).unwrap();
+    assert!(!out.report.grid.boundary_captured);
 }
 
 #[test]

@@ -41,6 +41,13 @@ pub struct ClassifyStats {
     /// Cell centres that had to be asked of CGAL.
     pub centre_queries: u64,
     pub row_crossings: u64,
+    /// Sub-blocks of the grid, and those decided as a whole (no triangle near them).
+    pub blocks: u64,
+    pub blocks_skipped: u64,
+    /// Point classifications made: nodes classified one by one, block centres and cell centres;
+    /// and what one box without sub-blocks needs (every node).
+    pub containment_queries: u64,
+    pub containment_queries_one_box: u64,
 }
 
 pub struct CellClasses {
@@ -99,10 +106,93 @@ fn tri_bbox(t: &[DVec3; 3]) -> (DVec3, DVec3) {
     (t[0].min(t[1]).min(t[2]), t[0].max(t[1]).max(t[2]))
 }
 
-pub fn classify(surface: &Surface, frame: &GridFrame, query: &SurfaceQuery) -> Result<CellClasses, CgalError> {
-    let tris: Vec<[DVec3; 3]> =
-        (0..surface.triangles.len()).map(|t| surface.triangle(t).map(|p| frame.to_frame(p))).collect();
+/// What a block of the grid holds (see [`classify`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Block {
+    /// No triangle near it and its centre is outside: nothing of it is classified.
+    Outside,
+    /// No triangle near it and its centre is inside: all its nodes are inside.
+    Inside,
+    /// A triangle's bounding box meets it: its nodes are classified by parity.
+    Surface,
+}
+
+/// Classify the grid's nodes and cells. With `blocks`, the grid is cut into blocks of
+/// [`tolerance::BLOCK_CELLS`] cells a side that fuse into the one lattice: blocks away from the
+/// surface are decided as a whole (one CGAL query for their centre), and only the nodes of blocks
+/// near the surface are classified one by one.
+pub fn classify(
+    surface: &Surface,
+    frame: &GridFrame,
+    query: &SurfaceQuery,
+    blocks: bool,
+) -> Result<CellClasses, CgalError> {
+    let tris: Vec<[DVec3; 3]> = surface.triangle_points();
     let [nx, ny, nz] = frame.node_dims();
+    let [cx, cy, cz] = frame.cell_dims();
+    let bs = if blocks { tolerance::BLOCK_CELLS } else { cx.max(cy).max(cz) };
+    let [bx, by, bz] = [cx.div_ceil(bs), cy.div_ceil(bs), cz.div_ceil(bs)];
+    let block_id = |i: usize, j: usize, k: usize| i + bx * (j + by * k);
+    let mut block = vec![Block::Outside; bx * by * bz];
+    for t in &tris {
+        let (lo, hi) = tri_bbox(t);
+        let r: [(usize, usize); 3] = std::array::from_fn(|a| cell_range(&frame.coords[a], lo[a], hi[a]));
+        for k in r[2].0 / bs..=(r[2].1.max(r[2].0 + 1) - 1) / bs {
+            for j in r[1].0 / bs..=(r[1].1.max(r[1].0 + 1) - 1) / bs {
+                for i in r[0].0 / bs..=(r[0].1.max(r[0].0 + 1) - 1) / bs {
+                    block[block_id(i, j, k)] = Block::Surface;
+                }
+            }
+        }
+    }
+    let away: Vec<usize> = (0..block.len()).filter(|&b| block[b] != Block::Surface).collect();
+    let centre = |b: usize| {
+        let (i, j, k) = (b % bx, (b / bx) % by, b / (bx * by));
+        let c = |a: usize, m: usize, n: usize| {
+            let lo = frame.coords[a][(m * bs).min(n)];
+            let hi = frame.coords[a][((m + 1) * bs).min(n)];
+            0.5 * (lo + hi)
+        };
+        DVec3::new(c(0, i, cx), c(1, j, cy), c(2, k, cz))
+    };
+    let centres: Vec<DVec3> = away.iter().map(|&b| centre(b)).collect();
+    for (&b, side) in away.iter().zip(query.side_of(&centres)?) {
+        if side == Side::Inside {
+            block[b] = Block::Inside;
+        }
+    }
+    // Which blocks a node belongs to, along one axis: its block and, on a block face, the one before.
+    let owners = |n: usize, count: usize| {
+        let b = (n / bs).min(count - 1);
+        if n % bs == 0 && n > 0 && b > 0 {
+            (b - 1, b)
+        } else {
+            (b, b)
+        }
+    };
+    // Per node row (j, k): does any Surface block reach it, and is it in an Inside block?
+    let row_blocks: Vec<(Vec<bool>, Vec<bool>)> = (0..ny * nz)
+        .into_par_iter()
+        .map(|r| {
+            let (j, k) = (r % ny, r / ny);
+            let (j0, j1) = owners(j, by);
+            let (k0, k1) = owners(k, bz);
+            let mut surf = vec![false; bx];
+            let mut inside = vec![false; bx];
+            for kb in k0..=k1 {
+                for jb in j0..=j1 {
+                    for ib in 0..bx {
+                        match block[block_id(ib, jb, kb)] {
+                            Block::Surface => surf[ib] = true,
+                            Block::Inside => inside[ib] = true,
+                            Block::Outside => {}
+                        }
+                    }
+                }
+            }
+            (surf, inside)
+        })
+        .collect();
     let xs = &frame.coords[0];
 
     // Pass 1: crossings of the x rows, as (row, first node past the crossing).
@@ -147,19 +237,32 @@ pub fn classify(surface: &Surface, frame: &GridFrame, query: &SurfaceQuery) -> R
     }
 
     let mut nodes = vec![NodeClass::Outside; nx * ny * nz];
-    nodes.par_chunks_mut(nx).enumerate().for_each(|(r, row)| {
-        let mut inside = false;
-        let mut next = row_start[r];
-        for (i, slot) in row.iter_mut().enumerate() {
-            while next < row_start[r + 1] && crossings[next].1 as usize <= i {
-                inside = !inside;
-                next += 1;
+    let queried: u64 = nodes
+        .par_chunks_mut(nx)
+        .enumerate()
+        .map(|(r, row)| {
+            let (surf, in_block) = &row_blocks[r];
+            let mut inside = false;
+            let mut next = row_start[r];
+            let mut queried = 0u64;
+            for (i, slot) in row.iter_mut().enumerate() {
+                while next < row_start[r + 1] && crossings[next].1 as usize <= i {
+                    inside = !inside;
+                    next += 1;
+                }
+                let (b0, b1) = owners(i, bx);
+                if surf[b0] || surf[b1] {
+                    queried += 1;
+                    if inside {
+                        *slot = NodeClass::Inside;
+                    }
+                } else if in_block[b0] || in_block[b1] {
+                    *slot = NodeClass::Inside;
+                }
             }
-            if inside {
-                *slot = NodeClass::Inside;
-            }
-        }
-    });
+            queried
+        })
+        .sum();
 
     // Pass 2: nodes exactly on a triangle.
     let on_surface: Vec<u32> = tris
@@ -217,7 +320,6 @@ pub fn classify(surface: &Surface, frame: &GridFrame, query: &SurfaceQuery) -> R
     }
 
     // Cells: a corner inside.
-    let [cx, cy, cz] = frame.cell_dims();
     let node_id = |i: usize, j: usize, k: usize| i + nx * (j + ny * k);
     let corner_ids = |c: usize| {
         let (i, j, k) = (c % cx, (c / cx) % cy, c / (cx * cy));
@@ -272,7 +374,7 @@ pub fn classify(surface: &Surface, frame: &GridFrame, query: &SurfaceQuery) -> R
             .iter()
             .map(|&c| {
                 let (i, j, k) = (c % cx, (c / cx) % cy, c / (cx * cy));
-                frame.to_world((frame.node(i, j, k) + frame.node(i + 1, j + 1, k + 1)) * 0.5)
+                (frame.node(i, j, k) + frame.node(i + 1, j + 1, k + 1)) * 0.5
             })
             .collect();
         for (c, side) in doubtful.iter().zip(query.side_of(&centres)?) {
@@ -282,6 +384,10 @@ pub fn classify(surface: &Surface, frame: &GridFrame, query: &SurfaceQuery) -> R
         }
     }
     stats.centre_queries = doubtful.len() as u64;
+    stats.blocks = block.len() as u64;
+    stats.blocks_skipped = block.iter().filter(|&&b| b != Block::Surface).count() as u64;
+    stats.containment_queries = queried + centres.len() as u64 + stats.centre_queries;
+    stats.containment_queries_one_box = (nx * ny * nz) as u64 + stats.centre_queries;
     stats.nodes = nodes.len() as u64;
     stats.nodes_inside = nodes.iter().filter(|&&n| n == NodeClass::Inside).count() as u64;
     stats.nodes_on_boundary = on_surface.len() as u64;

@@ -1,13 +1,14 @@
-//! Where the overlay grid sits: a rotation into the grid's frame and, along each frame axis,
-//! the increasing coordinates of the grid planes (a tensor-product grid).
+//! Where the overlay grid sits: along each axis of the grid's frame, the increasing coordinates
+//! of the grid planes (a tensor-product grid). The grid lives in frame coordinates: the pipeline
+//! rotates the surface into the frame chosen by [`super::orient`] and the mesh back at the end.
 //!
-//! This first frame is the part's axis-aligned box, padded by one cell on every side, with
-//! uniform spacing `h`. The type already carries a rotation and per-axis plane coordinates so
-//! that oriented frames and planes placed through planar faces can replace it without changing
-//! any later stage.
+//! Along an axis with planes to pass through (offsets of planar faces), the gaps between them are
+//! split into equal cells as close to `h` as possible, and cells of size `h` continue past the
+//! outermost ones until the part's box is covered with one empty layer to spare. Along an axis
+//! without, the cells are uniform and centred on the box.
 use crate::surface::{Aabb, Surface};
 use crate::tolerance;
-use glam::{DMat3, DVec3};
+use glam::DVec3;
 
 #[derive(Debug, thiserror::Error)]
 pub enum GridError {
@@ -19,8 +20,6 @@ pub enum GridError {
 
 #[derive(Debug, Clone)]
 pub struct GridFrame {
-    /// Rows are the frame axes in world coordinates: `frame = rotation * world`.
-    pub rotation: DMat3,
     /// Grid-plane coordinates along each frame axis, strictly increasing.
     pub coords: [Vec<f64>; 3],
     /// Target cell size.
@@ -28,20 +27,47 @@ pub struct GridFrame {
 }
 
 impl GridFrame {
-    /// Axis-aligned uniform grid over `bbox`, padded by one cell layer on every side.
+    /// Uniform grid over `bbox`, centred on it, padded by one cell layer on every side.
     pub fn axis_aligned(bbox: &Aabb, h: f64) -> Result<GridFrame, GridError> {
+        Self::through_planes(bbox, h, &Default::default())
+    }
+
+    /// Grid over `bbox` whose planes include `planes[a]` (sorted) along each axis `a`.
+    pub fn through_planes(bbox: &Aabb, h: f64, planes: &[Vec<f64>; 3]) -> Result<GridFrame, GridError> {
         if !(h.is_finite() && h > 0.0) {
             return Err(GridError::BadSize(h));
         }
         let c = (bbox.min + bbox.max) * 0.5;
         let e = bbox.extent();
         let coords = std::array::from_fn(|a| {
-            let n = ((e[a] / h).ceil() as i64).max(1);
-            // Symmetric about the box centre; n + 2 cells cover the box with one spare layer.
-            let half = n as f64 * 0.5 + 1.0;
-            (0..=n + 2).map(|i| c[a] + (i as f64 - half) * h).collect()
+            let (lo, hi) = (bbox.min[a], bbox.max[a]);
+            let fixed = &planes[a];
+            if fixed.is_empty() {
+                let n = ((e[a] / h).ceil() as i64).max(1);
+                // Symmetric about the box centre; n + 2 cells cover the box with one spare layer.
+                let half = n as f64 * 0.5 + 1.0;
+                return (0..=n + 2).map(|i| c[a] + (i as f64 - half) * h).collect();
+            }
+            // Below the first plane: whole cells until one lies entirely below the box.
+            let mut below = vec![fixed[0]];
+            while below.len() < 2 || below[below.len() - 2] > lo {
+                below.push(fixed[0] - below.len() as f64 * h);
+            }
+            let mut out: Vec<f64> = below.into_iter().rev().collect();
+            for w in fixed.windows(2) {
+                let n = ((w[1] - w[0]) / h).round().max(1.0) as usize;
+                out.extend((1..n).map(|i| w[0] + (w[1] - w[0]) * i as f64 / n as f64));
+                out.push(w[1]);
+            }
+            let last = fixed[fixed.len() - 1];
+            let mut k = 1.0;
+            while out[out.len() - 1] < hi || out[out.len() - 2] < hi {
+                out.push(last + k * h);
+                k += 1.0;
+            }
+            out
         });
-        Ok(GridFrame { rotation: DMat3::IDENTITY, coords, h })
+        Ok(GridFrame { coords, h })
     }
 
     /// Number of nodes along each axis.
@@ -62,14 +88,6 @@ impl GridFrame {
         self.cell_dims().iter().map(|&n| n as u64).product()
     }
 
-    pub fn to_frame(&self, world: DVec3) -> DVec3 {
-        self.rotation * world
-    }
-
-    pub fn to_world(&self, frame: DVec3) -> DVec3 {
-        self.rotation.transpose() * frame
-    }
-
     /// Frame coordinates of node `(i, j, k)`.
     pub fn node(&self, i: usize, j: usize, k: usize) -> DVec3 {
         DVec3::new(self.coords[0][i], self.coords[1][j], self.coords[2][k])
@@ -82,19 +100,24 @@ pub fn estimate_hexes(surface: &Surface, h: f64) -> f64 {
     surface.volume / h.powi(3) + 2.0 * surface.area / (h * h)
 }
 
-/// The cell size whose estimated hex count is `target`.
+/// The cell size whose estimated hex count is `target`. Solved in units of the cube root of the
+/// volume (which, unlike the box's diagonal, does not change when the part turns), so that a
+/// moved part gets the same size and a scaled part the same size scaled.
 pub fn size_for_target(surface: &Surface, target: usize) -> f64 {
     let target = target.max(1) as f64;
-    let (mut lo, mut hi) = (surface.bbox.diagonal() * 1e-7, surface.bbox.diagonal());
+    let d = surface.volume.cbrt();
+    let (v, a) = (1.0, surface.area / (d * d));
+    let estimate = |x: f64| v / x.powi(3) + 2.0 * a / (x * x);
+    let (mut lo, mut hi) = (1e-6, 1e3);
     while (hi - lo) > tolerance::SIZE_SEARCH_REL * hi {
         let mid = 0.5 * (lo + hi);
-        if estimate_hexes(surface, mid) > target {
+        if estimate(mid) > target {
             lo = mid;
         } else {
             hi = mid;
         }
     }
-    hi
+    hi * d
 }
 
 /// Refuse a grid that could not be meshed in `avail_bytes` of memory (or that would overflow

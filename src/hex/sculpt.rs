@@ -103,7 +103,7 @@ pub fn sculpt(classes: &CellClasses, frame: &GridFrame) -> Sculpted {
         if used[n] {
             id[n] = nodes.len() as u32;
             let (i, j, k) = (n % nx, (n / nx) % ny, n / (nx * ny));
-            nodes.push(frame.to_world(frame.node(i, j, k)));
+            nodes.push(frame.node(i, j, k));
             grid_node.push(n as u32);
         }
     }

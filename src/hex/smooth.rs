@@ -21,7 +21,6 @@
 use crate::cgal::{CgalError, SurfaceQuery};
 use crate::hex::fit::Fitted;
 use crate::quality::scaled_jacobian_or;
-use crate::surface::Surface;
 use crate::tolerance;
 use glam::DVec3;
 use rayon::prelude::*;
@@ -32,9 +31,9 @@ const DEGENERATE_VALUE: f64 = -2.0;
 /// Hops from the surface within which free nodes are smoothed.
 const BAND_LAYERS: usize = 4;
 
-/// Tangent directions tried per surface node and step, and the steps (fractions of the node's
-/// shortest edge).
-const SURFACE_DIRS: usize = 8;
+/// Directions tried per surface node and step (then projected onto the surface), and the steps
+/// (fractions of the node's shortest edge).
+const SURFACE_DIRS: [DVec3; 6] = [DVec3::X, DVec3::NEG_X, DVec3::Y, DVec3::NEG_Y, DVec3::Z, DVec3::NEG_Z];
 const SURFACE_STEPS: [f64; 2] = [0.2, 0.05];
 
 #[derive(Debug, Clone, Default, serde::Serialize)]
@@ -161,7 +160,6 @@ fn optimise_free(f: &Fitted, topo: &Topology, n: usize) -> Option<(DVec3, u32)> 
 /// `progress` receives a line after each optimisation pass.
 pub fn smooth(
     mut f: Fitted,
-    solid: &Surface,
     query: &SurfaceQuery,
     progress: &dyn Fn(&str),
 ) -> Result<(Fitted, SmoothStats), CgalError> {
@@ -260,21 +258,15 @@ pub fn smooth(
         }
         // Surface nodes: candidates in the tangent plane, projected in one batch.
         let surf: Vec<usize> = flagged.iter().copied().filter(|&n| f.is_surface(n)).collect();
-        let per_node = SURFACE_DIRS * SURFACE_STEPS.len();
+        let per_node = SURFACE_DIRS.len() * SURFACE_STEPS.len();
+        // Along the frame's axes, then projected: no dependence on which triangle a node sits on
+        // (on an edge either of two does), so that equal geometry gives equal candidates.
         let cands: Vec<DVec3> = surf
             .par_iter()
             .flat_map_iter(|&n| {
                 let p = f.mesh.nodes[n];
-                let normal = solid.normal(f.on_triangle[n] as usize);
-                let t1 = normal.any_orthonormal_vector();
-                let t2 = normal.cross(t1);
                 let l = shortest_edge(&f, &topo, n);
-                SURFACE_STEPS.into_iter().flat_map(move |s| {
-                    (0..SURFACE_DIRS).map(move |k| {
-                        let a = k as f64 * std::f64::consts::TAU / SURFACE_DIRS as f64;
-                        p + (t1 * a.cos() + t2 * a.sin()) * (s * l)
-                    })
-                })
+                SURFACE_STEPS.into_iter().flat_map(move |s| SURFACE_DIRS.iter().map(move |d| p + *d * (s * l)))
             })
             .collect();
         let proj = query.closest_points(&cands)?;

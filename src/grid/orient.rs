@@ -1,0 +1,257 @@
+//! The grid's orientation and the planes it must pass through.
+//!
+//! The paper's rule, taken further: the grid is aligned with as much planar area as possible.
+//! Candidate frames are the tight oriented bounding box (CGAL) and the frames spanned by pairs of
+//! planar-patch normals among the largest patches; the one that aligns the most planar area with
+//! its axes wins. A planar-face frame wins a tie with the box: it is the exact version of the same
+//! frame (the box is a numerical optimum, off by a small angle), and planes through faces need the
+//! exact one. A part with no planar faces gets the box. `--frame aabb` keeps
+//! the input's own axes.
+//!
+//! In the chosen frame every aligned planar patch gives a grid-plane offset along its axis (the
+//! area-weighted mean of its vertices). Offsets closer than [`tolerance::MIN_CELL_REL_H`] of a
+//! cell are merged, the larger patch keeping its plane. The surface is then rotated into the
+//! frame and the vertices of every patch whose plane was kept are snapped onto it (they move by
+//! no more than the planarity tolerance), so that those faces lie exactly on grid planes and the
+//! exact classification sees the nodes there as on the boundary.
+use crate::cgal::{oriented_bounding_box, CgalError};
+use crate::features::FeatureModel;
+use crate::surface::{Aabb, Surface};
+use crate::tolerance;
+use glam::{DMat3, DVec3};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FrameChoice {
+    /// The input's own axes.
+    Aabb,
+    /// The tight oriented bounding box.
+    Obb,
+    /// The box or a frame of planar-face normals, whichever aligns more planar area.
+    Auto,
+}
+
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct FrameReport {
+    /// "aabb", "obb" or "planar faces".
+    pub kind: &'static str,
+    /// Frame axes in world coordinates (rows of the rotation).
+    pub axes: [[f64; 3]; 3],
+    pub planar_area: f64,
+    /// Planar area whose normal is along a frame axis.
+    pub aligned_area: f64,
+    /// Grid planes placed through planar faces, per axis.
+    pub planes: [usize; 3],
+    /// Face offsets merged into a neighbouring plane because they were closer than the minimum
+    /// cell thickness.
+    pub merged_offsets: usize,
+    /// Vertices moved onto their face's grid plane, and the largest move.
+    pub snapped_vertices: usize,
+    pub max_snap: f64,
+}
+
+/// Rotation `world -> frame` (rows are the frame axes).
+pub type Rotation = DMat3;
+
+fn aligned_area(features: &FeatureModel, axes: &[DVec3; 3]) -> f64 {
+    let c = tolerance::ALIGN_ANGLE_DEG.to_radians().cos();
+    features
+        .patches
+        .iter()
+        .filter(|p| p.planar && axes.iter().any(|a| DVec3::from_array(p.normal).dot(*a).abs() >= c))
+        .map(|p| p.area)
+        .sum()
+}
+
+fn frame_from(n1: DVec3, n2: DVec3) -> [DVec3; 3] {
+    let e0 = n1.normalize();
+    let e1 = (n2 - e0 * n2.dot(e0)).normalize();
+    [e0, e1, e0.cross(e1)]
+}
+
+fn obb_axes(s: &Surface) -> Result<[DVec3; 3], CgalError> {
+    let step = s.vertices.len().div_ceil(tolerance::OBB_MAX_POINTS).max(1);
+    let pts: Vec<DVec3> = s.vertices.iter().step_by(step).copied().collect();
+    let c = oriented_bounding_box(&pts)?;
+    let v: Vec<DVec3> = c[1..].iter().map(|p| *p - c[0]).collect();
+    let ortho = |x: DVec3, y: DVec3| x.dot(y).abs() <= 1e-6 * x.length() * y.length();
+    for a in 0..7 {
+        for b in a + 1..7 {
+            for d in b + 1..7 {
+                if ortho(v[a], v[b]) && ortho(v[a], v[d]) && ortho(v[b], v[d]) {
+                    let mut axes = [v[a], v[b], v[d]];
+                    // Longest first; then a right-handed frame.
+                    axes.sort_by(|x, y| y.length().total_cmp(&x.length()));
+                    let (e0, e1) = (axes[0].normalize(), axes[1].normalize());
+                    return Ok([e0, e1, e0.cross(e1)]);
+                }
+            }
+        }
+    }
+    Ok([DVec3::X, DVec3::Y, DVec3::Z])
+}
+
+/// The same frame, with its axes ordered and signed by the part itself, so that a part moved by
+/// a rigid motion gets the same grid, numbered the same way: longest extent first; each of the
+/// first two axes pointing from the area centroid of the surface towards its box centre (kept as
+/// is when the two coincide, as on symmetric parts, where either way gives the same grid); the
+/// third completes a right-handed frame.
+fn canonical_axes(s: &Surface, axes: [DVec3; 3]) -> [DVec3; 3] {
+    let extent = |a: DVec3| {
+        let (lo, hi) = s.vertices.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+            let x = v.dot(a);
+            (lo.min(x), hi.max(x))
+        });
+        (lo, hi)
+    };
+    let mut order: Vec<(f64, usize)> = axes.iter().enumerate().map(|(i, &a)| (extent(a).1 - extent(a).0, i)).collect();
+    let tol = 1e-9 * s.bbox.diagonal();
+    order.sort_by(|x, y| if (x.0 - y.0).abs() <= tol { x.1.cmp(&y.1) } else { y.0.total_cmp(&x.0) });
+    let (mut area, mut centroid) = (0.0, DVec3::ZERO);
+    for t in 0..s.triangles.len() {
+        let [a, b, c] = s.triangle(t);
+        let w = (b - a).cross(c - a).length();
+        area += w;
+        centroid += (a + b + c) * (w / 3.0);
+    }
+    let centroid = centroid / area.max(f64::MIN_POSITIVE);
+    let signed = |a: DVec3| {
+        let (lo, hi) = extent(a);
+        let d = 0.5 * (lo + hi) - centroid.dot(a);
+        if d < -tol {
+            -a
+        } else {
+            a
+        }
+    };
+    let e0 = signed(axes[order[0].1]);
+    let e1 = signed(axes[order[1].1]);
+    [e0, e1, e0.cross(e1)]
+}
+
+/// Choose the frame (see the module documentation).
+pub fn choose(s: &Surface, features: &FeatureModel, choice: FrameChoice) -> Result<(Rotation, FrameReport), CgalError> {
+    let planar_area: f64 = features.patches.iter().filter(|p| p.planar).map(|p| p.area).sum();
+    let world = [DVec3::X, DVec3::Y, DVec3::Z];
+    let (axes, kind) = match choice {
+        FrameChoice::Aabb => (world, "aabb"),
+        FrameChoice::Obb => (obb_axes(s)?, "obb"),
+        FrameChoice::Auto => {
+            let obb = obb_axes(s)?;
+            let mut best = (obb, "obb", aligned_area(features, &obb));
+            let mut planar: Vec<usize> = (0..features.patches.len()).filter(|&p| features.patches[p].planar).collect();
+            planar.sort_by(|&a, &b| features.patches[b].area.total_cmp(&features.patches[a].area).then(a.cmp(&b)));
+            planar.truncate(tolerance::FRAME_CANDIDATE_PATCHES);
+            let c = tolerance::ALIGN_ANGLE_DEG.to_radians().cos();
+            let n = |p: usize| DVec3::from_array(features.patches[p].normal);
+            let mut any_pair = false;
+            for (i, &a) in planar.iter().enumerate() {
+                for &b in &planar[i + 1..] {
+                    if n(a).dot(n(b)).abs() >= c {
+                        continue;
+                    }
+                    any_pair = true;
+                    let axes = frame_from(n(a), n(b));
+                    let area = aligned_area(features, &axes);
+                    // Planar-face frames are exact (the box is an optimum found numerically): they
+                    // win ties with the box; among themselves the first (largest faces) wins.
+                    let beats =
+                        if best.1 == "obb" { area >= best.2 * (1.0 - 1e-9) } else { area > best.2 * (1.0 + 1e-9) };
+                    if area > 0.0 && beats {
+                        best = (axes, "planar faces", area);
+                    }
+                }
+            }
+            if !any_pair && !planar.is_empty() {
+                // All planar faces parallel (a cylinder's caps): their normal and the box axis
+                // most across it.
+                let n0 = n(planar[0]);
+                let e1 = obb.iter().copied().min_by(|x, y| x.dot(n0).abs().total_cmp(&y.dot(n0).abs())).unwrap();
+                let axes = frame_from(n0, e1);
+                let area = aligned_area(features, &axes);
+                if area >= best.2 * (1.0 - 1e-9) {
+                    best = (axes, "planar faces", area);
+                }
+            }
+            (best.0, best.1)
+        }
+    };
+    let axes = canonical_axes(s, axes);
+    let rotation = DMat3::from_cols(axes[0], axes[1], axes[2]).transpose();
+    let report = FrameReport {
+        kind,
+        axes: axes.map(|a| a.to_array()),
+        planar_area,
+        aligned_area: aligned_area(features, &axes),
+        planes: [0; 3],
+        merged_offsets: 0,
+        snapped_vertices: 0,
+        max_snap: 0.0,
+    };
+    Ok((rotation, report))
+}
+
+/// The surface in frame coordinates with aligned planar faces snapped onto their grid planes,
+/// and the plane offsets per axis (sorted). `h` decides which offsets are merged.
+pub fn to_frame(
+    s: &Surface,
+    features: &FeatureModel,
+    rotation: Rotation,
+    h: f64,
+    report: &mut FrameReport,
+) -> (Surface, [Vec<f64>; 3]) {
+    let mut out = s.clone();
+    for v in out.vertices.iter_mut() {
+        *v = rotation * *v;
+    }
+    // Offsets of aligned planar patches, per axis: (area, offset, patch).
+    let c = tolerance::ALIGN_ANGLE_DEG.to_radians().cos();
+    let mut offsets: [Vec<(f64, f64, usize)>; 3] = Default::default();
+    let mut patch_verts: Vec<Vec<u32>> = vec![Vec::new(); features.patches.len()];
+    for (t, tri) in out.triangles.iter().enumerate() {
+        patch_verts[features.triangle_patch[t] as usize].extend(tri);
+    }
+    for (p, patch) in features.patches.iter().enumerate() {
+        if !patch.planar {
+            continue;
+        }
+        let n = rotation * DVec3::from_array(patch.normal);
+        let Some(a) = (0..3).find(|&a| n[a].abs() >= c) else { continue };
+        let verts = &mut patch_verts[p];
+        verts.sort_unstable();
+        verts.dedup();
+        let mean = verts.iter().map(|&v| out.vertices[v as usize][a]).sum::<f64>() / verts.len() as f64;
+        offsets[a].push((patch.area, mean, p));
+    }
+    let min_gap = tolerance::MIN_CELL_REL_H * h;
+    let mut planes: [Vec<f64>; 3] = Default::default();
+    for a in 0..3 {
+        let list = &mut offsets[a];
+        list.sort_by(|x, y| y.0.total_cmp(&x.0).then(x.1.total_cmp(&y.1)));
+        let mut kept: Vec<(f64, Vec<usize>)> = Vec::new();
+        for &(_, off, p) in list.iter() {
+            match kept.iter_mut().find(|(k, _)| (k - off).abs() < min_gap) {
+                Some((k, ps)) if (*k - off).abs() <= tolerance::PLANAR_REL_DIAG * s.bbox.diagonal() => ps.push(p),
+                Some(_) => report.merged_offsets += 1,
+                None => kept.push((off, vec![p])),
+            }
+        }
+        for (off, ps) in &kept {
+            for &p in ps {
+                for &v in &patch_verts[p] {
+                    let x = &mut out.vertices[v as usize][a];
+                    if *x != *off {
+                        report.max_snap = report.max_snap.max((*x - off).abs());
+                        report.snapped_vertices += 1;
+                        *x = *off;
+                    }
+                }
+            }
+        }
+        planes[a] = kept.iter().map(|k| k.0).collect();
+        planes[a].sort_by(f64::total_cmp);
+        report.planes[a] = planes[a].len();
+    }
+    out.bbox = Aabb::of(out.vertices.iter().copied());
+    (out, planes)
+}

@@ -1,0 +1,98 @@
+//! The grid frame: orientation, planes through planar faces, sub-blocks, invariance.
+mod common;
+use common::*;
+use glam::DVec3;
+use hexsculpt::grid::orient::FrameChoice;
+use hexsculpt::pipeline::{run, Params, RunOutput, Size};
+use hexsculpt::shapes::{self, Tri};
+
+fn mesh(tris: Vec<Tri>, p: &Params) -> RunOutput {
+    run(&soup_of(tris), p, &|_| {}).unwrap()
+}
+
+fn params(cells: usize) -> Params {
+    Params { size: Size::Cells(cells), validate: true, ..Params::default() }
+}
+
+#[test]
+fn boxes_l_blocks_and_steps_at_any_angle_mesh_as_perfect_bricks() {
+    let parts = [
+        ("box", shapes::cuboid(DVec3::ZERO, DVec3::new(3.0, 2.0, 1.0))),
+        ("L-block", shapes::l_block()),
+        ("stepped block", shapes::stepped_block()),
+    ];
+    for (name, part) in parts {
+        for (k, angles) in [(0.0, 0.0, 0.0), (0.3, 0.5, 0.7), (-1.2, 0.05, 2.9)].into_iter().enumerate() {
+            let r = shapes::rotation(angles.0, angles.1, angles.2);
+            let out = mesh(shapes::transform(&part, r, DVec3::new(0.4, -1.0, 7.0)), &params(6000));
+            let q = &out.report.quality;
+            assert!(q.min_scaled_jacobian >= 0.99, "{name} at rotation {k}: min SJ {}", q.min_scaled_jacobian);
+            assert!(out.report.grid.boundary_captured, "{name} at rotation {k}");
+            assert_eq!(out.report.frame.kind, "planar faces");
+            assert!((out.report.volume_ratio - 1.0).abs() < 1e-9, "{name}: volume ratio {}", out.report.volume_ratio);
+            assert!(
+                out.report.fidelity.hausdorff_rel < 1e-9,
+                "{name}: Hausdorff {}",
+                out.report.fidelity.hausdorff_rel
+            );
+        }
+    }
+}
+
+#[test]
+fn frame_choice_with_and_without_planar_faces() {
+    // No planar faces: the oriented box.
+    let out = mesh(shapes::sphere(DVec3::ZERO, 1.0, 3), &params(3000));
+    assert_eq!(out.report.frame.kind, "obb");
+    assert_eq!(out.report.frame.planes, [0, 0, 0]);
+    // Only parallel planar faces (a cylinder's caps): their normal is an axis, with planes on both.
+    let cyl = soup("cylinder.stl").triangles;
+    let out = mesh(cyl.clone(), &params(3000));
+    assert_eq!(out.report.frame.kind, "planar faces");
+    assert_eq!(out.report.frame.planes.iter().sum::<usize>(), 2);
+    assert_eq!(out.report.frame.aligned_area, out.report.frame.planar_area);
+    // The input's own axes when asked: a rotated box is then not captured by the grid.
+    let rotated =
+        shapes::transform(&shapes::cuboid(DVec3::ZERO, DVec3::ONE), shapes::rotation(0.3, 0.5, 0.7), DVec3::ZERO);
+    let out = mesh(rotated, &Params { frame: FrameChoice::Aabb, ..params(3000) });
+    assert_eq!(out.report.frame.kind, "aabb");
+    assert!(!out.report.grid.boundary_captured);
+    assert_eq!(out.report.frame.aligned_area, 0.0);
+}
+
+#[test]
+fn featuretype_faces_lie_on_grid_planes_at_any_rotation_and_scale() {
+    let part = soup("featuretype.stl").triangles;
+    let base = mesh(part.clone(), &params(8000));
+    // 95.6 % of its planar area is axis-aligned in its own frame, 9 + 8 + 9 distinct face planes.
+    assert_eq!(base.report.frame.planes, [8, 8, 9]);
+    assert!(base.report.frame.aligned_area > 0.95 * base.report.frame.planar_area);
+    for (angles, scale) in [((0.3, 1.1, -0.7), 1.0), ((2.0, -0.4, 0.9), 1e-3), ((0.0, 0.0, 0.0), 1e3)] {
+        let r = shapes::rotation(angles.0, angles.1, angles.2) * scale;
+        let moved = mesh(shapes::transform(&part, r, DVec3::new(10.0, -3.0, 2.0) * scale), &params(8000));
+        assert_eq!(moved.report.frame.planes, base.report.frame.planes);
+        assert_eq!(moved.report.grid.cells, base.report.grid.cells, "{angles:?} x {scale}");
+        assert_eq!(moved.report.grid.sculpted_hexes, base.report.grid.sculpted_hexes, "{angles:?} x {scale}");
+        assert_eq!(moved.report.quality.hexes, base.report.quality.hexes, "{angles:?} x {scale}");
+        assert!(
+            (moved.report.grid.cell_size / scale - base.report.grid.cell_size).abs()
+                < 1e-6 * base.report.grid.cell_size
+        );
+    }
+}
+
+#[test]
+fn sub_blocks_save_half_the_containment_queries_on_a_ring() {
+    let ring = soup("thin_ring.stl").triangles;
+    let on = mesh(ring.clone(), &params(20000));
+    let off = mesh(ring, &Params { blocks: false, ..params(20000) });
+    let (c_on, c_off) = (&on.report.grid.classify, &off.report.grid.classify);
+    assert!(
+        2 * c_on.containment_queries <= c_off.containment_queries,
+        "{} vs {}",
+        c_on.containment_queries,
+        c_off.containment_queries
+    );
+    assert_eq!(c_off.containment_queries, c_off.containment_queries_one_box);
+    assert!(on.fitted.mesh == off.fitted.mesh, "sub-blocks must not change the mesh");
+}
