@@ -52,6 +52,18 @@ pub struct FeatureModel {
     pub triangle_patch: Vec<u32>,
     pub curves: Vec<Curve>,
     pub corners: Vec<Corner>,
+    /// Every sharp edge with its two patches and whether it is convex.
+    #[serde(skip)]
+    pub sharp: Vec<SharpEdge>,
+}
+
+/// A sharp triangle edge: its vertices, the patches on its two sides (sorted), and whether the
+/// solid's angle there is below 180 degrees (convex, like a box edge) or above (re-entrant).
+#[derive(Debug, Clone, Copy)]
+pub struct SharpEdge {
+    pub v: [u32; 2],
+    pub patches: [u32; 2],
+    pub convex: bool,
 }
 
 impl FeatureModel {
@@ -261,8 +273,23 @@ pub fn features(s: &Surface, feature_angle_deg: f64) -> FeatureModel {
             curves.push(walk(v, e as u32, &mut used));
         }
     }
+    // Convex iff the far corner of one triangle is below the other's plane (outward normals).
+    let sharp_list: Vec<SharpEdge> = edges
+        .iter()
+        .zip(&sharp)
+        .filter(|(_, &sh)| sh)
+        .map(|(e, _)| {
+            let t0 = s.triangles[e.t[0] as usize];
+            let t1 = s.triangles[e.t[1] as usize];
+            let far = *t1.iter().find(|v| !e.v.contains(v)).unwrap();
+            let [a, b, c] = t0.map(|v| s.vertices[v as usize]);
+            let convex = crate::predicates::orient3d(a, b, c, s.vertices[far as usize]) > 0;
+            SharpEdge { v: e.v, patches: pair(e), convex }
+        })
+        .collect();
     FeatureModel {
         feature_angle_deg,
+        sharp: sharp_list,
         sharp_edges: sharp.iter().filter(|&&x| x).count(),
         patches,
         triangle_patch,

@@ -101,6 +101,9 @@ struct MeshArgs {
     /// Print nothing but errors.
     #[arg(short, long)]
     quiet: bool,
+    /// Skip smoothing and optimisation, to look at the fitted mesh itself.
+    #[arg(long, hide = true)]
+    no_smooth: bool,
 }
 
 fn main() -> ExitCode {
@@ -156,6 +159,7 @@ fn mesh(args: &MeshArgs) -> anyhow::Result<u8> {
         },
         feature_angle: args.feature_angle,
         blocks: args.blocks == "on",
+        smooth: !args.no_smooth,
         frame: match args.frame {
             FrameArg::Aabb => FrameChoice::Aabb,
             FrameArg::Obb => FrameChoice::Obb,

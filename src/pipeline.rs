@@ -12,7 +12,7 @@ use crate::cgal::{CgalError, SurfaceQuery};
 use crate::features::{self, FeatureModel};
 use crate::grid::orient::{self, FrameChoice};
 use crate::grid::{self, frame, GridError, GridFrame};
-use crate::hex::{self, fit::Fitted};
+use crate::hex::{self, fit::Fitted, project::Projector};
 use crate::io::stl::TriangleSoup;
 use crate::quality::{self, QualityReport};
 use crate::surface::{self, RepairReport, Shell, Surface, SurfaceError};
@@ -52,6 +52,8 @@ pub struct Params {
     pub frame: FrameChoice,
     /// Classify the grid by sub-blocks, skipping the space away from the surface.
     pub blocks: bool,
+    /// Smooth and optimise after fitting (off only to look at the fitted mesh itself).
+    pub smooth: bool,
     /// Run every stage's `validate()` (always on in debug builds).
     pub validate: bool,
 }
@@ -65,6 +67,7 @@ impl Default for Params {
             feature_angle: tolerance::FEATURE_ANGLE_DEG,
             frame: FrameChoice::Auto,
             blocks: true,
+            smooth: true,
             validate: cfg!(debug_assertions),
         }
     }
@@ -239,6 +242,26 @@ fn check<E: ToString>(
     validate().map_err(|e| PipelineError::Invalid { stage, defect: e.to_string() })
 }
 
+/// Each CAD corner (in the solid's coordinates) with the patches around it.
+fn corner_patches(solid: &Surface, features: &FeatureModel) -> Vec<(glam::DVec3, Vec<u32>)> {
+    let mut at: std::collections::BTreeMap<u32, Vec<u32>> =
+        features.corners.iter().map(|c| (c.vertex, Vec::new())).collect();
+    for (t, tri) in solid.triangles.iter().enumerate() {
+        for v in tri {
+            if let Some(list) = at.get_mut(v) {
+                list.push(features.triangle_patch[t]);
+            }
+        }
+    }
+    at.into_iter()
+        .map(|(v, mut ps)| {
+            ps.sort_unstable();
+            ps.dedup();
+            (solid.vertices[v as usize], ps)
+        })
+        .collect()
+}
+
 /// The cell size `params` asks for on `surface`.
 pub fn cell_size(surface: &Surface, size: Size) -> f64 {
     match size {
@@ -321,35 +344,63 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
     let captured = params.boundary == Boundary::Pillow
         && hex::fit::boundary_captured(&sculpted.mesh, &sculpted.grid_node, &classes, &query, h)?;
     grid_summary.boundary_captured = captured;
-    drop(classes);
     clock.done(
         "sculpt",
         format!("{} hexes ({} added for a manifold boundary)", sculpted.mesh.hexes.len(), sculpted.cells_added),
     );
 
-    let fitted = match params.boundary {
+    let global_projector;
+    let mut pillow_stats = (0, 0);
+    let (fitted, projector) = match params.boundary {
         Boundary::Pillow if !captured => {
-            let p = hex::pillow::pillow(sculpted.mesh);
+            let quad_patch = hex::fit::assign_quad_patches(&sculpted.mesh, &query, &feature_model)?;
+            let corners = corner_patches(&solid, &feature_model);
+            let corner_at = |ps: [u32; 3], near: glam::DVec3| {
+                corners
+                    .iter()
+                    .filter(|(_, set)| ps.iter().all(|p| set.contains(p)))
+                    .map(|(c, _)| *c)
+                    .min_by(|a, b| (*a - near).length().total_cmp(&(*b - near).length()))
+            };
+            let on_surface: Vec<bool> = sculpted
+                .mesh
+                .boundary_quads()
+                .iter()
+                .map(|q| {
+                    q.iter()
+                        .all(|&n| classes.nodes[sculpted.grid_node[n as usize] as usize] == grid::NodeClass::Boundary)
+                })
+                .collect();
+            let p = hex::pillow::pillow(sculpted.mesh, &quad_patch, &on_surface, &feature_model, &corner_at);
             check(v, "pillow", || p.mesh.validate())?;
-            hex::fit::fit_pillowed(p, &solid, &query, h)?
+            pillow_stats = (p.edge_hexes, p.corner_hexes);
+            let projector = Projector::new(&solid, &feature_model, &query, &p.roles)?;
+            (hex::fit::fit_pillowed(p, &projector, &solid, h)?, projector)
         }
-        _ => hex::fit::fit_direct(sculpted.mesh, &query, h)?,
+        _ => {
+            let f = hex::fit::fit_direct(sculpted.mesh, &query, h)?;
+            global_projector = Projector::new(&solid, &feature_model, &query, &[])?;
+            (f, global_projector)
+        }
     };
+    drop(classes);
     check(v, "fit", || fitted.mesh.validate())?;
     clock.done(
         "fit",
         format!(
-            "{} hexes, boundary on the surface{}",
+            "{} hexes ({} edge and {} corner hexes on convex CAD edges), boundary on the surface{}",
             fitted.mesh.hexes.len(),
+            pillow_stats.0,
+            pillow_stats.1,
             if captured { " (the grid already captures every face: no pillow needed)" } else { "" }
         ),
     );
 
     // A captured boundary leaves a grid of bricks: nothing to smooth.
-    let (mut fitted, smoothing) = if captured {
+    let (mut fitted, smoothing) = if captured || !params.smooth {
         (fitted, hex::smooth::SmoothStats::default())
     } else {
-        hex::smooth::smooth(fitted, &query, progress)?
+        hex::smooth::smooth(fitted, &projector, progress)?
     };
     check(v, "smooth", || fitted.mesh.validate())?;
     // Back to the input's coordinates.
@@ -361,6 +412,7 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
     let (region, mesh_regions) = fitted.mesh.regions();
     let bodies = world.shells.iter().filter(|s| s.kind == crate::surface::ShellKind::Outer).count();
     let quality = quality::quality(&fitted.mesh, &scaled_jacobian);
+    drop(projector);
     drop(query);
     let world_query = SurfaceQuery::new(&world.vertices, &world.triangles, false)?;
     let fidelity = fidelity::fidelity(&fitted.mesh, &world, &world_query)?;

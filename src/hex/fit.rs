@@ -6,8 +6,10 @@
 //! closest point whatever CAD entity that is on), and it does not choose between ambiguous
 //! moves. Sharp parts therefore come out with rounded edges and may have inverted hexes there.
 use crate::cgal::{CgalError, SurfaceQuery};
+use crate::features::FeatureModel;
 use crate::grid::{CellClasses, NodeClass};
-use crate::hex::pillow::Pillowed;
+use crate::hex::pillow::{Anchor, Pillowed};
+use crate::hex::project::{Projector, Role};
 use crate::hex::HexMesh;
 use crate::surface::Surface;
 use crate::tolerance;
@@ -16,6 +18,8 @@ use glam::{DMat3, DVec3};
 /// A mesh whose boundary nodes lie on the surface.
 pub struct Fitted {
     pub mesh: HexMesh,
+    /// Where each node may move (free, on a patch, a curve or a corner).
+    pub roles: Vec<Role>,
     /// For each node: the surface triangle it lies on, or `u32::MAX` for a free (interior) node.
     pub on_triangle: Vec<u32>,
     /// Cell size the mesh was made with.
@@ -24,7 +28,7 @@ pub struct Fitted {
 
 impl Fitted {
     pub fn is_surface(&self, n: usize) -> bool {
-        self.on_triangle[n] != u32::MAX
+        !self.roles[n].is_free()
     }
 }
 
@@ -62,58 +66,94 @@ pub fn fit_direct(mesh: HexMesh, surface: &SurfaceQuery, h: f64) -> Result<Fitte
     let b = boundary_nodes(&mesh);
     let pts: Vec<DVec3> = b.iter().map(|&n| mesh.nodes[n as usize]).collect();
     let mut on_triangle = vec![u32::MAX; mesh.nodes.len()];
+    let mut roles = vec![Role::Free; mesh.nodes.len()];
     for (&n, (p, t)) in b.iter().zip(surface.closest_points(&pts)?) {
         mesh.nodes[n as usize] = p;
         on_triangle[n as usize] = t;
+        roles[n as usize] = Role::Surface;
     }
-    Ok(Fitted { mesh, on_triangle, h })
+    Ok(Fitted { mesh, roles, on_triangle, h })
 }
 
-/// Project the pillow layer onto the surface and tuck the layer below it inside.
-///
-/// A node below the pillow goes `depth` inside along `m`, the vector whose dot product with the
-/// unit normal of every surface quad around its copy is as close to 1 as possible (least
-/// squares): on a flat face `m` is the normal; on an edge between perpendicular faces it is the
-/// sum of the two normals, so the node stays `depth` from both; on a curved surface it is about
-/// the mean normal. Hexes along flat faces, edges and corners thus come out as bricks.
-pub fn fit_pillowed(p: Pillowed, solid: &Surface, surface: &SurfaceQuery, h: f64) -> Result<Fitted, CgalError> {
-    let Pillowed { mut mesh, copy_of, first_copy } = p;
-    let pts: Vec<DVec3> = copy_of.iter().map(|&n| mesh.nodes[n as usize]).collect();
-    let hits = surface.closest_points(&pts)?;
-    let mut on_triangle = vec![u32::MAX; mesh.nodes.len()];
-    for (i, &(p, t)) in hits.iter().enumerate() {
-        mesh.nodes[first_copy + i] = p;
-        on_triangle[first_copy + i] = t;
+/// The CAD patch of each boundary quad of `mesh` (in `boundary_quads` order): the patch of the
+/// triangle closest to the quad's centre.
+pub fn assign_quad_patches(
+    mesh: &HexMesh,
+    query: &SurfaceQuery,
+    features: &FeatureModel,
+) -> Result<Vec<u32>, CgalError> {
+    let centres: Vec<DVec3> =
+        mesh.boundary_quads().iter().map(|q| q.iter().map(|&n| mesh.nodes[n as usize]).sum::<DVec3>() * 0.25).collect();
+    Ok(query.closest_points(&centres)?.into_iter().map(|(_, t)| features.triangle_patch[t as usize]).collect())
+}
+
+/// Least-squares offset direction `m` with `m . n_i` as close to 1 as possible for the unit
+/// normals whose sums are `(sum n n^T, sum n)`: the normal on a flat face, the sum of the two
+/// normals on an edge between perpendicular faces, about the mean normal on a curved surface.
+fn offset_direction(m: DMat3, r: DVec3) -> Option<DVec3> {
+    let k = r.length().max(1.0);
+    // Regularised: directions no quad constrains get no component.
+    let mut dir = (m + DMat3::from_diagonal(DVec3::splat(1e-9 * k))).inverse() * r;
+    if !dir.is_finite() || dir.length() < 1e-12 {
+        return None;
     }
-    // Normal systems per copy, from the pillow hexes' top quads (outward: HEX_FACES[1]).
-    let mut normal_sum = vec![(DMat3::ZERO, DVec3::ZERO); copy_of.len()];
-    for hex in &mesh.hexes[mesh.hexes.len() - quads_of(&mesh, first_copy)..] {
-        let q = [hex[4], hex[5], hex[6], hex[7]].map(|n| mesh.nodes[n as usize]);
-        let n = (q[2] - q[0]).cross(q[3] - q[1]).normalize_or_zero();
-        for &c in &hex[4..] {
-            let e = &mut normal_sum[c as usize - first_copy];
+    if dir.length() > tolerance::PILLOW_MAX_OFFSET {
+        dir = dir.normalize() * tolerance::PILLOW_MAX_OFFSET;
+    }
+    Some(dir)
+}
+
+/// Place the pillow layer on the surface and tuck the layer below it inside.
+///
+/// Copies first go where their role says (closest point of their patch, curve or corner to the
+/// old node). Each old node then goes `depth` inside along the least-squares offset of the new
+/// boundary quads around its copies, measured from its single copy, its curve copy or its corner
+/// copy; on a split node the side copies (and at a corner the curve copies) are then placed again,
+/// as the projections of the tucked node, so that the edge and corner hexes come out square.
+pub fn fit_pillowed(p: Pillowed, projector: &Projector, solid: &Surface, h: f64) -> Result<Fitted, CgalError> {
+    let Pillowed { mut mesh, roles, anchors, .. } = p;
+    let items: Vec<(Role, DVec3)> = roles.iter().zip(&mesh.nodes).map(|(r, p)| (*r, *p)).collect();
+    let mut on_triangle = vec![u32::MAX; mesh.nodes.len()];
+    for (n, (p, t)) in projector.project(&items)?.into_iter().enumerate() {
+        if !roles[n].is_free() {
+            mesh.nodes[n] = p;
+            on_triangle[n] = t;
+        }
+    }
+    let mut sums = vec![(DMat3::ZERO, DVec3::ZERO); mesh.nodes.len()];
+    for q in mesh.boundary_quads() {
+        let p = q.map(|n| mesh.nodes[n as usize]);
+        let n = (p[2] - p[0]).cross(p[3] - p[1]).normalize_or_zero();
+        for &c in &q {
+            let e = &mut sums[c as usize];
             e.0 += DMat3::from_cols(n * n.x, n * n.y, n * n.z);
             e.1 += n;
         }
     }
     let depth = tolerance::PILLOW_DEPTH_REL_H * h;
-    for (i, &orig) in copy_of.iter().enumerate() {
-        let (m, r) = normal_sum[i];
-        let k = r.length().max(1.0);
-        // Regularised: directions no quad constrains get no component.
-        let mut dir = (m + DMat3::from_diagonal(DVec3::splat(1e-9 * k))).inverse() * r;
-        if !dir.is_finite() || dir.length() < 1e-12 {
-            dir = solid.normal(hits[i].1 as usize);
-        }
-        if dir.length() > tolerance::PILLOW_MAX_OFFSET {
-            dir = dir.normalize() * tolerance::PILLOW_MAX_OFFSET;
-        }
-        mesh.nodes[orig as usize] = mesh.nodes[first_copy + i] - dir * depth;
+    let mut again = Vec::new();
+    for (v, anchor) in &anchors {
+        let (base, copies): (u32, Vec<u32>) = match anchor {
+            Anchor::Single { copy } => (*copy, vec![*copy]),
+            Anchor::Edge { curve, sides } => {
+                again.extend(sides.iter().map(|&s| (s, *v)));
+                (*curve, std::iter::once(*curve).chain(sides.iter().copied()).collect())
+            }
+            Anchor::Corner { corner, curves, sides } => {
+                again.extend(curves.iter().chain(sides).map(|&s| (s, *v)));
+                (*corner, std::iter::once(*corner).chain(curves.iter().copied()).chain(sides.iter().copied()).collect())
+            }
+        };
+        let (m, r) = copies
+            .iter()
+            .fold((DMat3::ZERO, DVec3::ZERO), |acc, &c| (acc.0 + sums[c as usize].0, acc.1 + sums[c as usize].1));
+        let dir = offset_direction(m, r).unwrap_or_else(|| solid.normal(on_triangle[base as usize] as usize));
+        mesh.nodes[*v as usize] = mesh.nodes[base as usize] - dir * depth;
     }
-    Ok(Fitted { mesh, on_triangle, h })
-}
-
-/// Number of pillow hexes (those with a node in the copy range), at the end of the hex list.
-fn quads_of(mesh: &HexMesh, first_copy: usize) -> usize {
-    mesh.hexes.iter().rev().take_while(|h| h[4] as usize >= first_copy).count()
+    let items: Vec<(Role, DVec3)> = again.iter().map(|&(c, v)| (roles[c as usize], mesh.nodes[v as usize])).collect();
+    for (&(c, _), (p, t)) in again.iter().zip(projector.project(&items)?) {
+        mesh.nodes[c as usize] = p;
+        on_triangle[c as usize] = t;
+    }
+    Ok(Fitted { mesh, roles, on_triangle, h })
 }

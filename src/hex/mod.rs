@@ -2,6 +2,7 @@
 pub mod fit;
 pub mod mesh;
 pub mod pillow;
+pub mod project;
 pub mod sculpt;
 pub mod smooth;
 

@@ -18,8 +18,9 @@
 //!
 //! Not guaranteed: that every hex ends with a positive scaled Jacobian (the quality stage counts
 //! what is left), nor any particular minimum.
-use crate::cgal::{CgalError, SurfaceQuery};
+use crate::cgal::CgalError;
 use crate::hex::fit::Fitted;
+use crate::hex::project::{Projector, Role};
 use crate::quality::scaled_jacobian_or;
 use crate::tolerance;
 use glam::DVec3;
@@ -160,7 +161,7 @@ fn optimise_free(f: &Fitted, topo: &Topology, n: usize) -> Option<(DVec3, u32)> 
 /// `progress` receives a line after each optimisation pass.
 pub fn smooth(
     mut f: Fitted,
-    query: &SurfaceQuery,
+    projector: &Projector,
     progress: &dyn Fn(&str),
 ) -> Result<(Fitted, SmoothStats), CgalError> {
     let mut stats = SmoothStats::default();
@@ -205,25 +206,30 @@ pub fn smooth(
 
     // 2. Tangential smoothing of the surface nodes.
     let coincident = tolerance::ON_SURFACE_REL_H * f.h;
-    let surface_nodes: Vec<usize> = (0..n_nodes).filter(|&n| f.is_surface(n)).collect();
+    // Corners never move; curve nodes follow their curve neighbours only.
+    let surface_nodes: Vec<usize> =
+        (0..n_nodes).filter(|&n| f.is_surface(n) && !matches!(f.roles[n], Role::Corner(_))).collect();
     let surface_classes = colour_classes(&surface_nodes, &f, &topo);
+    let follows = |f: &Fitted, n: usize, m: usize| match (f.roles[n], f.roles[m]) {
+        (_, Role::Free) => false,
+        (Role::Curve(a), Role::Curve(b)) => a == b,
+        (Role::Curve(_), Role::Corner(_)) => true,
+        (Role::Curve(_), _) => false,
+        _ => true,
+    };
     for _ in 0..tolerance::SURFACE_SWEEPS {
-        let targets: Vec<DVec3> = surface_nodes
+        let targets: Vec<(Role, DVec3)> = surface_nodes
             .par_iter()
             .map(|&n| {
                 let (sum, k) = topo
                     .neighbours(n)
                     .iter()
-                    .filter(|&&m| f.is_surface(m as usize))
+                    .filter(|&&m| follows(&f, n, m as usize))
                     .fold((DVec3::ZERO, 0usize), |(s, k), &m| (s + f.mesh.nodes[m as usize], k + 1));
-                if k == 0 {
-                    f.mesh.nodes[n]
-                } else {
-                    sum / k as f64
-                }
+                (f.roles[n], if k == 0 { f.mesh.nodes[n] } else { sum / k as f64 })
             })
             .collect();
-        let projected = query.closest_points(&targets)?;
+        let projected = projector.project(&targets)?;
         let mut slot = vec![u32::MAX; n_nodes];
         surface_nodes.iter().enumerate().for_each(|(i, &n)| slot[n] = i as u32);
         stats.surface_moves_kept += sweep_classes(&mut f, &surface_classes, |f, n| {
@@ -257,19 +263,21 @@ pub fn smooth(
             break;
         }
         // Surface nodes: candidates in the tangent plane, projected in one batch.
-        let surf: Vec<usize> = flagged.iter().copied().filter(|&n| f.is_surface(n)).collect();
+        let surf: Vec<usize> =
+            flagged.iter().copied().filter(|&n| f.is_surface(n) && !matches!(f.roles[n], Role::Corner(_))).collect();
         let per_node = SURFACE_DIRS.len() * SURFACE_STEPS.len();
-        // Along the frame's axes, then projected: no dependence on which triangle a node sits on
-        // (on an edge either of two does), so that equal geometry gives equal candidates.
-        let cands: Vec<DVec3> = surf
+        // Along the frame's axes, then projected by role: no dependence on which triangle a node
+        // sits on (on an edge either of two does), so that equal geometry gives equal candidates.
+        let cands: Vec<(Role, DVec3)> = surf
             .par_iter()
             .flat_map_iter(|&n| {
                 let p = f.mesh.nodes[n];
                 let l = shortest_edge(&f, &topo, n);
-                SURFACE_STEPS.into_iter().flat_map(move |s| SURFACE_DIRS.iter().map(move |d| p + *d * (s * l)))
+                let role = f.roles[n];
+                SURFACE_STEPS.into_iter().flat_map(move |s| SURFACE_DIRS.iter().map(move |d| (role, p + *d * (s * l))))
             })
             .collect();
-        let proj = query.closest_points(&cands)?;
+        let proj = projector.project(&cands)?;
         let mut slot = vec![u32::MAX; n_nodes];
         surf.iter().enumerate().for_each(|(i, &n)| slot[n] = i as u32);
         let classes = colour_classes(&surf, &f, &topo);
