@@ -48,8 +48,12 @@ pub const PILLOW_MAX_OFFSET: f64 = 2.0;
 /// surface, and the surface normal of its triangle is used as its outward direction.
 pub const ON_SURFACE_REL_H: f64 = 1.0e-6;
 
-/// Laplacian sweeps of the interior nodes after the first fit.
+/// Laplacian sweeps of the interior nodes after the first fit, and how many of them are plain
+/// (every move kept); the rest keep a move only if the node's worst hex does not get worse.
+/// Measured on the fixtures: all plain leaves 4x more inverted hexes on sharp CAD parts, none
+/// plain leaves smooth parts' minimum 0.1 lower; two plain sweeps untangle the tucked layer.
 pub const LAPLACE_SWEEPS: usize = 8;
+pub const LAPLACE_PLAIN_SWEEPS: usize = 2;
 
 /// Sweeps of tangential smoothing of the surface nodes (projected back to the surface by CGAL
 /// after each sweep; a move is kept only if no incident hex gets worse than the worst before).
@@ -59,7 +63,7 @@ pub const SURFACE_SWEEPS: usize = 4;
 pub const OPTIMISE_BELOW_SJ: f64 = 0.6;
 
 /// Quality optimisation passes over the flagged nodes.
-pub const OPTIMISE_PASSES: usize = 12;
+pub const OPTIMISE_PASSES: usize = 24;
 
 /// Quality optimisation: pattern-search step lengths, as fractions of the node's shortest
 /// incident edge (coarse to fine).

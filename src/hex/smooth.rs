@@ -1,7 +1,9 @@
 //! Smoothing and quality optimisation with the boundary held on the surface.
 //!
 //! 1. Laplacian sweeps of the free (interior) nodes within a band of the boundary; the
-//!    grid's interior is already perfect and is left alone. Jacobi sweeps.
+//!    grid's interior is already perfect and is left alone. The first sweeps are plain (Jacobi),
+//!    to untangle what tucking the layer under the pillow folded; the later ones keep a move only
+//!    if the worst hex around the node does not get worse.
 //! 2. Tangential sweeps of the surface nodes: each goes towards the mean of its surface
 //!    neighbours and is projected back onto the surface (one batched CGAL query a sweep); a move is
 //!    kept only if the worst incident hex does not get worse (a node sitting on top of another one
@@ -73,6 +75,24 @@ fn local_min(f: &Fitted, topo: &Topology, n: usize, p: DVec3) -> f64 {
     worst
 }
 
+/// Smallest scaled Jacobian and the sum of `(1 - sj)^2` over the hexes around node `n` at `p`.
+fn local_quality(f: &Fitted, topo: &Topology, n: usize, p: DVec3) -> (f64, f64) {
+    let (mut worst, mut sum) = (f64::INFINITY, 0.0);
+    for &h in topo.hexes(n) {
+        let hex = &f.mesh.hexes[h as usize];
+        let pts = hex.map(|m| if m as usize == n { p } else { f.mesh.nodes[m as usize] });
+        let s = scaled_jacobian_or(&pts, DEGENERATE_VALUE);
+        worst = worst.min(s);
+        sum += (1.0 - s) * (1.0 - s);
+    }
+    (worst, sum)
+}
+
+/// Is quality `b` better than `a`: a higher minimum, or the same minimum and a lower sum.
+fn better(a: (f64, f64), b: (f64, f64)) -> bool {
+    b.0 > a.0 + 1e-12 || (b.0 >= a.0 && b.1 < a.1 - 1e-12)
+}
+
 fn shortest_edge(f: &Fitted, topo: &Topology, n: usize) -> f64 {
     let p = f.mesh.nodes[n];
     topo.neighbours(n).iter().map(|&m| (f.mesh.nodes[m as usize] - p).length()).fold(f64::INFINITY, f64::min)
@@ -127,7 +147,7 @@ where
 /// Best pattern-search position for free node `n`, if better than where it is.
 fn optimise_free(f: &Fitted, topo: &Topology, n: usize) -> Option<(DVec3, u32)> {
     let mut p = f.mesh.nodes[n];
-    let mut best = local_min(f, topo, n, p);
+    let mut best = local_quality(f, topo, n, p);
     let l = shortest_edge(f, topo, n);
     let nb = topo.neighbours(n);
     let centroid = nb.iter().map(|&m| f.mesh.nodes[m as usize]).sum::<DVec3>() / nb.len() as f64;
@@ -140,8 +160,8 @@ fn optimise_free(f: &Fitted, topo: &Topology, n: usize) -> Option<(DVec3, u32)> 
             let lap_try = (lap.length() > 0.0).then(|| p + lap * (s * 2.0).min(1.0));
             let mut pick = None;
             for q in dirs.iter().map(|d| p + *d * step).chain(lap_try) {
-                let v = local_min(f, topo, n, q);
-                if v > best {
+                let v = local_quality(f, topo, n, q);
+                if better(best, v) {
                     best = v;
                     pick = Some(q);
                 }
@@ -191,7 +211,16 @@ pub fn smooth(
     stats.band_nodes = band.len();
 
     // 1. Laplacian (Jacobi) on the band.
-    for _ in 0..tolerance::LAPLACE_SWEEPS {
+    let band_classes = colour_classes(&band, &f, &topo);
+    for sweep in 0..tolerance::LAPLACE_SWEEPS {
+        if sweep >= tolerance::LAPLACE_PLAIN_SWEEPS {
+            sweep_classes(&mut f, &band_classes, |f, n| {
+                let nb = topo.neighbours(n);
+                let p = nb.iter().map(|&m| f.mesh.nodes[m as usize]).sum::<DVec3>() / nb.len() as f64;
+                (local_min(f, &topo, n, p) >= local_min(f, &topo, n, f.mesh.nodes[n])).then_some((p, u32::MAX))
+            });
+            continue;
+        }
         let moved: Vec<DVec3> = band
             .par_iter()
             .map(|&n| {
@@ -283,11 +312,11 @@ pub fn smooth(
         let classes = colour_classes(&surf, &f, &topo);
         let mut moves = sweep_classes(&mut f, &classes, |f, n| {
             let i = slot[n] as usize;
-            let mut best = local_min(f, &topo, n, f.mesh.nodes[n]);
+            let mut best = local_quality(f, &topo, n, f.mesh.nodes[n]);
             let mut pick = None;
             for &(p, t) in &proj[i * per_node..(i + 1) * per_node] {
-                let v = local_min(f, &topo, n, p);
-                if v > best {
+                let v = local_quality(f, &topo, n, p);
+                if better(best, v) {
                     best = v;
                     pick = Some((p, t));
                 }
