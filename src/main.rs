@@ -8,7 +8,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 /// Exit codes: 0 a valid mesh; 1 hexsculpt failed; 2 bad input or an impossible request (no
-/// output written); 3 a mesh was written but has inverted hexes.
+/// output written); 3 a mesh was written but has inverted hexes or coincident nodes.
 const EXIT_FAILURE: u8 = 1;
 const EXIT_BAD_INPUT: u8 = 2;
 const EXIT_INVERTED: u8 = 3;
@@ -189,8 +189,11 @@ fn mesh(args: &MeshArgs) -> anyhow::Result<u8> {
     if !quiet {
         println!("{}", out.report.summary());
         println!("wrote {}", args.output.display());
-    } else if out.report.quality.inverted > 0 {
-        eprintln!("warning: {} inverted hexes; the mesh is not valid for analysis", out.report.quality.inverted);
+    } else if !out.report.valid() {
+        eprintln!(
+            "warning: {} inverted hexes, {} coincident node pairs; the mesh is not valid for analysis",
+            out.report.quality.inverted, out.report.quality.coincident_node_pairs
+        );
     }
-    Ok(if out.report.quality.inverted > 0 { EXIT_INVERTED } else { 0 })
+    Ok(if out.report.valid() { 0 } else { EXIT_INVERTED })
 }

@@ -446,6 +446,11 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
 }
 
 impl RunReport {
+    /// Is the mesh fit for analysis: no inverted hex and no coincident nodes?
+    pub fn valid(&self) -> bool {
+        self.quality.inverted == 0 && self.quality.coincident_node_pairs == 0
+    }
+
     /// The human summary printed at the end of a run.
     pub fn summary(&self) -> String {
         let q = &self.quality;
@@ -468,6 +473,12 @@ impl RunReport {
             s += &format!(
                 "\nWARNING: the solid has {} bodies but the mesh {} regions: bodies closer than the cell size were fused; use a smaller --size.",
                 self.bodies, self.mesh_regions
+            );
+        }
+        if q.coincident_node_pairs > 0 {
+            s += &format!(
+                "\nWARNING: {} pairs of distinct nodes coincide (collapsed faces); not a valid analysis mesh.",
+                q.coincident_node_pairs
             );
         }
         if q.inverted > 0 {

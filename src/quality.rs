@@ -90,6 +90,37 @@ pub struct QualityReport {
     /// The worst few hexes, worst first.
     pub worst: Vec<WorstHex>,
     pub mesh_volume: f64,
+    /// Pairs of distinct nodes at the same place (within 1e-9 of the mesh's diagonal): a mesh
+    /// with any is not conformal for a solver, even where no hex is inverted.
+    pub coincident_node_pairs: usize,
+}
+
+/// Pairs of distinct nodes closer than 1e-9 of the mesh's bounding-box diagonal.
+pub fn coincident_node_pairs(mesh: &HexMesh) -> usize {
+    let b = crate::surface::Aabb::of(mesh.nodes.iter().copied());
+    let tol = 1e-9 * b.diagonal().max(f64::MIN_POSITIVE);
+    let key = |p: DVec3| ((p - b.min) / tol).floor().to_array().map(|c| c as i64);
+    let mut cells: std::collections::HashMap<[i64; 3], Vec<u32>> = std::collections::HashMap::new();
+    for (i, p) in mesh.nodes.iter().enumerate() {
+        cells.entry(key(*p)).or_default().push(i as u32);
+    }
+    let mut pairs = 0;
+    for (i, p) in mesh.nodes.iter().enumerate() {
+        let k = key(*p);
+        for dz in -1..=1 {
+            for dy in -1..=1 {
+                for dx in -1..=1 {
+                    if let Some(list) = cells.get(&[k[0] + dx, k[1] + dy, k[2] + dz]) {
+                        pairs += list
+                            .iter()
+                            .filter(|&&j| j as usize > i && (mesh.nodes[j as usize] - *p).length() <= tol)
+                            .count();
+                    }
+                }
+            }
+        }
+    }
+    pairs
 }
 
 /// The summary of `mesh`, whose scaled Jacobians are `sj` (from [`scaled_jacobians`]).
@@ -123,6 +154,7 @@ pub fn quality(mesh: &HexMesh, sj: &[f64]) -> QualityReport {
         histogram,
         worst,
         mesh_volume: mesh.volume(),
+        coincident_node_pairs: coincident_node_pairs(mesh),
     }
 }
 
@@ -152,6 +184,16 @@ mod tests {
         }
         let v = scaled_jacobian(&p);
         assert!((v - 0.5f64.sqrt()).abs() < 1e-12, "{v}");
+    }
+
+    #[test]
+    fn coincident_nodes_are_counted() {
+        let nodes = cube().to_vec();
+        let mut m = HexMesh { nodes, hexes: vec![[0, 1, 2, 3, 4, 5, 6, 7]] };
+        assert_eq!(coincident_node_pairs(&m), 0);
+        // Collapse a face diagonal: the scaled Jacobian does not see it, the count does.
+        m.nodes[2] = m.nodes[0];
+        assert_eq!(coincident_node_pairs(&m), 1);
     }
 
     #[test]

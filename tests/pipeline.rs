@@ -27,6 +27,8 @@ fn smooth_parts_mesh_without_inverted_hexes() {
         assert_valid(name, &out.fitted.mesh);
         let q = &out.report.quality;
         assert_eq!(q.inverted, 0, "{name}: {} inverted, min SJ {}", q.inverted, q.min_scaled_jacobian);
+        assert_eq!(q.coincident_node_pairs, 0, "{name}");
+        assert!(out.report.valid());
         assert!(q.min_scaled_jacobian > 0.2, "{name}: min SJ {}", q.min_scaled_jacobian);
         assert!(q.mean_scaled_jacobian > 0.8, "{name}: mean SJ {}", q.mean_scaled_jacobian);
         assert!((out.report.volume_ratio - 1.0).abs() < vol_tol, "{name}: volume ratio {}", out.report.volume_ratio);
