@@ -44,6 +44,10 @@ pub const PILLOW_DEPTH_REL_H: f64 = 0.5;
 /// extra length only pushes nodes through the opposite face.
 pub const PILLOW_MAX_OFFSET: f64 = 2.0;
 
+/// Two corners of one hex closer than this fraction of `h` make it degenerate for the optimiser:
+/// the scaled Jacobian, which normalises edge lengths, would rate a hex with a 1e-7 h edge fine.
+pub const MIN_EDGE_REL_H: f64 = 1.0e-3;
+
 /// A boundary node closer than this (relative to `h`) to its closest surface point is "on" the
 /// surface, and the surface normal of its triangle is used as its outward direction.
 pub const ON_SURFACE_REL_H: f64 = 1.0e-6;

@@ -72,12 +72,12 @@ fn local_min(f: &Fitted, topo: &Topology, n: usize, p: DVec3) -> f64 {
 /// Smallest scaled Jacobian and the sum of `(1 - sj)^2` over the hexes around node `n` at `p`.
 fn local_quality(f: &Fitted, topo: &Topology, n: usize, p: DVec3) -> (f64, f64) {
     let (mut worst, mut sum) = (f64::INFINITY, 0.0);
-    let tol2 = (tolerance::ON_SURFACE_REL_H * f.h).powi(2);
+    let tol2 = (tolerance::MIN_EDGE_REL_H * f.h).powi(2);
     for &h in topo.hexes(n) {
         let hex = &f.mesh.hexes[h as usize];
         let pts = hex.map(|m| if m as usize == n { p } else { f.mesh.nodes[m as usize] });
-        // On top of another corner of the hex (even a diagonal one, which the scaled Jacobian
-        // does not see): as bad as degenerate.
+        // (Nearly) on top of another corner of the hex, even a diagonal one: the scaled Jacobian
+        // normalises edge lengths away and does not see it; count it as degenerate.
         let on_top = hex.iter().any(|&m| m as usize != n && (f.mesh.nodes[m as usize] - p).length_squared() <= tol2);
         let s = if on_top { DEGENERATE_VALUE } else { scaled_jacobian_or(&pts, DEGENERATE_VALUE) };
         worst = worst.min(s);
