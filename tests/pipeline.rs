@@ -49,6 +49,7 @@ fn cad_parts_mesh_conformal_and_closed_in_both_boundary_modes() {
             assert_valid(name, &out.fitted.mesh);
             let q = &out.report.quality;
             assert_eq!(q.inverted, out.scaled_jacobian.iter().filter(|&&s| s <= 0.0).count());
+            assert_eq!(q.coincident_node_pairs, 0, "{name} {boundary:?}");
         }
     }
 }
