@@ -95,32 +95,24 @@ pub struct QualityReport {
     pub coincident_node_pairs: usize,
 }
 
-/// Pairs of distinct nodes closer than 1e-9 of the mesh's bounding-box diagonal.
+/// Pairs of distinct nodes closer than 1e-9 of the mesh's bounding-box diagonal: a sweep over
+/// the nodes sorted by x.
 pub fn coincident_node_pairs(mesh: &HexMesh) -> usize {
     let b = crate::surface::Aabb::of(mesh.nodes.iter().copied());
     let tol = 1e-9 * b.diagonal().max(f64::MIN_POSITIVE);
-    let key = |p: DVec3| ((p - b.min) / tol).floor().to_array().map(|c| c as i64);
-    let mut cells: std::collections::HashMap<[i64; 3], Vec<u32>> = std::collections::HashMap::new();
-    for (i, p) in mesh.nodes.iter().enumerate() {
-        cells.entry(key(*p)).or_default().push(i as u32);
-    }
-    let mut pairs = 0;
-    for (i, p) in mesh.nodes.iter().enumerate() {
-        let k = key(*p);
-        for dz in -1..=1 {
-            for dy in -1..=1 {
-                for dx in -1..=1 {
-                    if let Some(list) = cells.get(&[k[0] + dx, k[1] + dy, k[2] + dz]) {
-                        pairs += list
-                            .iter()
-                            .filter(|&&j| j as usize > i && (mesh.nodes[j as usize] - *p).length() <= tol)
-                            .count();
-                    }
-                }
-            }
-        }
-    }
-    pairs
+    let mut order: Vec<u32> = (0..mesh.nodes.len() as u32).collect();
+    order.par_sort_unstable_by(|&i, &j| mesh.nodes[i as usize].x.total_cmp(&mesh.nodes[j as usize].x).then(i.cmp(&j)));
+    (0..order.len())
+        .into_par_iter()
+        .map(|k| {
+            let p = mesh.nodes[order[k] as usize];
+            order[k + 1..]
+                .iter()
+                .take_while(|&&j| mesh.nodes[j as usize].x - p.x <= tol)
+                .filter(|&&j| (mesh.nodes[j as usize] - p).length() <= tol)
+                .count()
+        })
+        .sum()
 }
 
 /// The summary of `mesh`, whose scaled Jacobians are `sj` (from [`scaled_jacobians`]).
