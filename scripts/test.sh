@@ -1,8 +1,24 @@
 #!/usr/bin/env bash
 # The test suite: install what is missing, check formatting, build and run every test.
+# Besides the build dependencies, the tests use real clients of hexsculpt's output: CalculiX
+# (Debian's calculix-ccx) solves a meshed bracket, and meshio (PyPI, in a venv under target/)
+# reads every written format back.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/ensure-deps.sh
+if ! command -v ccx >/dev/null 2>&1; then
+  echo "installing calculix-ccx" >&2
+  SUDO=""; [ "$(id -u)" = 0 ] || SUDO=sudo
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq calculix-ccx >/dev/null \
+    || { DEBIAN_FRONTEND=noninteractive $SUDO apt-get update -qq && DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq calculix-ccx >/dev/null; }
+fi
+venv=target/test-venv
+if ! "$venv/bin/python" -c "import meshio" >/dev/null 2>&1; then
+  echo "creating $venv with meshio" >&2
+  python3 -m venv "$venv"
+  "$venv/bin/pip" install -q "meshio==5.3.5"
+fi
+export HEXSCULPT_PYTHON="$PWD/$venv/bin/python"
 if cargo fmt --version >/dev/null 2>&1; then
   cargo fmt --all -- --check
 fi

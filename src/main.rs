@@ -71,7 +71,9 @@ enum FrameArg {
 struct MeshArgs {
     /// Input surface: a closed, manifold STL file (ASCII or binary), in any length unit.
     input: PathBuf,
-    /// Output mesh. `.vtu` (VTK XML, for ParaView and meshio).
+    /// Output mesh, by extension: `.vtu` (VTK XML, for ParaView and meshio), `.msh` (Gmsh 4.1,
+    /// a physical group per body and per CAD face), `.inp` (Abaqus/CalculiX C3D8, an element
+    /// surface and a node set per CAD face).
     #[arg(short, long)]
     output: PathBuf,
     /// Cell edge length, in the input's length unit. Default: the size that gives about 50,000 hexes.
@@ -175,14 +177,20 @@ fn mesh(args: &MeshArgs) -> anyhow::Result<u8> {
         }
     };
     let out = pipeline::run(&soup, &params, &progress)?;
-    hexsculpt::io::vtu::write_vtu(
-        &args.output,
-        &out.fitted.mesh,
-        &out.scaled_jacobian,
-        &out.region,
-        &out.fitted.on_triangle,
-    )
-    .with_context(|| format!("cannot write {}", args.output.display()))?;
+    let groups = hexsculpt::io::solver::Groups { region: &out.region, side_sets: &out.side_sets, patches: out.patches };
+    let ext = args.output.extension().and_then(|e| e.to_str()).map(|e| e.to_ascii_lowercase());
+    let written = match ext.as_deref() {
+        Some("msh") => hexsculpt::io::solver::write_msh(&args.output, &out.fitted.mesh, &groups),
+        Some("inp") => hexsculpt::io::solver::write_inp(&args.output, &out.fitted.mesh, &groups),
+        _ => hexsculpt::io::vtu::write_vtu(
+            &args.output,
+            &out.fitted.mesh,
+            &out.scaled_jacobian,
+            &out.region,
+            &out.fitted.on_triangle,
+        ),
+    };
+    written.with_context(|| format!("cannot write {}", args.output.display()))?;
     if let Some(r) = &args.report {
         hexsculpt::io::report::write_json(r, &out.report).with_context(|| format!("cannot write {}", r.display()))?;
     }

@@ -206,6 +206,10 @@ pub struct RunOutput {
     pub scaled_jacobian: Vec<f64>,
     /// Region (body) of every hex.
     pub region: Vec<u32>,
+    /// Every boundary face `(hex, local face)` with the CAD patch it lies on.
+    pub side_sets: Vec<(u32, u8, u32)>,
+    /// Number of CAD patches (side sets are numbered `0..patches`).
+    pub patches: usize,
     pub report: RunReport,
 }
 
@@ -416,6 +420,25 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
     drop(query);
     let world_query = SurfaceQuery::new(&world.vertices, &world.triangles, false)?;
     let fidelity = fidelity::fidelity(&fitted.mesh, &world, &world_query)?;
+    // Side sets: each boundary face on the patch of the input triangle closest to its centre.
+    let faces = fitted.mesh.boundary_faces();
+    let centres: Vec<glam::DVec3> = faces
+        .iter()
+        .map(|&(h, f)| {
+            fitted
+                .mesh
+                .face_nodes(h as usize, f as usize)
+                .iter()
+                .map(|&n| fitted.mesh.nodes[n as usize])
+                .sum::<glam::DVec3>()
+                * 0.25
+        })
+        .collect();
+    let side_sets: Vec<(u32, u8, u32)> = faces
+        .iter()
+        .zip(world_query.closest_points(&centres)?)
+        .map(|(&(h, f), (_, t))| (h, f, feature_model.triangle_patch[t as usize]))
+        .collect();
     clock.done(
         "quality",
         format!(
@@ -442,7 +465,7 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
         total_seconds: clock.start.elapsed().as_secs_f64(),
         stages: clock.stages,
     };
-    Ok(RunOutput { fitted, scaled_jacobian, region, report })
+    Ok(RunOutput { fitted, scaled_jacobian, region, side_sets, patches: feature_model.patches.len(), report })
 }
 
 impl RunReport {

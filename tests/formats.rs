@@ -1,0 +1,91 @@
+//! Every format hexsculpt writes, read back by an independent reader (meshio, in Python), with
+//! the same nodes, connectivity and groups.
+mod common;
+use common::*;
+use hexsculpt::io::solver::{write_inp, write_msh, Groups};
+use hexsculpt::io::vtu::write_vtu;
+use hexsculpt::pipeline::{run, Params, Size};
+use std::process::Command;
+
+/// The Python with meshio: `HEXSCULPT_PYTHON`, else the venv scripts/test.sh makes.
+fn python() -> String {
+    std::env::var("HEXSCULPT_PYTHON").unwrap_or_else(|_| {
+        let venv = concat!(env!("CARGO_MANIFEST_DIR"), "/target/test-venv/bin/python");
+        if std::path::Path::new(venv).exists() {
+            venv.to_string()
+        } else {
+            "python3".to_string()
+        }
+    })
+}
+
+const READER: &str = r#"
+import json, sys, meshio, numpy as np
+m = meshio.read(sys.argv[1])
+hexes = np.concatenate([c.data for c in m.cells if c.type == "hexahedron"])
+quads = sum(len(c.data) for c in m.cells if c.type == "quad")
+print(json.dumps({
+    "nodes": len(m.points), "hexes": len(hexes), "quads": int(quads),
+    "coord_sum": float(np.abs(m.points).sum()), "conn_sum": int(hexes.sum()), "first": hexes[0].tolist(),
+    "cell_sets": sorted(m.cell_sets.keys()), "point_sets": sorted(m.point_sets.keys()),
+    "cell_data": sorted(m.cell_data.keys()),
+}))
+"#;
+
+#[test]
+fn vtu_msh_and_inp_read_back_with_meshio() {
+    let out =
+        run(&soup("l_block_rotated.stl"), &Params { size: Size::Cells(3000), ..Params::default() }, &|_| {}).unwrap();
+    let m = &out.fitted.mesh;
+    let dir = std::env::temp_dir().join(format!("hexsculpt-formats-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let g = Groups { region: &out.region, side_sets: &out.side_sets, patches: out.patches };
+    let files = [dir.join("m.vtu"), dir.join("m.msh"), dir.join("m.inp")];
+    write_vtu(&files[0], m, &out.scaled_jacobian, &out.region, &out.fitted.on_triangle).unwrap();
+    write_msh(&files[1], m, &g).unwrap();
+    write_inp(&files[2], m, &g).unwrap();
+    let coord_sum: f64 = m.nodes.iter().map(|p| p.abs().element_sum()).sum();
+    let conn_sum: u64 = m.hexes.iter().flatten().map(|&n| n as u64).sum();
+    let patches: std::collections::BTreeSet<u32> = out.side_sets.iter().map(|s| s.2).collect();
+    assert_eq!(patches.len(), 8, "an L-block has 8 faces");
+    for f in &files {
+        let run = Command::new(python())
+            .arg("-c")
+            .arg(READER)
+            .arg(f)
+            .output()
+            .expect("python3 with meshio (scripts/test.sh installs it)");
+        assert!(
+            run.status.success(),
+            "meshio could not read {}: {}",
+            f.display(),
+            String::from_utf8_lossy(&run.stderr)
+        );
+        let j: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+        assert_eq!(j["nodes"], m.nodes.len(), "{}", f.display());
+        assert_eq!(j["hexes"], m.hexes.len(), "{}", f.display());
+        assert!((j["coord_sum"].as_f64().unwrap() - coord_sum).abs() < 1e-9 * coord_sum, "{}", f.display());
+        // meshio numbers nodes from 0 in every format.
+        assert_eq!(j["conn_sum"].as_u64().unwrap(), conn_sum, "{}", f.display());
+        assert_eq!(j["first"], serde_json::json!(m.hexes[0]), "{}", f.display());
+        let names = |k: &str| -> Vec<String> {
+            j[k].as_array().unwrap().iter().map(|v| v.as_str().unwrap().to_string()).collect()
+        };
+        match f.extension().unwrap().to_str().unwrap() {
+            "vtu" => assert!(names("cell_data").contains(&"scaled_jacobian".to_string())),
+            "msh" => {
+                assert_eq!(j["quads"], out.side_sets.len());
+                for p in &patches {
+                    assert!(names("cell_sets").contains(&format!("patch_{p}")), "{:?}", names("cell_sets"));
+                }
+                assert!(names("cell_sets").contains(&"body_0".to_string()));
+            }
+            _ => {
+                for p in &patches {
+                    assert!(names("point_sets").contains(&format!("PATCH_{p}_NODES")), "{:?}", names("point_sets"));
+                }
+                assert!(names("cell_sets").contains(&"BODY_0".to_string()));
+            }
+        }
+    }
+}
