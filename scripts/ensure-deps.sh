@@ -1,11 +1,13 @@
 #!/usr/bin/env bash
 # Installs the system packages hexsculpt builds against (Debian/Ubuntu), if they are missing:
 # CGAL 5.5 headers (libcgal-dev, which brings GMP, MPFR and Boost), Eigen (for CGAL's oriented
-# bounding box) and a C++ compiler. Safe to run again: it only installs what is absent.
+# bounding box), netCDF (libnetcdf-dev, for Exodus II output), pkg-config and a C++ compiler. Safe to run again: it only installs what is absent.
 set -euo pipefail
 need=()
 [ -f /usr/include/CGAL/version.h ] || need+=(libcgal-dev)
 [ -f /usr/include/eigen3/Eigen/Dense ] || need+=(libeigen3-dev)
+[ -f /usr/include/netcdf.h ] || need+=(libnetcdf-dev)
+command -v pkg-config >/dev/null 2>&1 || need+=(pkg-config)
 command -v g++ >/dev/null 2>&1 || need+=(g++)
 if [ ${#need[@]} -gt 0 ]; then
   echo "installing ${need[*]}" >&2

@@ -13,10 +13,10 @@ if ! command -v ccx >/dev/null 2>&1; then
     || { DEBIAN_FRONTEND=noninteractive $SUDO apt-get update -qq && DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq calculix-ccx >/dev/null; }
 fi
 venv=target/test-venv
-if ! "$venv/bin/python" -c "import meshio" >/dev/null 2>&1; then
-  echo "creating $venv with meshio" >&2
+if ! "$venv/bin/python" -c "import meshio, netCDF4" >/dev/null 2>&1; then
+  echo "creating $venv with meshio and netCDF4" >&2
   python3 -m venv "$venv"
-  "$venv/bin/pip" install -q "meshio==5.3.5"
+  "$venv/bin/pip" install -q "meshio==5.3.5" "netCDF4==1.7.2"
 fi
 export HEXSCULPT_PYTHON="$PWD/$venv/bin/python"
 if cargo fmt --version >/dev/null 2>&1; then

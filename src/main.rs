@@ -73,7 +73,8 @@ struct MeshArgs {
     input: PathBuf,
     /// Output mesh, by extension: `.vtu` (VTK XML, for ParaView and meshio), `.msh` (Gmsh 4.1,
     /// a physical group per body and per CAD face), `.inp` (Abaqus/CalculiX C3D8, an element
-    /// surface and a node set per CAD face).
+    /// surface and a node set per CAD face), `.exo` / `.e` (Exodus II: a block per body, a side
+    /// set per CAD face, a node set per CAD curve and corner).
     #[arg(short, long)]
     output: PathBuf,
     /// Cell edge length, in the input's length unit. Default: the size that gives about 50,000 hexes.
@@ -182,6 +183,16 @@ fn mesh(args: &MeshArgs) -> anyhow::Result<u8> {
     let written = match ext.as_deref() {
         Some("msh") => hexsculpt::io::solver::write_msh(&args.output, &out.fitted.mesh, &groups),
         Some("inp") => hexsculpt::io::solver::write_inp(&args.output, &out.fitted.mesh, &groups),
+        Some("exo") | Some("e") => {
+            let command_line: Vec<String> = std::env::args().collect();
+            let info = hexsculpt::io::exodus::ExodusInfo {
+                title: &format!("hexsculpt mesh of {}", args.input.display()),
+                command_line: &command_line.join(" "),
+                node_sets: &out.node_sets,
+            };
+            hexsculpt::io::exodus::write_exo(&args.output, &out.fitted.mesh, &groups, &info)
+                .map_err(std::io::Error::other)
+        }
         _ => hexsculpt::io::vtu::write_vtu(
             &args.output,
             &out.fitted.mesh,

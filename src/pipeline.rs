@@ -210,6 +210,8 @@ pub struct RunOutput {
     pub side_sets: Vec<(u32, u8, u32)>,
     /// Number of CAD patches (side sets are numbered `0..patches`).
     pub patches: usize,
+    /// Node sets: the mesh nodes on each CAD curve (`curve_k`) and corner (`corner_k`).
+    pub node_sets: Vec<(String, Vec<u32>)>,
     pub report: RunReport,
 }
 
@@ -244,6 +246,62 @@ fn check<E: ToString>(
         return Ok(());
     }
     validate().map_err(|e| PipelineError::Invalid { stage, defect: e.to_string() })
+}
+
+/// Boundary nodes lying on each CAD curve and corner (within [`tolerance::MIN_EDGE_REL_H`] of
+/// `h`, which covers the snapping of faces onto grid planes and is still far below any node
+/// spacing): a uniform grid of cell `h` over the curves' segments finds the candidates.
+fn feature_node_sets(mesh: &hex::HexMesh, world: &Surface, features: &FeatureModel, h: f64) -> Vec<(String, Vec<u32>)> {
+    let tol = tolerance::MIN_EDGE_REL_H * h;
+    let cell = |p: glam::DVec3| (p / h).floor().to_array().map(|c| c as i64);
+    let mut grid: std::collections::HashMap<[i64; 3], Vec<(usize, glam::DVec3, glam::DVec3)>> = Default::default();
+    for (c, curve) in features.curves.iter().enumerate() {
+        let n = curve.vertices.len();
+        let segs = if curve.closed { n } else { n - 1 };
+        for i in 0..segs {
+            let (a, b) =
+                (world.vertices[curve.vertices[i] as usize], world.vertices[curve.vertices[(i + 1) % n] as usize]);
+            let (lo, hi) = (cell(a.min(b) - glam::DVec3::splat(tol)), cell(a.max(b) + glam::DVec3::splat(tol)));
+            for x in lo[0]..=hi[0] {
+                for y in lo[1]..=hi[1] {
+                    for z in lo[2]..=hi[2] {
+                        grid.entry([x, y, z]).or_default().push((c, a, b));
+                    }
+                }
+            }
+        }
+    }
+    let mut boundary: Vec<u32> = mesh.boundary_quads().into_iter().flatten().collect();
+    boundary.sort_unstable();
+    boundary.dedup();
+    let mut curves = vec![Vec::new(); features.curves.len()];
+    let mut corners = vec![Vec::new(); features.corners.len()];
+    for &n in &boundary {
+        let p = mesh.nodes[n as usize];
+        if let Some(k) = features.corners.iter().position(|k| (world.vertices[k.vertex as usize] - p).length() <= tol) {
+            corners[k].push(n);
+        }
+        if let Some(list) = grid.get(&cell(p)) {
+            let mut on: Vec<usize> = list
+                .iter()
+                .filter(|(_, a, b)| {
+                    let d = *b - *a;
+                    let s = ((p - *a).dot(d) / d.length_squared().max(f64::MIN_POSITIVE)).clamp(0.0, 1.0);
+                    (*a + d * s - p).length() <= tol
+                })
+                .map(|e| e.0)
+                .collect();
+            on.sort_unstable();
+            on.dedup();
+            on.into_iter().for_each(|c| curves[c].push(n));
+        }
+    }
+    curves
+        .into_iter()
+        .enumerate()
+        .map(|(i, v)| (format!("curve_{i}"), v))
+        .chain(corners.into_iter().enumerate().map(|(i, v)| (format!("corner_{i}"), v)))
+        .collect()
 }
 
 /// Each CAD corner (in the solid's coordinates) with the patches around it.
@@ -465,7 +523,16 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
         total_seconds: clock.start.elapsed().as_secs_f64(),
         stages: clock.stages,
     };
-    Ok(RunOutput { fitted, scaled_jacobian, region, side_sets, patches: feature_model.patches.len(), report })
+    let node_sets = feature_node_sets(&fitted.mesh, &world, &feature_model, h);
+    Ok(RunOutput {
+        fitted,
+        scaled_jacobian,
+        region,
+        side_sets,
+        patches: feature_model.patches.len(),
+        node_sets,
+        report,
+    })
 }
 
 impl RunReport {

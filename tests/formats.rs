@@ -89,3 +89,70 @@ fn vtu_msh_and_inp_read_back_with_meshio() {
         }
     }
 }
+
+const EXODUS_READER: &str = r#"
+import json, sys, netCDF4, meshio, numpy as np
+d = netCDF4.Dataset(sys.argv[1])
+conn = np.concatenate([d[f"connect{b+1}"][:] for b in range(d.dimensions["num_el_blk"].size)])
+side_nodes = {1: [0, 1, 5, 4], 2: [1, 2, 6, 5], 3: [2, 3, 7, 6], 4: [0, 4, 7, 3], 5: [0, 3, 2, 1], 6: [4, 5, 6, 7]}
+names = [str(s) for s in netCDF4.chartostring(d["ss_names"][:])]
+ss = {}
+for i, name in enumerate(names):
+    el = d[f"elem_ss{i+1}"][:]; sd = d[f"side_ss{i+1}"][:]
+    ss[name] = int(sum(int(conn[e - 1][side_nodes[int(s)]].sum()) for e, s in zip(el, sd)))
+ns = {str(n): int(d[f"node_ns{i+1}"][:].sum()) for i, n in enumerate(netCDF4.chartostring(d["ns_names"][:]))}
+qa = [str(s) for s in netCDF4.chartostring(d["qa_records"][:])[0]]
+m = meshio.read(sys.argv[1])
+print(json.dumps({"nodes": len(m.points), "hexes": len(m.cells_dict["hexahedron"]), "side_sets": ss, "node_sets": ns,
+                  "qa": qa, "coord_sum": float(np.abs(m.points).sum()), "word_size": int(d.floating_point_word_size)}))
+"#;
+
+#[test]
+fn exodus_has_blocks_side_sets_per_face_and_node_sets_per_curve_and_corner() {
+    let out =
+        run(&soup("l_block_rotated.stl"), &Params { size: Size::Cells(3000), ..Params::default() }, &|_| {}).unwrap();
+    let m = &out.fitted.mesh;
+    let dir = std::env::temp_dir().join(format!("hexsculpt-exo-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("m.exo");
+    let g = Groups { region: &out.region, side_sets: &out.side_sets, patches: out.patches };
+    let info = hexsculpt::io::exodus::ExodusInfo {
+        title: "test",
+        command_line: "hexsculpt mesh l_block.stl -o m.exo",
+        node_sets: &out.node_sets,
+    };
+    hexsculpt::io::exodus::write_exo(&file, m, &g, &info).unwrap();
+    let run = Command::new(python())
+        .arg("-c")
+        .arg(EXODUS_READER)
+        .arg(&file)
+        .output()
+        .expect("python3 with netCDF4 and meshio");
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let j: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+    assert_eq!(j["nodes"], m.nodes.len());
+    assert_eq!(j["hexes"], m.hexes.len());
+    assert_eq!(j["word_size"], 8);
+    let coord_sum: f64 = m.nodes.iter().map(|p| p.abs().element_sum()).sum();
+    assert!((j["coord_sum"].as_f64().unwrap() - coord_sum).abs() < 1e-12 * coord_sum);
+    assert_eq!(j["qa"][0], "hexsculpt");
+    // Each side set holds exactly the faces of its patch, with Exodus side numbers that name
+    // the same four nodes (compared through the sum of their 1-based ids).
+    let ss = j["side_sets"].as_object().unwrap();
+    assert_eq!(ss.len(), 8);
+    for (name, sum) in ss {
+        let p: u32 = name.trim_start_matches("patch_").parse().unwrap();
+        let want: u64 = out
+            .side_sets
+            .iter()
+            .filter(|s| s.2 == p)
+            .flat_map(|&(h, f, _)| m.face_nodes(h as usize, f as usize))
+            .map(|n| n as u64 + 1)
+            .sum();
+        assert_eq!(sum.as_u64().unwrap(), want, "{name}");
+    }
+    // An L-block has 18 straight edges and 12 corners: a node set for each.
+    let ns = j["node_sets"].as_object().unwrap();
+    assert_eq!(ns.keys().filter(|k| k.starts_with("curve_")).count(), 18);
+    assert_eq!(ns.keys().filter(|k| k.starts_with("corner_")).count(), 12);
+}

@@ -28,3 +28,17 @@ pub(crate) mod ffi {
 // Concurrent queries from rayon threads are tested in tests/bridge.rs.
 unsafe impl Send for ffi::SurfaceQuery {}
 unsafe impl Sync for ffi::SurfaceQuery {}
+
+/// netCDF's text type, for the name and record arrays of Exodus II files. The netcdf crate needs
+/// an `unsafe impl` to map a Rust type onto `NC_CHAR`; it lives here so that this file stays the
+/// only one with `unsafe` in hexsculpt.
+#[repr(transparent)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct NcChar(pub u8);
+
+// SAFETY: `NcChar` is a transparent `u8`, the size and layout of `NC_CHAR`.
+unsafe impl netcdf::NcTypeDescriptor for NcChar {
+    fn type_descriptor() -> netcdf::types::NcVariableType {
+        netcdf::types::NcVariableType::Char
+    }
+}

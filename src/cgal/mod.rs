@@ -5,6 +5,8 @@
 //! and are written back in order, so the answers never depend on the thread count.
 mod bridge;
 
+pub use bridge::NcChar;
+
 use bridge::ffi;
 use glam::DVec3;
 use rayon::prelude::*;
