@@ -7,6 +7,11 @@ use hexsculpt::io::vtu::write_vtu;
 use hexsculpt::pipeline::{run, Params, Size};
 use std::process::Command;
 
+/// Held while a test writes a file and spawns its reader: a reader forked by another test while
+/// HDF5 has the Exodus file open inherits that descriptor, and the Exodus reader then fails to
+/// open the file (seen about every other run with the two tests in parallel).
+static SPAWN: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 /// The Python with meshio: `HEXSCULPT_PYTHON`, else the venv scripts/test.sh makes.
 fn python() -> String {
     std::env::var("HEXSCULPT_PYTHON").unwrap_or_else(|_| {
@@ -37,6 +42,7 @@ fn vtu_msh_and_inp_read_back_with_meshio() {
     let out =
         run(&soup("l_block_rotated.stl"), &Params { size: Size::Cells(3000), ..Params::default() }, &|_| {}).unwrap();
     let m = &out.fitted.mesh;
+    let _serial = SPAWN.lock().unwrap_or_else(|e| e.into_inner());
     let dir = std::env::temp_dir().join(format!("hexsculpt-formats-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let g = Groups { region: &out.region, side_sets: &out.side_sets, patches: out.patches };
@@ -112,6 +118,7 @@ fn exodus_has_blocks_side_sets_per_face_and_node_sets_per_curve_and_corner() {
     let out =
         run(&soup("l_block_rotated.stl"), &Params { size: Size::Cells(3000), ..Params::default() }, &|_| {}).unwrap();
     let m = &out.fitted.mesh;
+    let _serial = SPAWN.lock().unwrap_or_else(|e| e.into_inner());
     let dir = std::env::temp_dir().join(format!("hexsculpt-exo-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let file = dir.join("m.exo");
