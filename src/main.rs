@@ -95,7 +95,8 @@ struct MeshArgs {
     /// Worker threads (default: all cores). The mesh is the same for any number.
     #[arg(long)]
     threads: Option<usize>,
-    /// Also write the run's summary, statistics and stage times as JSON to this file.
+    /// Also write the run's summary, statistics and stage times as JSON to this file, and a quality
+    /// page (histogram, boundary view, worst hexes) beside it with the extension .html.
     #[arg(long)]
     report: Option<PathBuf>,
     /// Feature angle in degrees: edges whose faces turn by more are sharp CAD edges.
@@ -193,17 +194,22 @@ fn mesh(args: &MeshArgs) -> anyhow::Result<u8> {
             hexsculpt::io::exodus::write_exo(&args.output, &out.fitted.mesh, &groups, &info)
                 .map_err(std::io::Error::other)
         }
-        _ => hexsculpt::io::vtu::write_vtu(
-            &args.output,
-            &out.fitted.mesh,
-            &out.scaled_jacobian,
-            &out.region,
-            &out.fitted.on_triangle,
-        ),
+        _ => {
+            let fields = hexsculpt::io::vtu::VtuFields {
+                scaled_jacobian: &out.scaled_jacobian,
+                region: &out.region,
+                side_sets: &out.side_sets,
+                node_sets: &out.node_sets,
+            };
+            hexsculpt::io::vtu::write_vtu(&args.output, &out.fitted.mesh, &fields, &out.fitted.on_triangle)
+        }
     };
     written.with_context(|| format!("cannot write {}", args.output.display()))?;
     if let Some(r) = &args.report {
         hexsculpt::io::report::write_json(r, &out.report).with_context(|| format!("cannot write {}", r.display()))?;
+        let page = r.with_extension("html");
+        hexsculpt::io::html::write_html(&page, &out.report, &out.fitted.mesh, &out.scaled_jacobian)
+            .with_context(|| format!("cannot write {}", page.display()))?;
     }
     if !quiet {
         println!("{}", out.report.summary());

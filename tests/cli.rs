@@ -81,6 +81,10 @@ fn mesh_writes_vtu_report_and_summary() {
     assert_eq!(json["quality"]["hexes"].as_u64().unwrap() as usize, mesh.hexes.len());
     assert_eq!(json["quality"]["inverted"], 0);
     assert!(json["stages"].as_array().unwrap().len() >= 5);
+    // The quality page beside the report.
+    let page = std::fs::read_to_string(report.with_extension("html")).unwrap();
+    assert!(page.contains("valid mesh") && page.contains("<svg") && page.contains("Worst hexes"));
+    assert!(page.contains(&format!("{} hexes", mesh.hexes.len())));
     // --quiet prints nothing on success.
     let (code, stdout, stderr) = hexsculpt(&[
         "mesh",

@@ -47,7 +47,13 @@ fn vtu_msh_and_inp_read_back_with_meshio() {
     std::fs::create_dir_all(&dir).unwrap();
     let g = Groups { region: &out.region, side_sets: &out.side_sets, patches: out.patches };
     let files = [dir.join("m.vtu"), dir.join("m.msh"), dir.join("m.inp")];
-    write_vtu(&files[0], m, &out.scaled_jacobian, &out.region, &out.fitted.on_triangle).unwrap();
+    let fields = hexsculpt::io::vtu::VtuFields {
+        scaled_jacobian: &out.scaled_jacobian,
+        region: &out.region,
+        side_sets: &out.side_sets,
+        node_sets: &out.node_sets,
+    };
+    write_vtu(&files[0], m, &fields, &out.fitted.on_triangle).unwrap();
     write_msh(&files[1], m, &g).unwrap();
     write_inp(&files[2], m, &g).unwrap();
     let coord_sum: f64 = m.nodes.iter().map(|p| p.abs().element_sum()).sum();
@@ -78,7 +84,11 @@ fn vtu_msh_and_inp_read_back_with_meshio() {
             j[k].as_array().unwrap().iter().map(|v| v.as_str().unwrap().to_string()).collect()
         };
         match f.extension().unwrap().to_str().unwrap() {
-            "vtu" => assert!(names("cell_data").contains(&"scaled_jacobian".to_string())),
+            "vtu" => {
+                for want in ["scaled_jacobian", "body", "boundary_faces"] {
+                    assert!(names("cell_data").contains(&want.to_string()), "{want}");
+                }
+            }
             "msh" => {
                 assert_eq!(j["quads"], out.side_sets.len());
                 for p in &patches {

@@ -18,6 +18,17 @@ where
         w.flush()?;
     }
     tmp.as_file().sync_all()?;
+    publish(tmp, path)
+}
+
+/// Give a finished temporary file the usual permissions (temporary files are private) and
+/// rename it into place.
+pub fn publish(tmp: tempfile::NamedTempFile, path: &Path) -> std::io::Result<()> {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        std::fs::set_permissions(tmp.path(), std::fs::Permissions::from_mode(0o644))?;
+    }
     tmp.persist(path).map_err(|e| e.error)?;
     Ok(())
 }

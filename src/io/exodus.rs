@@ -49,7 +49,7 @@ pub fn write_exo(path: &Path, mesh: &HexMesh, g: &Groups, info: &ExodusInfo) -> 
         fill(&mut f, mesh, g, info)?;
         f.close()?;
     }
-    tmp.persist(path).map_err(|e| e.error)?;
+    crate::io::atomic::publish(tmp, path)?;
     Ok(())
 }
 

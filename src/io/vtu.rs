@@ -1,6 +1,8 @@
 //! VTU (VTK XML UnstructuredGrid) output, binary base64 arrays with 64-bit headers, which
-//! ParaView, VTK and meshio read. Cell data: the scaled Jacobian and the body; point data: the surface
-//! triangle each boundary node lies on (-1 for interior nodes).
+//! ParaView, VTK and meshio read. Cell data: the scaled Jacobian, the body and the number of
+//! boundary faces (the boundary-hex class); point data: the surface triangle each boundary node
+//! lies on (-1 inside), and the CAD entity it lies on (`entity_kind` 0 interior, 1 patch, 2 curve,
+//! 3 corner; `entity_id` its number), so ParaView can colour what went wrong.
 use crate::hex::HexMesh;
 use base64::Engine;
 use std::io::Write;
@@ -22,13 +24,55 @@ fn le<T: Copy, const N: usize>(v: &[T], f: impl Fn(T) -> [u8; N]) -> Vec<u8> {
     v.iter().flat_map(|&x| f(x)).collect()
 }
 
-pub fn write_vtu(
-    path: &Path,
+/// What the VTU carries besides the mesh.
+pub struct VtuFields<'a> {
+    pub scaled_jacobian: &'a [f64],
+    /// Body of every hex.
+    pub region: &'a [u32],
+    /// Boundary faces `(hex, local face, patch)`.
+    pub side_sets: &'a [(u32, u8, u32)],
+    /// Named node sets `curve_k` and `corner_k`.
+    pub node_sets: &'a [(String, Vec<u32>)],
+}
+
+/// Per node: the kind of CAD entity it lies on (0 interior, 1 patch, 2 curve, 3 corner) and that
+/// entity's number.
+pub fn node_entities(
     mesh: &HexMesh,
-    scaled_jacobian: &[f64],
-    region: &[u32],
-    on_triangle: &[u32],
-) -> std::io::Result<()> {
+    side_sets: &[(u32, u8, u32)],
+    node_sets: &[(String, Vec<u32>)],
+) -> (Vec<i32>, Vec<i32>) {
+    let mut kind = vec![0i32; mesh.nodes.len()];
+    let mut id = vec![-1i32; mesh.nodes.len()];
+    for &(h, f, p) in side_sets {
+        for n in mesh.face_nodes(h as usize, f as usize) {
+            if kind[n as usize] == 0 || (p as i32) < id[n as usize] {
+                kind[n as usize] = 1;
+                id[n as usize] = p as i32;
+            }
+        }
+    }
+    for (name, nodes) in node_sets {
+        let (k, num) = match name.split_once('_') {
+            Some(("curve", n)) => (2, n.parse().unwrap_or(-1)),
+            Some(("corner", n)) => (3, n.parse().unwrap_or(-1)),
+            _ => continue,
+        };
+        for &n in nodes {
+            if k > kind[n as usize] {
+                kind[n as usize] = k;
+                id[n as usize] = num;
+            }
+        }
+    }
+    (kind, id)
+}
+
+pub fn write_vtu(path: &Path, mesh: &HexMesh, fields: &VtuFields, on_triangle: &[u32]) -> std::io::Result<()> {
+    let (scaled_jacobian, region) = (fields.scaled_jacobian, fields.region);
+    let mut faces_on_boundary = vec![0i32; mesh.hexes.len()];
+    fields.side_sets.iter().for_each(|s| faces_on_boundary[s.0 as usize] += 1);
+    let (kind, entity) = node_entities(mesh, fields.side_sets, fields.node_sets);
     crate::io::atomic::write_atomic(path, |w| {
         writeln!(w, r#"<?xml version="1.0"?>"#)?;
         writeln!(
@@ -52,10 +96,13 @@ pub fn write_vtu(
         data_array(w, "scaled_jacobian", "Float64", 1, &le(scaled_jacobian, f64::to_le_bytes))?;
         let region: Vec<i32> = region.iter().map(|&r| r as i32).collect();
         data_array(w, "body", "Int32", 1, &le(&region, i32::to_le_bytes))?;
+        data_array(w, "boundary_faces", "Int32", 1, &le(&faces_on_boundary, i32::to_le_bytes))?;
         writeln!(w, "      </CellData>")?;
         writeln!(w, "      <PointData>")?;
         let tri: Vec<i32> = on_triangle.iter().map(|&t| if t == u32::MAX { -1 } else { t as i32 }).collect();
         data_array(w, "surface_triangle", "Int32", 1, &le(&tri, i32::to_le_bytes))?;
+        data_array(w, "entity_kind", "Int32", 1, &le(&kind, i32::to_le_bytes))?;
+        data_array(w, "entity_id", "Int32", 1, &le(&entity, i32::to_le_bytes))?;
         writeln!(w, "      </PointData>")?;
         writeln!(w, "    </Piece>")?;
         writeln!(w, "  </UnstructuredGrid>")?;
