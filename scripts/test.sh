@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # The test suite: install what is missing, check formatting, build and run every test.
 # Besides the build dependencies, the tests use real clients of hexsculpt's output: CalculiX
-# (Debian's calculix-ccx) solves a meshed bracket, and meshio (PyPI, in a venv under target/)
-# reads every written format back.
+# (Debian's calculix-ccx) solves a meshed bracket; meshio, netCDF4 and gmsh (PyPI, in a venv
+# under target/) read every written format back.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/ensure-deps.sh
@@ -13,10 +13,10 @@ if ! command -v ccx >/dev/null 2>&1; then
     || { DEBIAN_FRONTEND=noninteractive $SUDO apt-get update -qq && DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq calculix-ccx >/dev/null; }
 fi
 venv=target/test-venv
-if ! "$venv/bin/python" -c "import meshio, netCDF4" >/dev/null 2>&1; then
-  echo "creating $venv with meshio and netCDF4" >&2
+if ! "$venv/bin/python" -c "import meshio, netCDF4, gmsh" >/dev/null 2>&1; then
+  echo "creating $venv with meshio, netCDF4 and gmsh" >&2
   python3 -m venv "$venv"
-  "$venv/bin/pip" install -q "meshio==5.3.5" "netCDF4==1.7.2"
+  "$venv/bin/pip" install -q "meshio==5.3.5" "netCDF4==1.7.2" "gmsh==4.15.2"
 fi
 export HEXSCULPT_PYTHON="$PWD/$venv/bin/python"
 if cargo fmt --version >/dev/null 2>&1; then

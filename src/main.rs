@@ -102,6 +102,9 @@ struct MeshArgs {
     /// Feature angle in degrees: edges whose faces turn by more are sharp CAD edges.
     #[arg(long, default_value_t = hexsculpt::tolerance::FEATURE_ANGLE_DEG)]
     feature_angle: f64,
+    /// Write `.msh` output in Gmsh's binary variant (smaller, faster to read).
+    #[arg(long)]
+    binary: bool,
     /// Print nothing but errors.
     #[arg(short, long)]
     quiet: bool,
@@ -182,7 +185,7 @@ fn mesh(args: &MeshArgs) -> anyhow::Result<u8> {
     let groups = hexsculpt::io::solver::Groups { region: &out.region, side_sets: &out.side_sets, patches: out.patches };
     let ext = args.output.extension().and_then(|e| e.to_str()).map(|e| e.to_ascii_lowercase());
     let written = match ext.as_deref() {
-        Some("msh") => hexsculpt::io::solver::write_msh(&args.output, &out.fitted.mesh, &groups),
+        Some("msh") => hexsculpt::io::solver::write_msh(&args.output, &out.fitted.mesh, &groups, args.binary),
         Some("inp") => hexsculpt::io::solver::write_inp(&args.output, &out.fitted.mesh, &groups),
         Some("exo") | Some("e") => {
             let command_line: Vec<String> = std::env::args().collect();

@@ -54,7 +54,7 @@ fn vtu_msh_and_inp_read_back_with_meshio() {
         node_sets: &out.node_sets,
     };
     write_vtu(&files[0], m, &fields, &out.fitted.on_triangle).unwrap();
-    write_msh(&files[1], m, &g).unwrap();
+    write_msh(&files[1], m, &g, false).unwrap();
     write_inp(&files[2], m, &g).unwrap();
     let coord_sum: f64 = m.nodes.iter().map(|p| p.abs().element_sum()).sum();
     let conn_sum: u64 = m.hexes.iter().flatten().map(|&n| n as u64).sum();
@@ -172,4 +172,50 @@ fn exodus_has_blocks_side_sets_per_face_and_node_sets_per_curve_and_corner() {
     let ns = j["node_sets"].as_object().unwrap();
     assert_eq!(ns.keys().filter(|k| k.starts_with("curve_")).count(), 18);
     assert_eq!(ns.keys().filter(|k| k.starts_with("corner_")).count(), 12);
+}
+
+const GMSH_READER: &str = r#"
+import json, sys, gmsh
+gmsh.initialize()
+gmsh.option.setNumber("General.Terminal", 0)
+gmsh.open(sys.argv[1])
+types, tags, _ = gmsh.model.mesh.getElements(3)
+nodes, coords, _ = gmsh.model.mesh.getNodes()
+groups = gmsh.model.getPhysicalGroups()
+names = sorted(gmsh.model.getPhysicalName(d, t) for d, t in groups)
+print(json.dumps({"types": [int(t) for t in types], "hexes": sum(len(t) for t in tags), "nodes": len(nodes),
+                  "coord_sum": float(sum(abs(c) for c in coords)), "groups": names}))
+gmsh.finalize()
+"#;
+
+#[test]
+fn gmsh_opens_ascii_and_binary_msh_with_its_physical_groups() {
+    let out =
+        run(&soup("l_block_rotated.stl"), &Params { size: Size::Cells(3000), ..Params::default() }, &|_| {}).unwrap();
+    let m = &out.fitted.mesh;
+    let _serial = SPAWN.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = std::env::temp_dir().join(format!("hexsculpt-gmsh-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let g = Groups { region: &out.region, side_sets: &out.side_sets, patches: out.patches };
+    let coord_sum: f64 = m.nodes.iter().map(|p| p.abs().element_sum()).sum();
+    for binary in [false, true] {
+        let file = dir.join(if binary { "b.msh" } else { "a.msh" });
+        write_msh(&file, m, &g, binary).unwrap();
+        let run = Command::new(python()).arg("-c").arg(GMSH_READER).arg(&file).output().expect("python3 with gmsh");
+        assert!(
+            run.status.success(),
+            "gmsh could not open {}: {}",
+            file.display(),
+            String::from_utf8_lossy(&run.stderr)
+        );
+        let j: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+        assert_eq!(j["types"], serde_json::json!([5]), "only linear hexes in 3D");
+        assert_eq!(j["hexes"], m.hexes.len());
+        assert_eq!(j["nodes"], m.nodes.len());
+        assert!((j["coord_sum"].as_f64().unwrap() - coord_sum).abs() < 1e-9 * coord_sum);
+        let groups: Vec<String> =
+            j["groups"].as_array().unwrap().iter().map(|v| v.as_str().unwrap().to_string()).collect();
+        assert_eq!(groups.len(), 1 + 8, "one body and the L-block's 8 faces: {groups:?}");
+        assert!(groups.contains(&"body_0".to_string()));
+    }
 }

@@ -26,13 +26,60 @@ impl Groups<'_> {
     }
 }
 
-/// Gmsh 4.1 ASCII: physical volume `body_k` (tag k+1) per body, physical surface `patch_p`
-/// (tag 1000 + p) per patch, with quads for the boundary faces.
-pub fn write_msh(path: &Path, mesh: &HexMesh, g: &Groups) -> std::io::Result<()> {
+/// Gmsh 4.1, ASCII or binary: physical volume `body_k` (tag k+1) per body, physical surface
+/// `patch_p` (tag 1000 + p) per patch, with quads for the boundary faces.
+pub fn write_msh(path: &Path, mesh: &HexMesh, g: &Groups, binary: bool) -> std::io::Result<()> {
     let bodies = g.bodies();
     let patches = g.used_patches();
+    // The file as a sequence of numbers: sizes (u64), ints (i32) and reals (f64), written as
+    // text or as little-endian binary.
+    enum Item {
+        Size(u64),
+        Int(i32),
+        Real(f64),
+        Newline,
+    }
+    use Item::*;
+    let put = |w: &mut dyn std::io::Write, items: &[Item]| -> std::io::Result<()> {
+        if binary {
+            for it in items {
+                match it {
+                    Size(v) => w.write_all(&v.to_le_bytes())?,
+                    Int(v) => w.write_all(&v.to_le_bytes())?,
+                    Real(v) => w.write_all(&v.to_le_bytes())?,
+                    Newline => {}
+                }
+            }
+        } else {
+            let mut first = true;
+            for it in items {
+                let s = match it {
+                    Size(v) => v.to_string(),
+                    Int(v) => v.to_string(),
+                    Real(v) => format!("{v:.17e}"),
+                    Newline => {
+                        writeln!(w)?;
+                        first = true;
+                        continue;
+                    }
+                };
+                if !first {
+                    write!(w, " ")?;
+                }
+                write!(w, "{s}")?;
+                first = false;
+            }
+        }
+        Ok(())
+    };
     crate::io::atomic::write_atomic(path, |w| {
-        writeln!(w, "$MeshFormat\n4.1 0 8\n$EndMeshFormat")?;
+        if binary {
+            writeln!(w, "$MeshFormat\n4.1 1 8")?;
+            w.write_all(&1i32.to_le_bytes())?;
+            writeln!(w, "\n$EndMeshFormat")?;
+        } else {
+            writeln!(w, "$MeshFormat\n4.1 0 8\n$EndMeshFormat")?;
+        }
         writeln!(w, "$PhysicalNames\n{}", bodies + patches.len())?;
         for b in 0..bodies {
             writeln!(w, "3 {} \"body_{b}\"", b + 1)?;
@@ -43,61 +90,54 @@ pub fn write_msh(path: &Path, mesh: &HexMesh, g: &Groups) -> std::io::Result<()>
         writeln!(w, "$EndPhysicalNames")?;
         let bb = crate::surface::Aabb::of(mesh.nodes.iter().copied());
         let (lo, hi) = (bb.min, bb.max);
-        writeln!(w, "$Entities\n0 0 {} {}", patches.len(), bodies)?;
-        for &p in &patches {
-            writeln!(w, "{} {} {} {} {} {} {} 1 {} 0", p + 1, lo.x, lo.y, lo.z, hi.x, hi.y, hi.z, 1000 + p)?;
-        }
-        for b in 0..bodies {
-            writeln!(w, "{} {} {} {} {} {} {} 1 {} 0", b + 1, lo.x, lo.y, lo.z, hi.x, hi.y, hi.z, b + 1)?;
+        let bbox = [Real(lo.x), Real(lo.y), Real(lo.z), Real(hi.x), Real(hi.y), Real(hi.z)];
+        writeln!(w, "$Entities")?;
+        put(w, &[Size(0), Size(0), Size(patches.len() as u64), Size(bodies as u64), Newline])?;
+        for (tag, phys) in
+            patches.iter().map(|&p| (p as i32 + 1, 1000 + p as i32)).chain((0..bodies as i32).map(|b| (b + 1, b + 1)))
+        {
+            let mut items = vec![Int(tag)];
+            items.extend(bbox.iter().map(|r| if let Real(v) = r { Real(*v) } else { unreachable!() }));
+            items.extend([Size(1), Int(phys), Size(0), Newline]);
+            put(w, &items)?;
         }
         writeln!(w, "$EndEntities")?;
         // All nodes in the first volume entity.
-        let n = mesh.nodes.len();
-        writeln!(w, "$Nodes\n1 {n} 1 {n}\n3 1 0 {n}")?;
+        let n = mesh.nodes.len() as u64;
+        writeln!(w, "$Nodes")?;
+        put(w, &[Size(1), Size(n), Size(1), Size(n), Newline, Int(3), Int(1), Int(0), Size(n), Newline])?;
         for i in 1..=n {
-            writeln!(w, "{i}")?;
+            put(w, &[Size(i), Newline])?;
         }
         for p in &mesh.nodes {
-            writeln!(w, "{:.17e} {:.17e} {:.17e}", p.x, p.y, p.z)?;
+            put(w, &[Real(p.x), Real(p.y), Real(p.z), Newline])?;
         }
         writeln!(w, "$EndNodes")?;
-        let faces = g.side_sets.len();
-        writeln!(
-            w,
-            "$Elements\n{} {} 1 {}",
-            bodies + patches.len(),
-            mesh.hexes.len() + faces,
-            mesh.hexes.len() + faces
-        )?;
+        let total = (mesh.hexes.len() + g.side_sets.len()) as u64;
+        writeln!(w, "$Elements")?;
+        put(w, &[Size((bodies + patches.len()) as u64), Size(total), Size(1), Size(total), Newline])?;
         for b in 0..bodies as u32 {
             let hexes: Vec<usize> = (0..mesh.hexes.len()).filter(|&h| g.region[h] == b).collect();
-            writeln!(w, "3 {} 5 {}", b + 1, hexes.len())?;
+            put(w, &[Int(3), Int(b as i32 + 1), Int(5), Size(hexes.len() as u64), Newline])?;
             for h in hexes {
-                let c = mesh.hexes[h];
-                writeln!(
-                    w,
-                    "{} {} {} {} {} {} {} {} {}",
-                    h + 1,
-                    c[0] + 1,
-                    c[1] + 1,
-                    c[2] + 1,
-                    c[3] + 1,
-                    c[4] + 1,
-                    c[5] + 1,
-                    c[6] + 1,
-                    c[7] + 1
-                )?;
+                let mut items = vec![Size(h as u64 + 1)];
+                items.extend(mesh.hexes[h].iter().map(|&c| Size(c as u64 + 1)));
+                items.push(Newline);
+                put(w, &items)?;
             }
         }
-        let mut tag = mesh.hexes.len();
+        let mut tag = mesh.hexes.len() as u64;
         for &p in &patches {
             let mine: Vec<&(u32, u8, u32)> = g.side_sets.iter().filter(|s| s.2 == p).collect();
-            writeln!(w, "2 {} 3 {}", p + 1, mine.len())?;
+            put(w, &[Int(2), Int(p as i32 + 1), Int(3), Size(mine.len() as u64), Newline])?;
             for &&(h, f, _) in &mine {
                 tag += 1;
-                let q = HEX_FACES[f as usize].map(|c| mesh.hexes[h as usize][c] + 1);
-                writeln!(w, "{tag} {} {} {} {}", q[0], q[1], q[2], q[3])?;
+                let q = HEX_FACES[f as usize].map(|c| mesh.hexes[h as usize][c] as u64 + 1);
+                put(w, &[Size(tag), Size(q[0]), Size(q[1]), Size(q[2]), Size(q[3]), Newline])?;
             }
+        }
+        if binary {
+            writeln!(w)?;
         }
         writeln!(w, "$EndElements")
     })
