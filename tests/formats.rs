@@ -85,7 +85,7 @@ fn vtu_msh_and_inp_read_back_with_meshio() {
         };
         match f.extension().unwrap().to_str().unwrap() {
             "vtu" => {
-                for want in ["scaled_jacobian", "body", "boundary_faces"] {
+                for want in ["scaled_jacobian", "body", "boundary_class"] {
                     assert!(names("cell_data").contains(&want.to_string()), "{want}");
                 }
             }

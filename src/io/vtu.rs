@@ -1,6 +1,6 @@
 //! VTU (VTK XML UnstructuredGrid) output, binary base64 arrays with 64-bit headers, which
-//! ParaView, VTK and meshio read. Cell data: the scaled Jacobian, the body and the number of
-//! boundary faces (the boundary-hex class); point data: the surface triangle each boundary node
+//! ParaView, VTK and meshio read. Cell data: the scaled Jacobian, the body and the boundary-hex
+//! class ([`boundary_classes`]); point data: the surface triangle each boundary node
 //! lies on (-1 inside), and the CAD entity it lies on (`entity_kind` 0 interior, 1 patch, 2 curve,
 //! 3 corner; `entity_id` its number), so ParaView can colour what went wrong.
 use crate::hex::HexMesh;
@@ -68,10 +68,40 @@ pub fn node_entities(
     (kind, id)
 }
 
+/// How each hex meets the boundary: the number of its faces on it (1 to 6), or, with none, -1 when
+/// it has a boundary edge (the paper's collapsible situation), -2 when it has only a boundary
+/// node, 0 when it does not touch the boundary.
+pub fn boundary_classes(mesh: &HexMesh, side_sets: &[(u32, u8, u32)]) -> Vec<i32> {
+    let mut class = vec![0i32; mesh.hexes.len()];
+    let mut on = vec![false; mesh.nodes.len()];
+    let mut edges = std::collections::HashSet::new();
+    for &(h, f, _) in side_sets {
+        class[h as usize] += 1;
+        let q = mesh.face_nodes(h as usize, f as usize);
+        for i in 0..4 {
+            on[q[i] as usize] = true;
+            let (a, b) = (q[i], q[(i + 1) % 4]);
+            edges.insert((a.min(b), a.max(b)));
+        }
+    }
+    for (h, hex) in mesh.hexes.iter().enumerate() {
+        if class[h] == 0 {
+            if crate::hex::HEX_EDGES.iter().any(|e| {
+                let (a, b) = (hex[e[0]], hex[e[1]]);
+                edges.contains(&(a.min(b), a.max(b)))
+            }) {
+                class[h] = -1;
+            } else if hex.iter().any(|&n| on[n as usize]) {
+                class[h] = -2;
+            }
+        }
+    }
+    class
+}
+
 pub fn write_vtu(path: &Path, mesh: &HexMesh, fields: &VtuFields, on_triangle: &[u32]) -> std::io::Result<()> {
     let (scaled_jacobian, region) = (fields.scaled_jacobian, fields.region);
-    let mut faces_on_boundary = vec![0i32; mesh.hexes.len()];
-    fields.side_sets.iter().for_each(|s| faces_on_boundary[s.0 as usize] += 1);
+    let class = boundary_classes(mesh, fields.side_sets);
     let (kind, entity) = node_entities(mesh, fields.side_sets, fields.node_sets);
     crate::io::atomic::write_atomic(path, |w| {
         writeln!(w, r#"<?xml version="1.0"?>"#)?;
@@ -96,7 +126,7 @@ pub fn write_vtu(path: &Path, mesh: &HexMesh, fields: &VtuFields, on_triangle: &
         data_array(w, "scaled_jacobian", "Float64", 1, &le(scaled_jacobian, f64::to_le_bytes))?;
         let region: Vec<i32> = region.iter().map(|&r| r as i32).collect();
         data_array(w, "body", "Int32", 1, &le(&region, i32::to_le_bytes))?;
-        data_array(w, "boundary_faces", "Int32", 1, &le(&faces_on_boundary, i32::to_le_bytes))?;
+        data_array(w, "boundary_class", "Int32", 1, &le(&class, i32::to_le_bytes))?;
         writeln!(w, "      </CellData>")?;
         writeln!(w, "      <PointData>")?;
         let tri: Vec<i32> = on_triangle.iter().map(|&t| if t == u32::MAX { -1 } else { t as i32 }).collect();
