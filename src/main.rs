@@ -113,8 +113,17 @@ struct MeshArgs {
     no_smooth: bool,
 }
 
+/// Exit code after an interrupt (128 + SIGINT), as shells report it.
+const EXIT_INTERRUPTED: i32 = 130;
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    // Ctrl-C or a termination signal: remove the output being written, then stop.
+    let _ = ctrlc::set_handler(|| {
+        hexsculpt::io::atomic::remove_unfinished();
+        eprintln!("interrupted: no output written");
+        std::process::exit(EXIT_INTERRUPTED);
+    });
     let (input, result) = match &cli.command {
         Command::Mesh(args) => (&args.input, mesh(args)),
         Command::Inspect(args) => (&args.input, inspect(args)),

@@ -261,13 +261,13 @@ fn feature_node_sets(mesh: &hex::HexMesh, world: &Surface, features: &FeatureMod
         for i in 0..segs {
             let (a, b) =
                 (world.vertices[curve.vertices[i] as usize], world.vertices[curve.vertices[(i + 1) % n] as usize]);
-            let (lo, hi) = (cell(a.min(b) - glam::DVec3::splat(tol)), cell(a.max(b) + glam::DVec3::splat(tol)));
-            for x in lo[0]..=hi[0] {
-                for y in lo[1]..=hi[1] {
-                    for z in lo[2]..=hi[2] {
-                        grid.entry([x, y, z]).or_default().push((c, a, b));
-                    }
-                }
+            // Samples every h/2 along the segment; a node within `tol` of the segment is then
+            // within one cell of a sample's cell.
+            let steps = ((b - a).length() / (0.5 * h)).ceil().max(1.0) as usize;
+            let mut cells: Vec<[i64; 3]> = (0..=steps).map(|s| cell(a + (b - a) * (s as f64 / steps as f64))).collect();
+            cells.dedup();
+            for k in cells {
+                grid.entry(k).or_default().push((c, a, b));
             }
         }
     }
@@ -281,8 +281,14 @@ fn feature_node_sets(mesh: &hex::HexMesh, world: &Surface, features: &FeatureMod
         if let Some(k) = features.corners.iter().position(|k| (world.vertices[k.vertex as usize] - p).length() <= tol) {
             corners[k].push(n);
         }
-        if let Some(list) = grid.get(&cell(p)) {
-            let mut on: Vec<usize> = list
+        let k = cell(p);
+        let near: Vec<&(usize, glam::DVec3, glam::DVec3)> = (-1..=1)
+            .flat_map(|dz| (-1..=1).flat_map(move |dy| (-1..=1).map(move |dx| [k[0] + dx, k[1] + dy, k[2] + dz])))
+            .filter_map(|c| grid.get(&c))
+            .flatten()
+            .collect();
+        {
+            let mut on: Vec<usize> = near
                 .iter()
                 .filter(|(_, a, b)| {
                     let d = *b - *a;
@@ -367,6 +373,7 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
     let h = cell_size(&world, params.size);
     let (rotation, mut frame_report) = orient::choose(&world, &feature_model, params.frame)?;
     let (solid, planes) = orient::to_frame(&world, &feature_model, rotation, h, &mut frame_report);
+    frame::check_thickness(&solid.bbox, h)?;
     let frame = GridFrame::through_planes(&solid.bbox, h, &planes)?;
     frame::check_fits(&solid, &frame, params.memory_limit.unwrap_or_else(frame::available_memory))?;
     let query = SurfaceQuery::new(&solid.vertices, &solid.triangles, true)?;

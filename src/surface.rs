@@ -185,11 +185,15 @@ fn directed_edges(tris: &[[u32; 3]]) -> Vec<((u32, u32), bool, u32)> {
     e
 }
 
+/// Enclosed signed volume, with tetrahedra on a point near the triangles (not the origin, which
+/// would cancel away all digits of a small part far from it).
 fn signed_volume(vertices: &[DVec3], tris: &[[u32; 3]], which: &[u32]) -> f64 {
+    let Some(&first) = which.first() else { return 0.0 };
+    let o = vertices[tris[first as usize][0] as usize];
     which
         .iter()
         .map(|&t| {
-            let [a, b, c] = tris[t as usize].map(|i| vertices[i as usize]);
+            let [a, b, c] = tris[t as usize].map(|i| vertices[i as usize] - o);
             a.dot(b.cross(c)) / 6.0
         })
         .sum()

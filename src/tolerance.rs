@@ -115,3 +115,7 @@ pub const OBB_MAX_POINTS: usize = 2000;
 /// Sub-blocks: the grid is cut into blocks of this many cells a side; blocks that neither meet a
 /// triangle's bounding box nor lie inside the solid are skipped without classifying their nodes.
 pub const BLOCK_CELLS: usize = 4;
+
+/// A part must be at least this many cells thick across its thinnest extent (in the grid's frame):
+/// with fewer, the layers from its two sides meet and the hexes between them cannot be valid.
+pub const MIN_CELLS_ACROSS: f64 = 2.0;

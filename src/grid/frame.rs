@@ -12,6 +12,8 @@ use glam::DVec3;
 
 #[derive(Debug, thiserror::Error)]
 pub enum GridError {
+    #[error("the part is only {thickness:.3e} thick across, less than {cells} cells of size {h:.3e}: the mesh could not represent it; use a cell size of {suggest:.3e} or less (--size)")]
+    TooThin { thickness: f64, cells: f64, h: f64, suggest: f64 },
     #[error("cell size {0} is not a positive finite number")]
     BadSize(f64),
     #[error("a grid of {cells} cells ({nodes} nodes) at cell size {h:.6} needs about {need_mb} MB, more than the {avail_mb} MB available; a cell size of {suggest:.6} or more would fit")]
@@ -118,6 +120,18 @@ pub fn size_for_target(surface: &Surface, target: usize) -> f64 {
         }
     }
     hi * d
+}
+
+/// Refuse a cell size that does not fit [`tolerance::MIN_CELLS_ACROSS`] cells across the part's
+/// thinnest extent in the grid's frame (a plate, a needle): its grid could not represent it.
+pub fn check_thickness(frame_bbox: &Aabb, h: f64) -> Result<(), GridError> {
+    let thickness = frame_bbox.extent().min_element();
+    let cells = tolerance::MIN_CELLS_ACROSS;
+    if thickness < cells * h {
+        // Slightly under the limit, so that the suggestion passes this check itself.
+        return Err(GridError::TooThin { thickness, cells, h, suggest: thickness / cells * 0.999 });
+    }
+    Ok(())
 }
 
 /// Refuse a grid that could not be meshed in `avail_bytes` of memory (or that would overflow

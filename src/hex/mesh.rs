@@ -277,10 +277,12 @@ impl HexMesh {
     /// Enclosed volume from the boundary (each quad split into four triangles at its centroid,
     /// the same on both sides of every interior face, so inverted hexes count negatively).
     pub fn volume(&self) -> f64 {
+        // Relative to a node, not the origin, so that a small part far away keeps its digits.
+        let o = self.nodes.first().copied().unwrap_or(DVec3::ZERO);
         self.boundary_quads()
             .iter()
             .map(|q| {
-                let p = q.map(|n| self.nodes[n as usize]);
+                let p = q.map(|n| self.nodes[n as usize] - o);
                 let c = (p[0] + p[1] + p[2] + p[3]) * 0.25;
                 (0..4).map(|i| c.dot(p[i].cross(p[(i + 1) % 4]))).sum::<f64>() / 6.0
             })

@@ -1,24 +1,59 @@
 //! Atomic output: write into a temporary file beside the target, then rename it into place, so a
-//! failed or interrupted run never leaves a half-written file under the target name.
+//! failed or interrupted run never leaves a half-written file under the target name. Temporary
+//! files being written are registered, so that an interrupt handler can remove them
+//! ([`remove_unfinished`]); only a kill that allows no handler (SIGKILL, power loss) can leave one
+//! behind, as a hidden `.hexsculpt-*.part` file, never under the target's name.
 use std::io::{BufWriter, Write};
-use std::path::Path;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
 
-pub fn write_atomic<F>(path: &Path, fill: F) -> std::io::Result<()>
-where
-    F: FnOnce(&mut dyn Write) -> std::io::Result<()>,
-{
+static UNFINISHED: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+
+fn register(p: &Path) {
+    UNFINISHED.lock().unwrap_or_else(|e| e.into_inner()).push(p.to_path_buf());
+}
+
+fn unregister(p: &Path) {
+    UNFINISHED.lock().unwrap_or_else(|e| e.into_inner()).retain(|q| q != p);
+}
+
+/// Remove the temporary files still being written (for an interrupt handler).
+pub fn remove_unfinished() {
+    let list = UNFINISHED.lock().unwrap_or_else(|e| e.into_inner());
+    for p in list.iter() {
+        let _ = std::fs::remove_file(p);
+    }
+}
+
+/// A temporary file beside `path`, registered as unfinished.
+pub fn temp_beside(path: &Path) -> std::io::Result<tempfile::NamedTempFile> {
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => Path::new("."),
     };
     let tmp = tempfile::Builder::new().prefix(".hexsculpt-").suffix(".part").tempfile_in(dir)?;
-    {
+    register(tmp.path());
+    Ok(tmp)
+}
+
+pub fn write_atomic<F>(path: &Path, fill: F) -> std::io::Result<()>
+where
+    F: FnOnce(&mut dyn Write) -> std::io::Result<()>,
+{
+    let tmp = temp_beside(path)?;
+    let result = (|| {
         let mut w = BufWriter::with_capacity(1 << 20, tmp.as_file());
         fill(&mut w)?;
         w.flush()?;
+        tmp.as_file().sync_all()
+    })();
+    match result {
+        Ok(()) => publish(tmp, path),
+        Err(e) => {
+            unregister(tmp.path());
+            Err(e)
+        }
     }
-    tmp.as_file().sync_all()?;
-    publish(tmp, path)
 }
 
 /// Give a finished temporary file the usual permissions (temporary files are private) and
@@ -29,6 +64,8 @@ pub fn publish(tmp: tempfile::NamedTempFile, path: &Path) -> std::io::Result<()>
         use std::os::unix::fs::PermissionsExt;
         std::fs::set_permissions(tmp.path(), std::fs::Permissions::from_mode(0o644))?;
     }
-    tmp.persist(path).map_err(|e| e.error)?;
-    Ok(())
+    let name = tmp.path().to_path_buf();
+    let done = tmp.persist(path).map_err(|e| e.error);
+    unregister(&name);
+    done.map(|_| ())
 }

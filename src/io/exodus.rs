@@ -39,11 +39,7 @@ pub struct ExodusInfo<'a> {
 }
 
 pub fn write_exo(path: &Path, mesh: &HexMesh, g: &Groups, info: &ExodusInfo) -> Result<(), ExodusError> {
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    let tmp = tempfile::Builder::new().prefix(".hexsculpt-").suffix(".part").tempfile_in(dir)?;
+    let tmp = crate::io::atomic::temp_beside(path)?;
     {
         let mut f = netcdf::create(tmp.path())?;
         fill(&mut f, mesh, g, info)?;
