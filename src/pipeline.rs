@@ -15,7 +15,7 @@ use crate::grid::{self, frame, GridError, GridFrame};
 use crate::hex::{self, fit::Fitted, project::Projector};
 use crate::io::stl::TriangleSoup;
 use crate::quality::{self, QualityReport};
-use crate::surface::{self, RepairReport, Shell, Surface, SurfaceError};
+use crate::surface::{self, Aabb, RepairReport, Shell, Surface, SurfaceError};
 use crate::{fidelity, tolerance};
 use std::time::Instant;
 
@@ -370,8 +370,21 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
         ),
     );
 
-    let h = cell_size(&world, params.size);
+    let mut h = cell_size(&world, params.size);
     let (rotation, mut frame_report) = orient::choose(&world, &feature_model, params.frame)?;
+    // A size chosen for a hex count must still fit two cells across the part in its frame; a
+    // size the user gave is checked (and refused if too large) below.
+    if !matches!(params.size, Size::Absolute(_)) {
+        let thin = Aabb::of(world.vertices.iter().map(|v| rotation * *v)).extent().min_element();
+        let most = thin / tolerance::MIN_CELLS_ACROSS * 0.999;
+        if h > most {
+            progress(&format!(
+                "            cell size {h:.4e} reduced to {most:.4e}: the part is {thin:.4e} thick, and needs {} cells across",
+                tolerance::MIN_CELLS_ACROSS
+            ));
+            h = most;
+        }
+    }
     let (solid, planes) = orient::to_frame(&world, &feature_model, rotation, h, &mut frame_report);
     frame::check_thickness(&solid.bbox, h)?;
     let frame = GridFrame::through_planes(&solid.bbox, h, &planes)?;

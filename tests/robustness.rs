@@ -78,7 +78,7 @@ fn params(size: Size) -> Params {
 fn parts_thinner_than_two_cells_are_refused_with_a_size_that_fits() {
     let plate = shapes::cuboid(DVec3::ZERO, DVec3::new(1.0, 1.0, 0.01));
     let mut suggested = 0.0;
-    for size in [Size::Auto, Size::Absolute(0.05)] {
+    for size in [Size::Absolute(0.05)] {
         let e =
             run(&soup_of(plate.clone()), &params(size), &|_| {}).err().expect("a 0.01 plate at this size is refused");
         assert!(e.is_input_error());
@@ -87,8 +87,12 @@ fn parts_thinner_than_two_cells_are_refused_with_a_size_that_fits() {
         suggested = msg.split("cell size of ").nth(1).unwrap().split(' ').next().unwrap().parse().unwrap();
     }
     // The size it suggests works: the plate's faces lie on grid planes, two cells across.
-    let out = run(&soup_of(plate), &params(Size::Absolute(suggested)), &|_| {}).unwrap();
+    let out = run(&soup_of(plate.clone()), &params(Size::Absolute(suggested)), &|_| {}).unwrap();
     assert!(out.report.valid() && out.report.quality.min_scaled_jacobian >= 0.99);
+    // A size chosen for a hex count is reduced to fit instead (more hexes than asked for).
+    let out = run(&soup_of(plate), &params(Size::Cells(2000)), &|_| {}).unwrap();
+    assert!(out.report.grid.cell_size <= 0.005);
+    assert!(out.report.valid());
     // A needle, 10 long and 0.01 across, at the default size (two cells across): it meshes, and
     // validly; at a size of its own thickness it is refused.
     let needle = shapes::transform(&shapes::cylinder(0.005, 10.0, 12), shapes::rotation(0.3, 0.2, 0.1), DVec3::ZERO);

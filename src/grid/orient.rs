@@ -227,7 +227,17 @@ pub fn to_frame(
     let mut planes: [Vec<f64>; 3] = Default::default();
     for a in 0..3 {
         let list = &mut offsets[a];
-        list.sort_by(|x, y| y.0.total_cmp(&x.0).then(x.1.total_cmp(&y.1)));
+        // Larger faces first; faces of equal area (to round-off: a rotated copy of the part must
+        // make the same choices) by their offset along the axis.
+        list.sort_by(
+            |x, y| {
+                if (x.0 - y.0).abs() <= 1e-9 * x.0.max(y.0) {
+                    x.1.total_cmp(&y.1)
+                } else {
+                    y.0.total_cmp(&x.0)
+                }
+            },
+        );
         let mut kept: Vec<(f64, Vec<usize>)> = Vec::new();
         for &(_, off, p) in list.iter() {
             match kept.iter_mut().find(|(k, _)| (k - off).abs() < min_gap) {
