@@ -12,6 +12,6 @@ set +e
 ./target/release/hexsculpt mesh "$in" -o "$out" --report "${out%.*}.json"
 code=$?
 set -e
-echo "report: ${out%.*}.json"
+echo "report: ${out%.*}.json, quality page: ${out%.*}.html"
 # Exit 3 means the mesh was written but has inverted hexes: the summary says so; show it, pass.
 [ "$code" = 0 ] || [ "$code" = 3 ] || exit "$code"
