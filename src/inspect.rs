@@ -1,5 +1,5 @@
 //! `hexsculpt inspect`: what hexsculpt sees in an STL file, before meshing it.
-use crate::cgal::{oriented_bounding_box, CgalError};
+use crate::cgal::{box_edges, oriented_bounding_box, CgalError};
 use crate::features::{self, FeatureModel};
 use crate::io::stl::{StlFormat, TriangleSoup};
 use crate::pipeline::{self, FeatureSummary, Size, SurfaceSummary};
@@ -38,27 +38,10 @@ pub enum InspectError {
 
 fn oriented_box(s: &Surface) -> Result<OrientedBox, CgalError> {
     let c = oriented_bounding_box(&s.vertices)?;
-    // The box's edges at corner 0 are its three nearest neighbours among the corners that make
-    // mutually orthogonal vectors; take the three shortest non-diagonal distances.
-    let v: Vec<glam::DVec3> = c[1..].iter().map(|p| *p - c[0]).collect();
-    let mut best = [0.0; 3];
-    let mut found = false;
-    'outer: for a in 0..7 {
-        for b in a + 1..7 {
-            for d in b + 1..7 {
-                let ortho = |x: glam::DVec3, y: glam::DVec3| x.dot(y).abs() <= 1e-6 * x.length() * y.length();
-                if ortho(v[a], v[b]) && ortho(v[a], v[d]) && ortho(v[b], v[d]) {
-                    best = [v[a].length(), v[b].length(), v[d].length()];
-                    found = true;
-                    break 'outer;
-                }
-            }
-        }
-    }
-    if !found {
-        let e = s.bbox.extent();
-        best = [e.x, e.y, e.z];
-    }
+    let mut best = match box_edges(&c) {
+        Some(e) => e.map(|v| v.length()),
+        None => s.bbox.extent().to_array(),
+    };
     best.sort_by(|a, b| b.total_cmp(a));
     Ok(OrientedBox { corners: c.iter().map(|p| p.to_array()).collect(), extents: best, volume: best.iter().product() })
 }

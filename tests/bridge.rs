@@ -135,18 +135,7 @@ fn bridge_errors_are_results_not_aborts() {
 fn oriented_box_of_a_rotated_box_is_tight() {
     let s = build_surface(&soup("box_rotated.stl")).unwrap();
     let c = oriented_bounding_box(&s.vertices).unwrap();
-    // The box's edges at corner 0 are the three mutually orthogonal vectors to other corners.
-    let v: Vec<DVec3> = c[1..].iter().map(|p| *p - c[0]).collect();
-    let ortho = |a: DVec3, b: DVec3| a.dot(b).abs() < 1e-6 * a.length() * b.length();
-    let mut vol = 0.0;
-    for a in 0..7 {
-        for b in a + 1..7 {
-            for d in b + 1..7 {
-                if ortho(v[a], v[b]) && ortho(v[a], v[d]) && ortho(v[b], v[d]) {
-                    vol = v[a].length() * v[b].length() * v[d].length();
-                }
-            }
-        }
-    }
+    let e = hexsculpt::cgal::box_edges(&c).expect("a box has three orthogonal edges at a corner");
+    let vol = e[0].length() * e[1].length() * e[2].length();
     assert!((vol - 6.0).abs() < 0.06, "OBB volume {vol}, box volume 6");
 }

@@ -102,6 +102,25 @@ pub fn oriented_bounding_box(points: &[DVec3]) -> Result<[DVec3; 8], CgalError> 
     Ok(std::array::from_fn(|i| DVec3::new(v[3 * i], v[3 * i + 1], v[3 * i + 2])))
 }
 
+/// The three edges of a box at its corner 0, given its 8 corners in any order: the mutually
+/// orthogonal vectors from corner 0 to three other corners, longest first.
+pub fn box_edges(c: &[DVec3; 8]) -> Option<[DVec3; 3]> {
+    let v: Vec<DVec3> = c[1..].iter().map(|p| *p - c[0]).collect();
+    let ortho = |x: DVec3, y: DVec3| x.dot(y).abs() <= 1e-6 * x.length() * y.length();
+    for a in 0..7 {
+        for b in a + 1..7 {
+            for d in b + 1..7 {
+                if ortho(v[a], v[b]) && ortho(v[a], v[d]) && ortho(v[b], v[d]) {
+                    let mut e = [v[a], v[b], v[d]];
+                    e.sort_by(|x, y| y.length().total_cmp(&x.length()));
+                    return Some(e);
+                }
+            }
+        }
+    }
+    None
+}
+
 /// Pairs of triangles that intersect other than along a shared edge or vertex (CGAL
 /// `self_intersections`), at most `max_pairs`. The surface must be manifold.
 pub fn self_intersections(

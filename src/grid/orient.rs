@@ -14,7 +14,7 @@
 //! frame and the vertices of every patch whose plane was kept are snapped onto it (they move by
 //! no more than the planarity tolerance), so that those faces lie exactly on grid planes and the
 //! exact classification sees the nodes there as on the boundary.
-use crate::cgal::{oriented_bounding_box, CgalError};
+use crate::cgal::{box_edges, oriented_bounding_box, CgalError};
 use crate::features::FeatureModel;
 use crate::surface::{Aabb, Surface};
 use crate::tolerance;
@@ -73,20 +73,10 @@ fn obb_axes(s: &Surface) -> Result<[DVec3; 3], CgalError> {
     let step = s.vertices.len().div_ceil(tolerance::OBB_MAX_POINTS).max(1);
     let pts: Vec<DVec3> = s.vertices.iter().step_by(step).copied().collect();
     let c = oriented_bounding_box(&pts)?;
-    let v: Vec<DVec3> = c[1..].iter().map(|p| *p - c[0]).collect();
-    let ortho = |x: DVec3, y: DVec3| x.dot(y).abs() <= 1e-6 * x.length() * y.length();
-    for a in 0..7 {
-        for b in a + 1..7 {
-            for d in b + 1..7 {
-                if ortho(v[a], v[b]) && ortho(v[a], v[d]) && ortho(v[b], v[d]) {
-                    let mut axes = [v[a], v[b], v[d]];
-                    // Longest first; then a right-handed frame.
-                    axes.sort_by(|x, y| y.length().total_cmp(&x.length()));
-                    let (e0, e1) = (axes[0].normalize(), axes[1].normalize());
-                    return Ok([e0, e1, e0.cross(e1)]);
-                }
-            }
-        }
+    if let Some(e) = box_edges(&c) {
+        // Longest first; then a right-handed frame.
+        let (e0, e1) = (e[0].normalize(), e[1].normalize());
+        return Ok([e0, e1, e0.cross(e1)]);
     }
     Ok([DVec3::X, DVec3::Y, DVec3::Z])
 }
