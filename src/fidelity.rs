@@ -4,9 +4,82 @@
 //! to the mesh boundary (a second CGAL query structure over the boundary quads, each split in
 //! four triangles at its centroid).
 use crate::cgal::{CgalError, SurfaceQuery};
+use crate::features::FeatureModel;
 use crate::hex::HexMesh;
 use crate::surface::Surface;
 use glam::DVec3;
+use std::collections::HashMap;
+
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct FeatureCapture {
+    /// Points sampled every h/10 along the sharp CAD edges, and the share of them within 0.1 h of
+    /// an edge of the mesh boundary.
+    pub curve_samples: usize,
+    pub curve_capture: f64,
+    /// CAD corners, and the share of them within 0.1 h of a boundary node.
+    pub corners: usize,
+    pub corner_capture: f64,
+}
+
+/// How well the mesh boundary follows the CAD curves and corners of `features` (cell size `h`).
+pub fn feature_capture(mesh: &HexMesh, surface: &Surface, features: &FeatureModel, h: f64) -> FeatureCapture {
+    let quads = mesh.boundary_quads();
+    let cell = |p: DVec3| (p / h).floor().to_array().map(|c| c as i64);
+    // Boundary edges and nodes bucketed by cell.
+    let mut edges: HashMap<[i64; 3], Vec<(DVec3, DVec3)>> = HashMap::new();
+    let mut nodes: HashMap<[i64; 3], Vec<DVec3>> = HashMap::new();
+    let mut seen = std::collections::HashSet::new();
+    for q in &quads {
+        for i in 0..4 {
+            let (a, b) = (q[i], q[(i + 1) % 4]);
+            if seen.insert((a.min(b), a.max(b))) {
+                let (pa, pb) = (mesh.nodes[a as usize], mesh.nodes[b as usize]);
+                let steps = ((pb - pa).length() / (0.5 * h)).ceil().max(1.0) as usize;
+                let mut cs: Vec<[i64; 3]> =
+                    (0..=steps).map(|s| cell(pa + (pb - pa) * (s as f64 / steps as f64))).collect();
+                cs.dedup();
+                cs.into_iter().for_each(|c| edges.entry(c).or_default().push((pa, pb)));
+            }
+            nodes.entry(cell(mesh.nodes[q[i] as usize])).or_default().push(mesh.nodes[q[i] as usize]);
+        }
+    }
+    let around = |p: DVec3| {
+        let k = cell(p);
+        (-1..=1)
+            .flat_map(move |dz| (-1..=1).flat_map(move |dy| (-1..=1).map(move |dx| [k[0] + dx, k[1] + dy, k[2] + dz])))
+    };
+    let tol = 0.1 * h;
+    let (mut samples, mut hit) = (0usize, 0usize);
+    for e in &features.sharp {
+        let (a, b) = (surface.vertices[e.v[0] as usize], surface.vertices[e.v[1] as usize]);
+        let n = ((b - a).length() / (0.1 * h)).ceil().max(5.0) as usize;
+        for s in 0..=n {
+            let p = a + (b - a) * (s as f64 / n as f64);
+            samples += 1;
+            let near = around(p).filter_map(|c| edges.get(&c)).flatten().any(|&(u, v)| {
+                let d = v - u;
+                let t = ((p - u).dot(d) / d.length_squared().max(f64::MIN_POSITIVE)).clamp(0.0, 1.0);
+                (u + d * t - p).length() <= tol
+            });
+            hit += near as usize;
+        }
+    }
+    let corners_hit = features
+        .corners
+        .iter()
+        .filter(|k| {
+            let p = surface.vertices[k.vertex as usize];
+            around(p).filter_map(|c| nodes.get(&c)).flatten().any(|q| (*q - p).length() <= tol)
+        })
+        .count();
+    let share = |a: usize, b: usize| if b == 0 { 1.0 } else { a as f64 / b as f64 };
+    FeatureCapture {
+        curve_samples: samples,
+        curve_capture: share(hit, samples),
+        corners: features.corners.len(),
+        corner_capture: share(corners_hit, features.corners.len()),
+    }
+}
 
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct Fidelity {

@@ -191,6 +191,8 @@ pub struct RunReport {
     pub smoothing: hex::smooth::SmoothStats,
     pub quality: QualityReport,
     pub fidelity: fidelity::Fidelity,
+    /// Capture of the CAD curves and corners by the mesh boundary.
+    pub features_captured: fidelity::FeatureCapture,
     /// Mesh volume divided by the solid's volume.
     pub volume_ratio: f64,
     /// Bodies (outer shells) of the solid, and connected regions of the mesh. Fewer regions than
@@ -498,6 +500,7 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
     drop(query);
     let world_query = SurfaceQuery::new(&world.vertices, &world.triangles, false)?;
     let fidelity = fidelity::fidelity(&fitted.mesh, &world, &world_query)?;
+    let features_captured = fidelity::feature_capture(&fitted.mesh, &world, &feature_model, h);
     // Side sets: each boundary face on the patch of the input triangle closest to its centre.
     let faces = fitted.mesh.boundary_faces();
     let centres: Vec<glam::DVec3> = faces
@@ -540,6 +543,7 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
         smoothing,
         quality,
         fidelity,
+        features_captured,
         total_seconds: clock.start.elapsed().as_secs_f64(),
         stages: clock.stages,
     };
@@ -577,6 +581,25 @@ impl RunReport {
             100.0 * self.fidelity.hausdorff_rel,
             self.grid.cell_size
         );
+        let c = &self.features_captured;
+        let mut capture = Vec::new();
+        if c.curve_samples > 0 {
+            capture.push(format!(
+                "CAD curves: {:.1} % of {} samples within 0.1 h of a mesh edge",
+                100.0 * c.curve_capture,
+                c.curve_samples
+            ));
+        }
+        if c.corners > 0 {
+            capture.push(format!(
+                "CAD corners: {:.1} % of {} within 0.1 h of a node",
+                100.0 * c.corner_capture,
+                c.corners
+            ));
+        }
+        if !capture.is_empty() {
+            s += &(capture.join("; ") + "\n");
+        }
         let stages: Vec<String> = self.stages.iter().map(|t| format!("{} {:.2}", t.stage, t.seconds)).collect();
         s += &format!("time {:.2} s: {}", self.total_seconds, stages.join(", "));
         if self.mesh_regions != self.bodies {
