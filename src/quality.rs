@@ -99,7 +99,7 @@ pub struct QualityReport {
 /// the nodes sorted by x.
 pub fn coincident_node_pairs(mesh: &HexMesh) -> usize {
     let b = crate::surface::Aabb::of(mesh.nodes.iter().copied());
-    let tol = 1e-9 * b.diagonal().max(f64::MIN_POSITIVE);
+    let tol = tolerance::COINCIDENT_REL_DIAG * b.diagonal().max(f64::MIN_POSITIVE);
     let mut order: Vec<u32> = (0..mesh.nodes.len() as u32).collect();
     order.par_sort_unstable_by(|&i, &j| mesh.nodes[i as usize].x.total_cmp(&mesh.nodes[j as usize].x).then(i.cmp(&j)));
     (0..order.len())

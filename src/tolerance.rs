@@ -119,3 +119,25 @@ pub const BLOCK_CELLS: usize = 4;
 /// A part must be at least this many cells thick across its thinnest extent (in the grid's frame):
 /// with fewer, the layers from its two sides meet and the hexes between them cannot be valid.
 pub const MIN_CELLS_ACROSS: f64 = 2.0;
+
+/// Relative round-off: two areas, extents or scores this close (relative) are equal, so that a
+/// rotated copy of a part makes the same choices as the part.
+pub const ROUND_OFF_REL: f64 = 1.0e-9;
+
+/// Vectors whose normalised dot product is below this are orthogonal (the edges of CGAL's
+/// oriented box, which it computes in floating point).
+pub const ORTHOGONAL_COS: f64 = 1.0e-6;
+
+/// Distinct nodes closer than this fraction of the mesh's diagonal coincide (the independent
+/// checker's threshold too).
+pub const COINCIDENT_REL_DIAG: f64 = 1.0e-9;
+
+/// The optimiser's smallest improvement worth a move (scaled Jacobian units): below it, moves
+/// would only chase round-off.
+pub const OPTIMISE_MIN_GAIN: f64 = 1.0e-12;
+
+/// Regularisation of the least-squares tuck direction, relative to the normals' sum.
+pub const LSQ_REGULARISATION: f64 = 1.0e-9;
+
+/// Bounds of the cell-size search, in units of the cube root of the volume.
+pub const SIZE_SEARCH_BOUNDS: (f64, f64) = (1.0e-6, 1.0e3);

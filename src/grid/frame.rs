@@ -110,7 +110,7 @@ pub fn size_for_target(surface: &Surface, target: usize) -> f64 {
     let d = surface.volume.cbrt();
     let (v, a) = (1.0, surface.area / (d * d));
     let estimate = |x: f64| v / x.powi(3) + 2.0 * a / (x * x);
-    let (mut lo, mut hi) = (1e-6, 1e3);
+    let (mut lo, mut hi) = tolerance::SIZE_SEARCH_BOUNDS;
     while (hi - lo) > tolerance::SIZE_SEARCH_REL * hi {
         let mid = 0.5 * (lo + hi);
         if estimate(mid) > target {

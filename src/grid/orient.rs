@@ -95,7 +95,7 @@ fn canonical_axes(s: &Surface, axes: [DVec3; 3]) -> [DVec3; 3] {
         (lo, hi)
     };
     let mut order: Vec<(f64, usize)> = axes.iter().enumerate().map(|(i, &a)| (extent(a).1 - extent(a).0, i)).collect();
-    let tol = 1e-9 * s.bbox.diagonal();
+    let tol = tolerance::ROUND_OFF_REL * s.bbox.diagonal();
     order.sort_by(|x, y| if (x.0 - y.0).abs() <= tol { x.1.cmp(&y.1) } else { y.0.total_cmp(&x.0) });
     let (mut area, mut centroid) = (0.0, DVec3::ZERO);
     for t in 0..s.triangles.len() {
@@ -145,8 +145,11 @@ pub fn choose(s: &Surface, features: &FeatureModel, choice: FrameChoice) -> Resu
                     let area = aligned_area(features, &axes);
                     // Planar-face frames are exact (the box is an optimum found numerically): they
                     // win ties with the box; among themselves the first (largest faces) wins.
-                    let beats =
-                        if best.1 == "obb" { area >= best.2 * (1.0 - 1e-9) } else { area > best.2 * (1.0 + 1e-9) };
+                    let beats = if best.1 == "obb" {
+                        area >= best.2 * (1.0 - tolerance::ROUND_OFF_REL)
+                    } else {
+                        area > best.2 * (1.0 + tolerance::ROUND_OFF_REL)
+                    };
                     if area > 0.0 && beats {
                         best = (axes, "planar faces", area);
                     }
@@ -159,7 +162,7 @@ pub fn choose(s: &Surface, features: &FeatureModel, choice: FrameChoice) -> Resu
                 let e1 = obb.iter().copied().min_by(|x, y| x.dot(n0).abs().total_cmp(&y.dot(n0).abs())).unwrap();
                 let axes = frame_from(n0, e1);
                 let area = aligned_area(features, &axes);
-                if area >= best.2 * (1.0 - 1e-9) {
+                if area >= best.2 * (1.0 - tolerance::ROUND_OFF_REL) {
                     best = (axes, "planar faces", area);
                 }
             }
@@ -219,15 +222,13 @@ pub fn to_frame(
         let list = &mut offsets[a];
         // Larger faces first; faces of equal area (to round-off: a rotated copy of the part must
         // make the same choices) by their offset along the axis.
-        list.sort_by(
-            |x, y| {
-                if (x.0 - y.0).abs() <= 1e-9 * x.0.max(y.0) {
-                    x.1.total_cmp(&y.1)
-                } else {
-                    y.0.total_cmp(&x.0)
-                }
-            },
-        );
+        list.sort_by(|x, y| {
+            if (x.0 - y.0).abs() <= tolerance::ROUND_OFF_REL * x.0.max(y.0) {
+                x.1.total_cmp(&y.1)
+            } else {
+                y.0.total_cmp(&x.0)
+            }
+        });
         let mut kept: Vec<(f64, Vec<usize>)> = Vec::new();
         for &(_, off, p) in list.iter() {
             match kept.iter_mut().find(|(k, _)| (k - off).abs() < min_gap) {

@@ -93,7 +93,7 @@ pub fn assign_quad_patches(
 fn offset_direction(m: DMat3, r: DVec3) -> Option<DVec3> {
     let k = r.length().max(1.0);
     // Regularised: directions no quad constrains get no component.
-    let mut dir = (m + DMat3::from_diagonal(DVec3::splat(1e-9 * k))).inverse() * r;
+    let mut dir = (m + DMat3::from_diagonal(DVec3::splat(tolerance::LSQ_REGULARISATION * k))).inverse() * r;
     // Normals that (nearly) cancel, as on both sides of a wall thinner than a cell, give no
     // direction to tuck along.
     if !dir.is_finite() || dir.length() < 0.25 {

@@ -88,7 +88,7 @@ fn local_quality(f: &Fitted, topo: &Topology, n: usize, p: DVec3) -> (f64, f64) 
 
 /// Is quality `b` better than `a`: a higher minimum, or the same minimum and a lower sum.
 fn better(a: (f64, f64), b: (f64, f64)) -> bool {
-    b.0 > a.0 + 1e-12 || (b.0 >= a.0 && b.1 < a.1 - 1e-12)
+    b.0 > a.0 + tolerance::OPTIMISE_MIN_GAIN || (b.0 >= a.0 && b.1 < a.1 - tolerance::OPTIMISE_MIN_GAIN)
 }
 
 fn shortest_edge(f: &Fitted, topo: &Topology, n: usize) -> f64 {
