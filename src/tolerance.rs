@@ -128,8 +128,8 @@ pub const ROUND_OFF_REL: f64 = 1.0e-9;
 /// oriented box, which it computes in floating point).
 pub const ORTHOGONAL_COS: f64 = 1.0e-6;
 
-/// Distinct nodes closer than this fraction of the mesh's diagonal coincide (the independent
-/// checker's threshold too).
+/// Distinct nodes closer than this fraction of the mesh's diagonal coincide: far below any node
+/// spacing, far above round-off.
 pub const COINCIDENT_REL_DIAG: f64 = 1.0e-9;
 
 /// The optimiser's smallest improvement worth a move (scaled Jacobian units): below it, moves
