@@ -7,6 +7,7 @@ use crate::cgal::{CgalError, SurfaceQuery};
 use crate::features::FeatureModel;
 use crate::hex::HexMesh;
 use crate::surface::Surface;
+use crate::tolerance;
 use glam::DVec3;
 use std::collections::HashMap;
 
@@ -21,47 +22,81 @@ pub struct FeatureCapture {
     pub corner_capture: f64,
 }
 
+/// Segments bucketed in cubic cells of size `h`, for "which segments pass within `tol` of this
+/// point" with `tol` up to a quarter cell: each segment is sampled every h/2, so a point within
+/// `tol` of it is within one cell of a sample's cell.
+pub(crate) struct SegmentGrid {
+    h: f64,
+    cells: HashMap<[i64; 3], Vec<(u32, DVec3, DVec3)>>,
+}
+
+impl SegmentGrid {
+    pub(crate) fn new(h: f64) -> Self {
+        SegmentGrid { h, cells: HashMap::new() }
+    }
+
+    fn cell(&self, p: DVec3) -> [i64; 3] {
+        (p / self.h).floor().to_array().map(|c| c as i64)
+    }
+
+    pub(crate) fn insert(&mut self, id: u32, a: DVec3, b: DVec3) {
+        let steps = ((b - a).length() / (0.5 * self.h)).ceil().max(1.0) as usize;
+        let mut cs: Vec<[i64; 3]> = (0..=steps).map(|s| self.cell(a + (b - a) * (s as f64 / steps as f64))).collect();
+        cs.dedup();
+        for c in cs {
+            self.cells.entry(c).or_default().push((id, a, b));
+        }
+    }
+
+    /// Ids of the segments within `tol` of `p` (an id may come more than once).
+    pub(crate) fn near(&self, p: DVec3, tol: f64) -> impl Iterator<Item = u32> + '_ {
+        let k = self.cell(p);
+        (-1..=1)
+            .flat_map(move |dz| (-1..=1).flat_map(move |dy| (-1..=1).map(move |dx| [k[0] + dx, k[1] + dy, k[2] + dz])))
+            .filter_map(|c| self.cells.get(&c))
+            .flatten()
+            .filter(move |&&(_, a, b)| {
+                let d = b - a;
+                let t = ((p - a).dot(d) / d.length_squared().max(f64::MIN_POSITIVE)).clamp(0.0, 1.0);
+                (a + d * t - p).length() <= tol
+            })
+            .map(|e| e.0)
+    }
+}
+
 /// How well the mesh boundary follows the CAD curves and corners of `features` (cell size `h`).
-pub fn feature_capture(mesh: &HexMesh, surface: &Surface, features: &FeatureModel, h: f64) -> FeatureCapture {
-    let quads = mesh.boundary_quads();
-    let cell = |p: DVec3| (p / h).floor().to_array().map(|c| c as i64);
-    // Boundary edges and nodes bucketed by cell.
-    let mut edges: HashMap<[i64; 3], Vec<(DVec3, DVec3)>> = HashMap::new();
-    let mut nodes: HashMap<[i64; 3], Vec<DVec3>> = HashMap::new();
+/// `quads`: the mesh's outward boundary quads.
+pub fn feature_capture(
+    mesh: &HexMesh,
+    quads: &[[u32; 4]],
+    surface: &Surface,
+    features: &FeatureModel,
+    h: f64,
+) -> FeatureCapture {
+    // Boundary edges, and boundary nodes as zero-length segments.
+    let mut edges = SegmentGrid::new(h);
+    let mut nodes = SegmentGrid::new(h);
     let mut seen = std::collections::HashSet::new();
-    for q in &quads {
+    for q in quads {
         for i in 0..4 {
             let (a, b) = (q[i], q[(i + 1) % 4]);
             if seen.insert((a.min(b), a.max(b))) {
-                let (pa, pb) = (mesh.nodes[a as usize], mesh.nodes[b as usize]);
-                let steps = ((pb - pa).length() / (0.5 * h)).ceil().max(1.0) as usize;
-                let mut cs: Vec<[i64; 3]> =
-                    (0..=steps).map(|s| cell(pa + (pb - pa) * (s as f64 / steps as f64))).collect();
-                cs.dedup();
-                cs.into_iter().for_each(|c| edges.entry(c).or_default().push((pa, pb)));
+                edges.insert(0, mesh.nodes[a as usize], mesh.nodes[b as usize]);
             }
-            nodes.entry(cell(mesh.nodes[q[i] as usize])).or_default().push(mesh.nodes[q[i] as usize]);
+            if seen.insert((a, a)) {
+                nodes.insert(0, mesh.nodes[a as usize], mesh.nodes[a as usize]);
+            }
         }
     }
-    let around = |p: DVec3| {
-        let k = cell(p);
-        (-1..=1)
-            .flat_map(move |dz| (-1..=1).flat_map(move |dy| (-1..=1).map(move |dx| [k[0] + dx, k[1] + dy, k[2] + dz])))
-    };
-    let tol = 0.1 * h;
+    let tol = tolerance::CAPTURE_REL_H * h;
     let (mut samples, mut hit) = (0usize, 0usize);
     for e in &features.sharp {
         let (a, b) = (surface.vertices[e.v[0] as usize], surface.vertices[e.v[1] as usize]);
-        let n = ((b - a).length() / (0.1 * h)).ceil().max(5.0) as usize;
+        let n = ((b - a).length() / (tolerance::CAPTURE_REL_H * h)).ceil().max(5.0) as usize;
         for s in 0..=n {
             let p = a + (b - a) * (s as f64 / n as f64);
             samples += 1;
-            let near = around(p).filter_map(|c| edges.get(&c)).flatten().any(|&(u, v)| {
-                let d = v - u;
-                let t = ((p - u).dot(d) / d.length_squared().max(f64::MIN_POSITIVE)).clamp(0.0, 1.0);
-                (u + d * t - p).length() <= tol
-            });
-            hit += near as usize;
+            hit += edges.near(p, tol).next().is_some() as usize;
         }
     }
     let corners_hit = features
@@ -69,7 +104,7 @@ pub fn feature_capture(mesh: &HexMesh, surface: &Surface, features: &FeatureMode
         .iter()
         .filter(|k| {
             let p = surface.vertices[k.vertex as usize];
-            around(p).filter_map(|c| nodes.get(&c)).flatten().any(|q| (*q - p).length() <= tol)
+            nodes.near(p, tol).next().is_some()
         })
         .count();
     let share = |a: usize, b: usize| if b == 0 { 1.0 } else { a as f64 / b as f64 };
@@ -95,12 +130,17 @@ fn max_distance(query: &SurfaceQuery, pts: &[DVec3]) -> Result<f64, CgalError> {
     Ok(query.closest_points(pts)?.iter().zip(pts).map(|((c, _), p)| (*c - *p).length()).fold(0.0, f64::max))
 }
 
-pub fn fidelity(mesh: &HexMesh, surface: &Surface, query: &SurfaceQuery) -> Result<Fidelity, CgalError> {
-    let quads = mesh.boundary_quads();
+/// `quads`: the mesh's outward boundary quads.
+pub fn fidelity(
+    mesh: &HexMesh,
+    quads: &[[u32; 4]],
+    surface: &Surface,
+    query: &SurfaceQuery,
+) -> Result<Fidelity, CgalError> {
     let mut mesh_pts = Vec::with_capacity(quads.len() * 6);
     let mut verts = mesh.nodes.clone();
     let mut tris = Vec::with_capacity(quads.len() * 4);
-    for q in &quads {
+    for q in quads {
         let p = q.map(|n| mesh.nodes[n as usize]);
         let c = (p[0] + p[1] + p[2] + p[3]) * 0.25;
         verts.push(c);

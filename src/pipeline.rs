@@ -252,28 +252,26 @@ fn check<E: ToString>(
 
 /// Boundary nodes lying on each CAD curve and corner (within [`tolerance::MIN_EDGE_REL_H`] of
 /// `h`, which covers the snapping of faces onto grid planes and is still far below any node
-/// spacing): a uniform grid of cell `h` over the curves' segments finds the candidates.
-fn feature_node_sets(mesh: &hex::HexMesh, world: &Surface, features: &FeatureModel, h: f64) -> Vec<(String, Vec<u32>)> {
+/// spacing), found through a grid of the curves' segments.
+fn feature_node_sets(
+    mesh: &hex::HexMesh,
+    quads: &[[u32; 4]],
+    world: &Surface,
+    features: &FeatureModel,
+    h: f64,
+) -> Vec<(String, Vec<u32>)> {
     let tol = tolerance::MIN_EDGE_REL_H * h;
-    let cell = |p: glam::DVec3| (p / h).floor().to_array().map(|c| c as i64);
-    let mut grid: std::collections::HashMap<[i64; 3], Vec<(usize, glam::DVec3, glam::DVec3)>> = Default::default();
+    let mut grid = fidelity::SegmentGrid::new(h);
     for (c, curve) in features.curves.iter().enumerate() {
         let n = curve.vertices.len();
         let segs = if curve.closed { n } else { n - 1 };
         for i in 0..segs {
             let (a, b) =
                 (world.vertices[curve.vertices[i] as usize], world.vertices[curve.vertices[(i + 1) % n] as usize]);
-            // Samples every h/2 along the segment; a node within `tol` of the segment is then
-            // within one cell of a sample's cell.
-            let steps = ((b - a).length() / (0.5 * h)).ceil().max(1.0) as usize;
-            let mut cells: Vec<[i64; 3]> = (0..=steps).map(|s| cell(a + (b - a) * (s as f64 / steps as f64))).collect();
-            cells.dedup();
-            for k in cells {
-                grid.entry(k).or_default().push((c, a, b));
-            }
+            grid.insert(c as u32, a, b);
         }
     }
-    let mut boundary: Vec<u32> = mesh.boundary_quads().into_iter().flatten().collect();
+    let mut boundary: Vec<u32> = quads.iter().flatten().copied().collect();
     boundary.sort_unstable();
     boundary.dedup();
     let mut curves = vec![Vec::new(); features.curves.len()];
@@ -283,26 +281,10 @@ fn feature_node_sets(mesh: &hex::HexMesh, world: &Surface, features: &FeatureMod
         if let Some(k) = features.corners.iter().position(|k| (world.vertices[k.vertex as usize] - p).length() <= tol) {
             corners[k].push(n);
         }
-        let k = cell(p);
-        let near: Vec<&(usize, glam::DVec3, glam::DVec3)> = (-1..=1)
-            .flat_map(|dz| (-1..=1).flat_map(move |dy| (-1..=1).map(move |dx| [k[0] + dx, k[1] + dy, k[2] + dz])))
-            .filter_map(|c| grid.get(&c))
-            .flatten()
-            .collect();
-        {
-            let mut on: Vec<usize> = near
-                .iter()
-                .filter(|(_, a, b)| {
-                    let d = *b - *a;
-                    let s = ((p - *a).dot(d) / d.length_squared().max(f64::MIN_POSITIVE)).clamp(0.0, 1.0);
-                    (*a + d * s - p).length() <= tol
-                })
-                .map(|e| e.0)
-                .collect();
-            on.sort_unstable();
-            on.dedup();
-            on.into_iter().for_each(|c| curves[c].push(n));
-        }
+        let mut on: Vec<u32> = grid.near(p, tol).collect();
+        on.sort_unstable();
+        on.dedup();
+        on.into_iter().for_each(|c| curves[c as usize].push(n));
     }
     curves
         .into_iter()
@@ -425,8 +407,9 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
         boundary_captured: false,
     };
     // A boundary already on the surface needs no pillow and no movement.
+    let sculpted_quads = sculpted.mesh.boundary_quads();
     let captured = params.boundary == Boundary::Pillow
-        && hex::fit::boundary_captured(&sculpted.mesh, &sculpted.grid_node, &classes, &query, h)?;
+        && hex::fit::boundary_captured(&sculpted.mesh, &sculpted_quads, &sculpted.grid_node, &classes, &query, h)?;
     grid_summary.boundary_captured = captured;
     clock.done(
         "sculpt",
@@ -437,7 +420,7 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
     let mut pillow_stats = (0, 0);
     let (fitted, projector) = match params.boundary {
         Boundary::Pillow if !captured => {
-            let quad_patch = hex::fit::assign_quad_patches(&sculpted.mesh, &query, &feature_model)?;
+            let quad_patch = hex::fit::assign_quad_patches(&sculpted.mesh, &sculpted_quads, &query, &feature_model)?;
             let corners = corner_patches(&solid, &feature_model);
             let corner_at = |ps: [u32; 3], near: glam::DVec3| {
                 corners
@@ -446,16 +429,21 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
                     .map(|(c, _)| *c)
                     .min_by(|a, b| (*a - near).length().total_cmp(&(*b - near).length()))
             };
-            let on_surface: Vec<bool> = sculpted
-                .mesh
-                .boundary_quads()
+            let on_surface: Vec<bool> = sculpted_quads
                 .iter()
                 .map(|q| {
                     q.iter()
                         .all(|&n| classes.nodes[sculpted.grid_node[n as usize] as usize] == grid::NodeClass::Boundary)
                 })
                 .collect();
-            let p = hex::pillow::pillow(sculpted.mesh, &quad_patch, &on_surface, &feature_model, &corner_at);
+            let p = hex::pillow::pillow(
+                sculpted.mesh,
+                &sculpted_quads,
+                &quad_patch,
+                &on_surface,
+                &feature_model,
+                &corner_at,
+            );
             check(v, "pillow", || p.mesh.validate())?;
             pillow_stats = (p.edge_hexes, p.corner_hexes);
             let projector = Projector::new(&solid, &feature_model, &query, &p.roles)?;
@@ -499,10 +487,12 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
     drop(projector);
     drop(query);
     let world_query = SurfaceQuery::new(&world.vertices, &world.triangles, false)?;
-    let fidelity = fidelity::fidelity(&fitted.mesh, &world, &world_query)?;
-    let features_captured = fidelity::feature_capture(&fitted.mesh, &world, &feature_model, h);
-    // Side sets: each boundary face on the patch of the input triangle closest to its centre.
+    // The final boundary, found once for fidelity, feature capture, side sets and node sets.
     let faces = fitted.mesh.boundary_faces();
+    let quads: Vec<[u32; 4]> = faces.iter().map(|&(h, f)| fitted.mesh.face_nodes(h as usize, f as usize)).collect();
+    let fidelity = fidelity::fidelity(&fitted.mesh, &quads, &world, &world_query)?;
+    let features_captured = fidelity::feature_capture(&fitted.mesh, &quads, &world, &feature_model, h);
+    // Side sets: each boundary face on the patch of the input triangle closest to its centre.
     let centres: Vec<glam::DVec3> = faces
         .iter()
         .map(|&(h, f)| {
@@ -547,7 +537,7 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
         total_seconds: clock.start.elapsed().as_secs_f64(),
         stages: clock.stages,
     };
-    let node_sets = feature_node_sets(&fitted.mesh, &world, &feature_model, h);
+    let node_sets = feature_node_sets(&fitted.mesh, &quads, &world, &feature_model, h);
     Ok(RunOutput {
         fitted,
         scaled_jacobian,

@@ -141,7 +141,7 @@ pub fn quality(mesh: &HexMesh, sj: &[f64]) -> QualityReport {
         min_scaled_jacobian: sj.iter().copied().fold(f64::INFINITY, f64::min),
         mean_scaled_jacobian: sj.iter().sum::<f64>() / n,
         below_0_2: sj.iter().filter(|&&s| s < tolerance::POOR_SJ).count(),
-        below_0_3: sj.iter().filter(|&&s| s < 0.3).count(),
+        below_0_3: sj.iter().filter(|&&s| s < tolerance::BAR_SJ).count(),
         inverted: sj.iter().filter(|&&s| s <= 0.0).count(),
         histogram,
         worst,

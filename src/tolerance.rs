@@ -76,6 +76,14 @@ pub const OPTIMISE_STEPS: [f64; 4] = [0.25, 0.1, 0.04, 0.015];
 /// Quality summary threshold for "poor" hexes, as in the project's bar.
 pub const POOR_SJ: f64 = 0.2;
 
+/// The project's bar for the minimum scaled Jacobian of CAD parts (counted in the summary, and the
+/// green verdict of the quality page).
+pub const BAR_SJ: f64 = 0.3;
+
+/// A CAD curve point or corner is captured when a mesh edge or node is within this fraction of
+/// `h` (the bar's measure); curves are sampled at the same spacing.
+pub const CAPTURE_REL_H: f64 = 0.1;
+
 /// Default feature angle, degrees: an edge is sharp when its two triangles' normals differ by
 /// more than this. CAD exporters tessellate fillets and cylinders with steps of a few degrees to
 /// about 20 (a quarter-round fillet in four or more facets), which stay smooth; machined edges are

@@ -45,12 +45,12 @@ fn boundary_nodes(mesh: &HexMesh) -> Vec<u32> {
 /// stepped block in an aligned grid), and the sculpted mesh is the final one.
 pub fn boundary_captured(
     mesh: &HexMesh,
+    quads: &[[u32; 4]],
     grid_node: &[u32],
     classes: &CellClasses,
     surface: &SurfaceQuery,
     h: f64,
 ) -> Result<bool, CgalError> {
-    let quads = mesh.boundary_quads();
     if quads.iter().flatten().any(|&n| classes.nodes[grid_node[n as usize] as usize] != NodeClass::Boundary) {
         return Ok(false);
     }
@@ -79,11 +79,12 @@ pub fn fit_direct(mesh: HexMesh, surface: &SurfaceQuery, h: f64) -> Result<Fitte
 /// triangle closest to the quad's centre.
 pub fn assign_quad_patches(
     mesh: &HexMesh,
+    quads: &[[u32; 4]],
     query: &SurfaceQuery,
     features: &FeatureModel,
 ) -> Result<Vec<u32>, CgalError> {
     let centres: Vec<DVec3> =
-        mesh.boundary_quads().iter().map(|q| q.iter().map(|&n| mesh.nodes[n as usize]).sum::<DVec3>() * 0.25).collect();
+        quads.iter().map(|q| q.iter().map(|&n| mesh.nodes[n as usize]).sum::<DVec3>() * 0.25).collect();
     Ok(query.closest_points(&centres)?.into_iter().map(|(_, t)| features.triangle_patch[t as usize]).collect())
 }
 

@@ -26,7 +26,7 @@ use crate::features::FeatureModel;
 use crate::hex::project::Role;
 use crate::hex::HexMesh;
 use glam::DVec3;
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 
 /// How an old boundary node is copied, and where its copies must go.
 #[derive(Debug, Clone)]
@@ -60,12 +60,12 @@ pub type QuadPatches = Vec<u32>;
 /// the curve, and a split there would cut across it.
 pub fn pillow(
     mesh: HexMesh,
+    quads: &[[u32; 4]],
     quad_patch: &QuadPatches,
     quad_on_surface: &[bool],
     features: &FeatureModel,
     corner_at: &dyn Fn([u32; 3], DVec3) -> Option<DVec3>,
 ) -> Pillowed {
-    let quads = mesh.boundary_quads();
     assert_eq!(quads.len(), quad_patch.len());
     // Directed boundary edge -> quad.
     let mut edge_quad: HashMap<(u32, u32), u32> = HashMap::with_capacity(quads.len() * 4);
@@ -75,7 +75,7 @@ pub fn pillow(
         }
     }
     // Convexity of each patch pair's sharp edges.
-    let mut split: HashMap<(u32, u32), bool> = HashMap::new();
+    let mut split: HashSet<(u32, u32)> = HashSet::new();
     let convex_pairs: HashMap<[u32; 2], (usize, usize)> = {
         let mut m: HashMap<[u32; 2], (usize, usize)> = HashMap::new();
         for e in &features.sharp {
@@ -110,12 +110,12 @@ pub fn pillow(
             // Split only where the two patches meet at convex sharp edges (all of them).
             if let Some(&(convex, concave)) = convex_pairs.get(&pair) {
                 if convex > 0 && concave == 0 {
-                    split.insert((a, b), true);
+                    split.insert((a, b));
                 }
             }
         }
     }
-    let is_split = |split: &HashMap<(u32, u32), bool>, a: u32, b: u32| split.contains_key(&(a.min(b), a.max(b)));
+    let is_split = |split: &HashSet<(u32, u32)>, a: u32, b: u32| split.contains(&(a.min(b), a.max(b)));
 
     // Fans: around each node, its quads in cyclic order. Quad (.., p, v, n, ..): the next quad
     // around v is the one across the edge (v, n).
@@ -288,7 +288,7 @@ pub fn pillow(
     }
     // Edge hexes, one per split edge (each seen from the quad that runs it a -> b).
     let mut edge_hexes = 0;
-    let mut split_edges: Vec<(u32, u32)> = split.keys().copied().collect();
+    let mut split_edges: Vec<(u32, u32)> = split.iter().copied().collect();
     split_edges.sort_unstable();
     for (a, b) in split_edges {
         let q1 = edge_quad[&(a, b)];

@@ -50,10 +50,8 @@ pub fn write_exo(path: &Path, mesh: &HexMesh, g: &Groups, info: &ExodusInfo) -> 
 }
 
 fn fill(f: &mut netcdf::FileMut, mesh: &HexMesh, g: &Groups, info: &ExodusInfo) -> Result<(), ExodusError> {
-    let bodies = g.region.iter().map(|&r| r as usize + 1).max().unwrap_or(0);
-    let mut used = vec![false; g.patches];
-    g.side_sets.iter().for_each(|s| used[s.2 as usize] = true);
-    let patches: Vec<u32> = (0..g.patches as u32).filter(|&p| used[p as usize]).collect();
+    let bodies = g.bodies();
+    let patches = g.used_patches();
     // Block order numbering.
     let mut order: Vec<usize> = (0..mesh.hexes.len()).collect();
     order.sort_by_key(|&h| (g.region[h], h));

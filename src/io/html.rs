@@ -130,7 +130,7 @@ fn boundary_view(mesh: &HexMesh, sj: &[f64], worst: &[usize]) -> String {
 
 pub fn write_html(path: &Path, report: &RunReport, mesh: &HexMesh, sj: &[f64]) -> std::io::Result<()> {
     let q = &report.quality;
-    let verdict = if report.valid() && q.min_scaled_jacobian >= 0.3 {
+    let verdict = if report.valid() && q.min_scaled_jacobian >= crate::tolerance::BAR_SJ {
         ("#31a354", "valid mesh, minimum scaled Jacobian ≥ 0.3")
     } else if report.valid() {
         ("#fd8d3c", "valid mesh, but some hexes are below 0.3")

@@ -15,11 +15,12 @@ pub struct Groups<'a> {
 }
 
 impl Groups<'_> {
-    fn bodies(&self) -> usize {
+    /// Number of bodies.
+    pub fn bodies(&self) -> usize {
         self.region.iter().map(|&r| r as usize + 1).max().unwrap_or(0)
     }
     /// Patches with at least one face, in order.
-    fn used_patches(&self) -> Vec<u32> {
+    pub fn used_patches(&self) -> Vec<u32> {
         let mut used = vec![false; self.patches];
         self.side_sets.iter().for_each(|s| used[s.2 as usize] = true);
         (0..self.patches as u32).filter(|&p| used[p as usize]).collect()
