@@ -1,4 +1,4 @@
-//! `cargo run --example shape_stl NAME OUT`: write one of the test shapes as STL (plate, needle).
+//! `cargo run --example shape_stl NAME OUT`: write one of the test shapes as STL (plate, needle, boss, hole).
 use glam::DVec3;
 use hexsculpt::io::stl::to_binary_stl;
 use hexsculpt::shapes;
@@ -8,6 +8,8 @@ fn main() {
     let t = match a[1].as_str() {
         "plate" => shapes::cuboid(DVec3::ZERO, DVec3::new(1.0, 1.0, 0.01)),
         "needle" => shapes::transform(&shapes::cylinder(0.005, 10.0, 12), shapes::rotation(0.3, 0.2, 0.1), DVec3::ZERO),
+        "boss" => shapes::plate_with_circle(2.0, 0.6, 0.7, 48, Some(1.0)),
+        "hole" => shapes::plate_with_circle(2.0, 0.8, 0.7, 48, None),
         _ => panic!("unknown shape"),
     };
     std::fs::write(&a[2], to_binary_stl(&t)).unwrap();

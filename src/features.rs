@@ -31,6 +31,8 @@ pub struct Curve {
     /// The patches on its two sides (equal for a seam inside one patch).
     pub patches: [u32; 2],
     pub straight: bool,
+    /// Every sharp edge of the curve is convex (the solid's angle there is below 180 degrees).
+    pub convex: bool,
     pub length: f64,
 }
 
@@ -223,7 +225,7 @@ pub fn features(s: &Surface, feature_angle_deg: f64) -> FeatureModel {
     // Curves: walk from every corner along each unvisited sharp edge to the next corner; what is
     // left are closed loops.
     let mut used = vec![false; edges.len()];
-    let mut curves = Vec::new();
+    let mut curves: Vec<Curve> = Vec::new();
     let walk = |start_v: u32, start_e: u32, used: &mut Vec<bool>| -> Curve {
         let mut verts = vec![start_v];
         let (mut v, mut e) = (start_v, start_e);
@@ -258,7 +260,7 @@ pub fn features(s: &Surface, feature_angle_deg: f64) -> FeatureModel {
                 let d = s.vertices[w as usize] - a;
                 (d - dir * d.dot(dir)).length() <= tolerance::STRAIGHT_REL_DIAG * s.bbox.diagonal()
             });
-        Curve { vertices: verts, closed, patches, straight, length }
+        Curve { vertices: verts, closed, patches, straight, convex: false, length }
     };
     for k in &corners {
         for &e in &at_vertex[k.vertex as usize] {
@@ -287,6 +289,16 @@ pub fn features(s: &Surface, feature_angle_deg: f64) -> FeatureModel {
             SharpEdge { v: e.v, patches: pair(e), convex }
         })
         .collect();
+    let convex_edge: std::collections::HashMap<(u32, u32), bool> =
+        sharp_list.iter().map(|e| ((e.v[0].min(e.v[1]), e.v[0].max(e.v[1])), e.convex)).collect();
+    for c in curves.iter_mut() {
+        let n = c.vertices.len();
+        let segs = if c.closed { n } else { n - 1 };
+        c.convex = (0..segs).all(|i| {
+            let (a, b) = (c.vertices[i], c.vertices[(i + 1) % n]);
+            convex_edge[&(a.min(b), a.max(b))]
+        });
+    }
     FeatureModel {
         feature_angle_deg,
         sharp: sharp_list,

@@ -3,7 +3,7 @@ use anyhow::Context;
 use clap::{Parser, Subcommand, ValueEnum};
 use hexsculpt::grid::orient::FrameChoice;
 use hexsculpt::inspect::InspectError;
-use hexsculpt::pipeline::{self, Boundary, Params, PipelineError, Size};
+use hexsculpt::pipeline::{self, Boundary, Capture, Params, PipelineError, Size};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -58,6 +58,16 @@ enum BoundaryArg {
 }
 
 #[derive(Clone, Copy, ValueEnum)]
+enum CaptureArg {
+    /// Each boundary quad goes to its nearest CAD face; edges are captured only where the grid
+    /// already runs along them (faces on grid planes). Curved rims come out rounded.
+    Nearest,
+    /// Every CAD corner gets a node and every CAD curve a chain of mesh edges, chosen globally
+    /// (shortest paths along the curve); captures rims and edges the grid does not follow.
+    Chains,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
 enum FrameArg {
     /// The input's own x, y, z axes.
     Aabb,
@@ -92,6 +102,9 @@ struct MeshArgs {
     /// Treatment of the boundary layer.
     #[arg(long, value_enum, default_value = "pillow")]
     boundary: BoundaryArg,
+    /// How the boundary is assigned to CAD corners, curves and faces before nodes move.
+    #[arg(long, value_enum, default_value = "nearest")]
+    capture: CaptureArg,
     /// Worker threads (default: all cores). The mesh is the same for any number.
     #[arg(long)]
     threads: Option<usize>,
@@ -172,6 +185,10 @@ fn mesh(args: &MeshArgs) -> anyhow::Result<u8> {
         boundary: match args.boundary {
             BoundaryArg::Pillow => Boundary::Pillow,
             BoundaryArg::None => Boundary::None,
+        },
+        capture: match args.capture {
+            CaptureArg::Nearest => Capture::Nearest,
+            CaptureArg::Chains => Capture::Chains,
         },
         feature_angle: args.feature_angle,
         blocks: args.blocks == "on",

@@ -3,7 +3,7 @@
 //! ```text
 //! TriangleSoup ─surface─▶ Surface ─features─▶ FeatureModel ─orient, frame─▶ GridFrame (+ Surface in
 //!   the grid's frame) ─classify─▶ CellClasses ─sculpt─▶ HexMesh
-//!   ─pillow─▶ HexMesh ─fit─▶ Fitted ─smooth─▶ Fitted ─quality, fidelity─▶ RunReport
+//!   ─assign─▶ Assignment ─pillow─▶ HexMesh ─fit─▶ Fitted ─smooth─▶ Fitted ─quality, fidelity─▶ RunReport
 //! ```
 //!
 //! Each stage is a function from one typed result to the next; in debug builds and tests every
@@ -40,10 +40,22 @@ pub enum Boundary {
     None,
 }
 
+/// How the sculpted boundary is assigned to the CAD model before nodes move (see `hex::assign`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Capture {
+    /// Each quad on its nearest patch; CAD edges captured where the grid already folds along them.
+    Nearest,
+    /// Global assignment: corners on nodes, curves on chains of edges, patches by region.
+    Chains,
+}
+
 #[derive(Debug, Clone)]
 pub struct Params {
     pub size: Size,
     pub boundary: Boundary,
+    /// How the boundary is assigned to CAD corners, curves and patches.
+    pub capture: Capture,
     /// Memory the run may use, in bytes; `None`: what the system says is available.
     pub memory_limit: Option<u64>,
     /// Feature angle in degrees (see [`tolerance::FEATURE_ANGLE_DEG`]).
@@ -63,6 +75,7 @@ impl Default for Params {
         Params {
             size: Size::Auto,
             boundary: Boundary::Pillow,
+            capture: Capture::Nearest,
             memory_limit: None,
             feature_angle: tolerance::FEATURE_ANGLE_DEG,
             frame: FrameChoice::Auto,
@@ -184,10 +197,13 @@ impl SurfaceSummary {
 pub struct RunReport {
     pub hexsculpt_version: &'static str,
     pub boundary: Boundary,
+    pub capture: Capture,
     pub surface: SurfaceSummary,
     pub features: FeatureSummary,
     pub frame: orient::FrameReport,
     pub grid: GridSummary,
+    /// How the sculpted boundary was assigned to CAD corners, curves and patches (pillowed runs).
+    pub assignment: Option<hex::assign::AssignStats>,
     pub smoothing: hex::smooth::SmoothStats,
     pub quality: QualityReport,
     pub fidelity: fidelity::Fidelity,
@@ -291,26 +307,6 @@ fn feature_node_sets(
         .enumerate()
         .map(|(i, v)| (format!("curve_{i}"), v))
         .chain(corners.into_iter().enumerate().map(|(i, v)| (format!("corner_{i}"), v)))
-        .collect()
-}
-
-/// Each CAD corner (in the solid's coordinates) with the patches around it.
-fn corner_patches(solid: &Surface, features: &FeatureModel) -> Vec<(glam::DVec3, Vec<u32>)> {
-    let mut at: std::collections::BTreeMap<u32, Vec<u32>> =
-        features.corners.iter().map(|c| (c.vertex, Vec::new())).collect();
-    for (t, tri) in solid.triangles.iter().enumerate() {
-        for v in tri {
-            if let Some(list) = at.get_mut(v) {
-                list.push(features.triangle_patch[t]);
-            }
-        }
-    }
-    at.into_iter()
-        .map(|(v, mut ps)| {
-            ps.sort_unstable();
-            ps.dedup();
-            (solid.vertices[v as usize], ps)
-        })
         .collect()
 }
 
@@ -418,36 +414,38 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
 
     let global_projector;
     let mut pillow_stats = (0, 0);
+    let mut assign_stats = None;
     let (fitted, projector) = match params.boundary {
         Boundary::Pillow if !captured => {
             let quad_patch = hex::fit::assign_quad_patches(&sculpted.mesh, &sculpted_quads, &query, &feature_model)?;
-            let corners = corner_patches(&solid, &feature_model);
-            let corner_at = |ps: [u32; 3], near: glam::DVec3| {
-                corners
+            let assignment = if params.capture == Capture::Nearest {
+                let on_surface: Vec<bool> = sculpted_quads
                     .iter()
-                    .filter(|(_, set)| ps.iter().all(|p| set.contains(p)))
-                    .map(|(c, _)| *c)
-                    .min_by(|a, b| (*a - near).length().total_cmp(&(*b - near).length()))
+                    .map(|q| {
+                        q.iter().all(|&n| {
+                            classes.nodes[sculpted.grid_node[n as usize] as usize] == grid::NodeClass::Boundary
+                        })
+                    })
+                    .collect();
+                hex::assign::assign_nearest(
+                    &sculpted.mesh.nodes,
+                    &sculpted_quads,
+                    &quad_patch,
+                    &on_surface,
+                    &solid,
+                    &feature_model,
+                )
+            } else {
+                hex::assign::assign(&sculpted.mesh.nodes, &sculpted_quads, &quad_patch, &solid, &feature_model, h)
             };
-            let on_surface: Vec<bool> = sculpted_quads
-                .iter()
-                .map(|q| {
-                    q.iter()
-                        .all(|&n| classes.nodes[sculpted.grid_node[n as usize] as usize] == grid::NodeClass::Boundary)
-                })
-                .collect();
-            let p = hex::pillow::pillow(
-                sculpted.mesh,
-                &sculpted_quads,
-                &quad_patch,
-                &on_surface,
-                &feature_model,
-                &corner_at,
-            );
+            check(v, "assign", || assignment.validate(&sculpted_quads))?;
+            let p = hex::pillow::pillow(sculpted.mesh, &sculpted_quads, &assignment, &feature_model);
+            assign_stats = Some(assignment.stats);
             check(v, "pillow", || p.mesh.validate())?;
             pillow_stats = (p.edge_hexes, p.corner_hexes);
             let projector = Projector::new(&solid, &feature_model, &query, &p.roles)?;
-            (hex::fit::fit_pillowed(p, &projector, &solid, h)?, projector)
+            let relax = params.capture == Capture::Chains;
+            (hex::fit::fit_pillowed(p, &projector, &solid, h, relax)?, projector)
         }
         _ => {
             let f = hex::fit::fit_direct(sculpted.mesh, &query, h)?;
@@ -467,6 +465,12 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
             if captured { " (the grid already captures every face: no pillow needed)" } else { "" }
         ),
     );
+    if let Some(a) = &assign_stats {
+        progress(&format!(
+            "            assignment: {}/{} corners on nodes, {}/{} curves on edge chains, {} regions ({} by nearest patch)",
+            a.corners_placed, a.corners, a.curves_chained, a.curves, a.regions, a.regions_by_nearest_patch
+        ));
+    }
 
     // A captured boundary leaves a grid of bricks: nothing to smooth.
     let (mut fitted, smoothing) = if captured || !params.smooth {
@@ -523,6 +527,7 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
     let report = RunReport {
         hexsculpt_version: env!("CARGO_PKG_VERSION"),
         boundary: params.boundary,
+        capture: params.capture,
         volume_ratio: quality.mesh_volume / world.volume,
         bodies,
         mesh_regions,
@@ -530,6 +535,7 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
         features: feature_summary,
         frame: frame_report,
         grid: grid_summary,
+        assignment: assign_stats.clone(),
         smoothing,
         quality,
         fidelity,

@@ -183,3 +183,45 @@ pub fn stepped_block() -> Vec<Tri> {
         .map(|[a, b, c]| [a, c, b])
         .collect()
 }
+
+/// A square plate `[-a, a]^2 x [0, t]` whose top face has a circular opening of radius `r` (`n`
+/// points, `n` a multiple of 8 so that the square's corners are among the ring's outer points).
+/// With `boss = Some(height)` a cylinder stands on the opening (the sculpting paper's Figure 11);
+/// with `None` the opening is a hole through the plate.
+pub fn plate_with_circle(a: f64, t: f64, r: f64, n: usize, boss: Option<f64>) -> Vec<Tri> {
+    assert!(n % 8 == 0 && r < a);
+    let ang = |i: usize| std::f64::consts::TAU * (i % n) as f64 / n as f64;
+    let circle = |i: usize, z: f64| DVec3::new(r * ang(i).cos(), r * ang(i).sin(), z);
+    let square = |i: usize, z: f64| {
+        let (c, s) = (ang(i).cos(), ang(i).sin());
+        let m = c.abs().max(s.abs());
+        DVec3::new(a * c / m, a * s / m, z)
+    };
+    let mut out = Vec::new();
+    for i in 0..n {
+        // Top ring (outward up) and the plate's side wall.
+        out.push([circle(i, t), square(i, t), square(i + 1, t)]);
+        out.push([circle(i, t), square(i + 1, t), circle(i + 1, t)]);
+        out.push([square(i, 0.0), square(i + 1, 0.0), square(i + 1, t)]);
+        out.push([square(i, 0.0), square(i + 1, t), square(i, t)]);
+        match boss {
+            Some(hgt) => {
+                // Bottom: ring and centre fan (outward down); the boss's wall and top.
+                out.push([circle(i, 0.0), square(i + 1, 0.0), square(i, 0.0)]);
+                out.push([circle(i, 0.0), circle(i + 1, 0.0), square(i + 1, 0.0)]);
+                out.push([DVec3::ZERO, circle(i + 1, 0.0), circle(i, 0.0)]);
+                out.push([circle(i, t), circle(i + 1, t), circle(i + 1, t + hgt)]);
+                out.push([circle(i, t), circle(i + 1, t + hgt), circle(i, t + hgt)]);
+                out.push([DVec3::new(0.0, 0.0, t + hgt), circle(i, t + hgt), circle(i + 1, t + hgt)]);
+            }
+            None => {
+                out.push([circle(i, 0.0), square(i + 1, 0.0), square(i, 0.0)]);
+                out.push([circle(i, 0.0), circle(i + 1, 0.0), square(i + 1, 0.0)]);
+                // The hole's wall faces the axis.
+                out.push([circle(i, 0.0), circle(i + 1, t), circle(i + 1, 0.0)]);
+                out.push([circle(i, 0.0), circle(i, t), circle(i + 1, t)]);
+            }
+        }
+    }
+    out
+}

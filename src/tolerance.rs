@@ -149,3 +149,38 @@ pub const LSQ_REGULARISATION: f64 = 1.0e-9;
 
 /// Bounds of the cell-size search, in units of the cube root of the volume.
 pub const SIZE_SEARCH_BOUNDS: (f64, f64) = (1.0e-6, 1.0e3);
+
+/// Curve chains: an edge's cost is its length times `1 + (d / (CHAIN_DIST_REL_H h))^2`, with `d`
+/// the distance of its midpoint to the curve, so a chain keeps within a fraction of a cell of
+/// the curve wherever the boundary offers such a path.
+pub const CHAIN_DIST_REL_H: f64 = 0.3;
+
+/// Curve chains and corners use boundary nodes within this many cells of the curve or corner
+/// (a sculpted boundary lies within a cell diagonal of the surface).
+pub const CHAIN_BAND_REL_H: f64 = 2.0;
+
+/// A closed curve shorter than this many cells is not chained: its loop would run around a
+/// single node or quad.
+pub const MIN_LOOP_REL_H: f64 = 3.0;
+
+/// A region that its chains name as one patch keeps that patch only if at least this share of its
+/// quads lie nearest that patch (otherwise a patch inside it lost its curves).
+pub const REGION_MIN_SHARE: f64 = 0.5;
+
+/// A region no chain names takes its most common nearest patch only if that holds this share.
+pub const REGION_UNLABELLED_SHARE: f64 = 0.75;
+
+/// Curve chains: weight of the mismatch between the normals of the quads beside a chain edge and
+/// those of the patches beside the curve (see `hex::assign`).
+pub const CHAIN_NORMAL_WEIGHT: f64 = 2.0;
+
+/// Jacobi sweeps that relax the pillowed boundary on the surface before the layer under it is
+/// placed (see `hex::fit`).
+pub const BOUNDARY_RELAX_SWEEPS: usize = 10;
+
+/// Curve chains: weight of a chain edge's component against the curve's direction.
+pub const CHAIN_BACKWARD_WEIGHT: f64 = 20.0;
+
+/// Curve chains: path costs and node distances are compared in whole units of this fraction of
+/// `h`, so that round-off does not break near-ties differently for a moved part.
+pub const CHAIN_QUANTUM_REL_H: f64 = 1.0e-6;

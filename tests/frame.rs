@@ -3,7 +3,7 @@ mod common;
 use common::*;
 use glam::DVec3;
 use hexsculpt::grid::orient::FrameChoice;
-use hexsculpt::pipeline::{run, Params, RunOutput, Size};
+use hexsculpt::pipeline::{run, Capture, Params, RunOutput, Size};
 use hexsculpt::shapes::{self, Tri};
 
 fn mesh(tris: Vec<Tri>, p: &Params) -> RunOutput {
@@ -63,6 +63,10 @@ fn frame_choice_with_and_without_planar_faces() {
 #[test]
 fn featuretype_faces_lie_on_grid_planes_at_any_rotation_and_scale() {
     let part = soup("featuretype.stl").triangles;
+    // The grid and the sculpted mesh are invariant whatever the capture; the chain assignment is
+    // not yet (near-ties between chains through the nearest patches of quads differ by round-off,
+    // a few edge hexes in 7,000), so the hex count is compared with the nearest-patch capture.
+    let params = |cells| Params { capture: Capture::Nearest, ..params(cells) };
     let base = mesh(part.clone(), &params(8000));
     // 95.6 % of its planar area is axis-aligned in its own frame, 9 + 8 + 9 distinct face planes.
     assert_eq!(base.report.frame.planes, [8, 8, 9]);

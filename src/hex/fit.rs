@@ -88,6 +88,62 @@ pub fn assign_quad_patches(
     Ok(query.closest_points(&centres)?.into_iter().map(|(_, t)| features.triangle_patch[t as usize]).collect())
 }
 
+/// Relax the boundary quad mesh on the surface before anything is placed under it: Jacobi sweeps
+/// that move every boundary node to the mean of its boundary neighbours and project it back by its
+/// role (a curve node averages its neighbours on the same curve only; corners stay). Projection to
+/// the closest point piles the nodes of quads that lie across a curve from their patch onto the
+/// curve; the sweeps spread them out over their patch and even out the spacing of chain nodes
+/// along their curve.
+fn relax_boundary(
+    mesh: &mut HexMesh,
+    roles: &[Role],
+    on_triangle: &mut [u32],
+    quads: &[[u32; 4]],
+    projector: &Projector,
+) -> Result<(), CgalError> {
+    let mut nbrs: Vec<(u32, u32)> = Vec::with_capacity(quads.len() * 8);
+    for q in quads {
+        for i in 0..4 {
+            let (a, b) = (q[i], q[(i + 1) % 4]);
+            nbrs.push((a, b));
+            nbrs.push((b, a));
+        }
+    }
+    nbrs.sort_unstable();
+    nbrs.dedup();
+    let follows = |n: u32, m: u32| match (roles[n as usize], roles[m as usize]) {
+        (Role::Curve(a), Role::Curve(b)) => a == b,
+        (Role::Curve(_), Role::Corner(_)) => true,
+        (Role::Curve(_), _) => false,
+        _ => true,
+    };
+    for _ in 0..tolerance::BOUNDARY_RELAX_SWEEPS {
+        let mut items: Vec<(Role, DVec3)> = Vec::new();
+        let mut who: Vec<u32> = Vec::new();
+        for run in nbrs.chunk_by(|a, b| a.0 == b.0) {
+            let n = run[0].0;
+            // A node free on the whole surface sits where the staircase meets a curve it does
+            // not capture: averaging would round the CAD edge off, so it stays at its closest point.
+            if matches!(roles[n as usize], Role::Corner(_) | Role::Free | Role::Surface) {
+                continue;
+            }
+            let (sum, k) = run
+                .iter()
+                .filter(|&&(_, m)| follows(n, m))
+                .fold((DVec3::ZERO, 0usize), |(s, k), &(_, m)| (s + mesh.nodes[m as usize], k + 1));
+            if k > 0 {
+                who.push(n);
+                items.push((roles[n as usize], sum / k as f64));
+            }
+        }
+        for (&n, (p, t)) in who.iter().zip(projector.project(&items)?) {
+            mesh.nodes[n as usize] = p;
+            on_triangle[n as usize] = t;
+        }
+    }
+    Ok(())
+}
+
 /// Least-squares offset direction `m` with `m . n_i` as close to 1 as possible for the unit
 /// normals whose sums are `(sum n n^T, sum n)`: the normal on a flat face, the sum of the two
 /// normals on an edge between perpendicular faces, about the mean normal on a curved surface.
@@ -113,7 +169,13 @@ fn offset_direction(m: DMat3, r: DVec3) -> Option<DVec3> {
 /// boundary quads around its copies, measured from its single copy, its curve copy or its corner
 /// copy; on a split node the side copies (and at a corner the curve copies) are then placed again,
 /// as the projections of the tucked node, so that the edge and corner hexes come out square.
-pub fn fit_pillowed(p: Pillowed, projector: &Projector, solid: &Surface, h: f64) -> Result<Fitted, CgalError> {
+pub fn fit_pillowed(
+    p: Pillowed,
+    projector: &Projector,
+    solid: &Surface,
+    h: f64,
+    relax: bool,
+) -> Result<Fitted, CgalError> {
     let Pillowed { mut mesh, roles, anchors, .. } = p;
     let items: Vec<(Role, DVec3)> = roles.iter().zip(&mesh.nodes).map(|(r, p)| (*r, *p)).collect();
     let mut on_triangle = vec![u32::MAX; mesh.nodes.len()];
@@ -123,11 +185,15 @@ pub fn fit_pillowed(p: Pillowed, projector: &Projector, solid: &Surface, h: f64)
             on_triangle[n] = t;
         }
     }
+    let quads = mesh.boundary_quads();
+    if relax {
+        relax_boundary(&mut mesh, &roles, &mut on_triangle, &quads, projector)?;
+    }
     let mut sums = vec![(DMat3::ZERO, DVec3::ZERO); mesh.nodes.len()];
-    for q in mesh.boundary_quads() {
+    for q in &quads {
         let p = q.map(|n| mesh.nodes[n as usize]);
         let n = (p[2] - p[0]).cross(p[3] - p[1]).normalize_or_zero();
-        for &c in &q {
+        for &c in q {
             let e = &mut sums[c as usize];
             e.0 += DMat3::from_cols(n * n.x, n * n.y, n * n.z);
             e.1 += n;

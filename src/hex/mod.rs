@@ -1,4 +1,5 @@
 //! Hex meshes and the stages that make and shape them.
+pub mod assign;
 pub mod fit;
 pub mod mesh;
 pub mod pillow;

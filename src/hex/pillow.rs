@@ -5,8 +5,8 @@
 //! (outward) a hex `(a, b, c, d, a', b', c', d')`; the copies form the new boundary, and every new
 //! hex meets it with one face. At a convex sharp edge that wraps one layer around the edge, and
 //! the hexes there get a 45-degree face (scaled Jacobian 0.7 at best, 0.58 at a box corner).
-//! So the boundary quads are first assigned to CAD patches; a boundary edge whose two quads lie on
-//! different patches meeting at a convex sharp curve is a *split edge*. A node on a chain of split
+//! So the boundary quads are first assigned to CAD patches and curves (`hex::assign`); a chain
+//! edge of a convex curve whose two quads lie on different patches is a *split edge*. A node on a chain of split
 //! edges gets one copy per side (*sector*) and one more on the curve, and each split edge gets an
 //! *edge hex* between the two sides' pillow hexes:
 //!
@@ -23,8 +23,9 @@
 //! every split edge has both ends split. Re-entrant (concave) curves are never split: the plain
 //! pillow's 45-degree hexes are the right shape there.
 use crate::features::FeatureModel;
+use crate::hex::assign::Assignment;
 use crate::hex::project::Role;
-use crate::hex::HexMesh;
+use crate::hex::{HexMesh, HEX_FACES};
 use glam::DVec3;
 use std::collections::{HashMap, HashSet};
 
@@ -49,23 +50,10 @@ pub struct Pillowed {
     pub corner_hexes: usize,
 }
 
-/// Patch of each boundary quad (same order as `HexMesh::boundary_quads`).
-pub type QuadPatches = Vec<u32>;
-
-/// `corner_at(patches, near)`: the CAD corner nearest to `near` where the three patches meet.
-///
-/// `quad_on_surface[q]`: quad `q` lies on the surface (all four nodes exactly on it: a planar face
-/// on a grid plane). Only edges between two such quads are split, where the sculpted boundary
-/// itself folds convexly: elsewhere the assignment of quads to patches follows the staircase, not
-/// the curve, and a split there would cut across it.
-pub fn pillow(
-    mesh: HexMesh,
-    quads: &[[u32; 4]],
-    quad_patch: &QuadPatches,
-    quad_on_surface: &[bool],
-    features: &FeatureModel,
-    corner_at: &dyn Fn([u32; 3], DVec3) -> Option<DVec3>,
-) -> Pillowed {
+/// Pillow `mesh`, whose boundary `quads` are assigned to the CAD model by `a`: the chain edges of
+/// convex curves are split.
+pub fn pillow(mesh: HexMesh, quads: &[[u32; 4]], a: &Assignment, features: &FeatureModel) -> Pillowed {
+    let quad_patch = &a.quad_patch;
     assert_eq!(quads.len(), quad_patch.len());
     // Directed boundary edge -> quad.
     let mut edge_quad: HashMap<(u32, u32), u32> = HashMap::with_capacity(quads.len() * 4);
@@ -74,46 +62,20 @@ pub fn pillow(
             edge_quad.insert((q[i], q[(i + 1) % 4]), qi as u32);
         }
     }
-    // Convexity of each patch pair's sharp edges.
-    let mut split: HashSet<(u32, u32)> = HashSet::new();
-    let convex_pairs: HashMap<[u32; 2], (usize, usize)> = {
-        let mut m: HashMap<[u32; 2], (usize, usize)> = HashMap::new();
-        for e in &features.sharp {
-            let c = m.entry(e.patches).or_default();
-            if e.convex {
-                c.0 += 1;
-            } else {
-                c.1 += 1;
-            }
-        }
-        m
-    };
-    for (qi, q) in quads.iter().enumerate() {
-        for i in 0..4 {
-            let (a, b) = (q[i], q[(i + 1) % 4]);
-            if a > b {
-                continue;
-            }
-            let other = edge_quad[&(b, a)];
-            let (p1, p2) = (quad_patch[qi], quad_patch[other as usize]);
-            if p1 == p2 || !quad_on_surface[qi] || !quad_on_surface[other as usize] {
-                continue;
-            }
-            // The sculpted boundary folds convexly here: the other quad lies behind this one.
-            let centre = |q: usize| quads[q].iter().map(|&n| mesh.nodes[n as usize]).sum::<DVec3>() * 0.25;
-            let p = quads[qi].map(|n| mesh.nodes[n as usize]);
-            let n1 = (p[2] - p[0]).cross(p[3] - p[1]);
-            if n1.dot(centre(other as usize) - centre(qi)) >= 0.0 {
-                continue;
-            }
-            let pair = [p1.min(p2), p1.max(p2)];
-            // Split only where the two patches meet at convex sharp edges (all of them).
-            if let Some(&(convex, concave)) = convex_pairs.get(&pair) {
-                if convex > 0 && concave == 0 {
-                    split.insert((a, b));
-                }
-            }
-        }
+    let curve_pairs: HashSet<[u32; 2]> = features.sharp.iter().map(|e| e.patches).collect();
+    let mut split: HashSet<(u32, u32)> = a
+        .chain_edge
+        .iter()
+        .filter(|(&(x, y), &c)| {
+            features.curves[c as usize].convex
+                && quad_patch[edge_quad[&(x, y)] as usize] != quad_patch[edge_quad[&(y, x)] as usize]
+        })
+        .map(|(&e, _)| e)
+        .collect();
+    let mut chain_degree: HashMap<u32, usize> = HashMap::new();
+    for &(x, y) in a.chain_edge.keys() {
+        *chain_degree.entry(x).or_default() += 1;
+        *chain_degree.entry(y).or_default() += 1;
     }
     let is_split = |split: &HashSet<(u32, u32)>, a: u32, b: u32| split.contains(&(a.min(b), a.max(b)));
 
@@ -154,13 +116,11 @@ pub fn pillow(
             let f = fan(v);
             let k = f.iter().filter(|&&q| is_split(&split, v, next_nb(q, v))).count();
             let ok = match k {
-                0 | 2 => true,
-                3 => {
-                    let mut ps: Vec<u32> = f.iter().map(|&q| quad_patch[q as usize]).collect();
-                    ps.sort_unstable();
-                    ps.dedup();
-                    ps.len() == 3 && corner_at([ps[0], ps[1], ps[2]], mesh.nodes[v as usize]).is_some()
-                }
+                0 => true,
+                // Through a corner, only if no other chain ends there: its copy on the other
+                // curve would be clamped onto the corner itself.
+                2 => !a.corner_node.contains_key(&v) || chain_degree.get(&v).copied().unwrap_or(0) == 2,
+                3 => a.corner_node.contains_key(&v) && chain_degree.get(&v).copied().unwrap_or(0) == 3,
                 _ => false,
             };
             if !ok {
@@ -185,6 +145,18 @@ pub fn pillow(
         roles.push(role);
         (nodes.len() - 1) as u32
     };
+    // The role of a copy serving `qs` around `v`: on their patch if they have one; on the curve
+    // between their two patches if `v` lies on a chain; anywhere on the surface otherwise.
+    let role_of = |qs: &[u32], v: u32| {
+        let mut ps: Vec<u32> = qs.iter().map(|&q| quad_patch[q as usize]).collect();
+        ps.sort_unstable();
+        ps.dedup();
+        match ps[..] {
+            [p] => Role::Patch(p),
+            [p, q] if curve_pairs.contains(&[p, q]) && a.node_curve.contains_key(&v) => Role::Curve([p, q]),
+            _ => Role::Surface,
+        }
+    };
     let quad_normal = |q: u32, nodes: &[DVec3]| {
         let p = quads[q as usize].map(|n| nodes[n as usize]);
         (p[2] - p[0]).cross(p[3] - p[1]).normalize_or_zero()
@@ -200,10 +172,10 @@ pub fn pillow(
         let p = nodes[v as usize];
         let cuts: Vec<usize> = (0..f.len()).filter(|&i| is_split(&split, v, next_nb(f[i], v))).collect();
         if cuts.is_empty() {
-            let mut ps: Vec<u32> = f.iter().map(|&q| quad_patch[q as usize]).collect();
-            ps.sort_unstable();
-            ps.dedup();
-            let role = if ps.len() == 1 { Role::Patch(ps[0]) } else { Role::Surface };
+            let role = match a.corner_node.get(&v) {
+                Some(&at) => Role::Corner(at),
+                None => role_of(&f, v),
+            };
             let c = add(&mut nodes, &mut roles, p, role);
             let n: DVec3 = f.iter().map(|&q| quad_normal(q, &nodes)).sum();
             pseudo.insert(c, n.normalize_or_zero());
@@ -231,9 +203,8 @@ pub fn pillow(
         let mut side_copies = Vec::new();
         let mut side_dirs = Vec::new();
         for run in &sectors {
-            let patch = quad_patch[run[0] as usize];
             let n: DVec3 = run.iter().map(|&q| quad_normal(q, &nodes)).sum::<DVec3>().normalize_or_zero();
-            let c = add(&mut nodes, &mut roles, p, Role::Patch(patch));
+            let c = add(&mut nodes, &mut roles, p, role_of(run, v));
             pseudo.insert(c, n);
             for &q in run {
                 copy_for.insert((v, q), c);
@@ -249,7 +220,11 @@ pub fn pillow(
         };
         if cuts.len() == 2 {
             let dir = (side_dirs[0] + side_dirs[1]).normalize_or_zero();
-            let c = add(&mut nodes, &mut roles, p, Role::Curve(pair_of(cuts[0])));
+            let role = match a.corner_node.get(&v) {
+                Some(&at) => Role::Corner(at),
+                None => Role::Curve(pair_of(cuts[0])),
+            };
+            let c = add(&mut nodes, &mut roles, p, role);
             pseudo.insert(c, dir * 1.5);
             for &i in &cuts {
                 curve_copy.insert((v, next_nb(f[i], v)), c);
@@ -257,9 +232,7 @@ pub fn pillow(
             anchors.push((v, Anchor::Edge { curve: c, sides: side_copies }));
         } else {
             // A corner: three sectors, three curve copies, one corner copy.
-            let mut ps: Vec<u32> = sectors.iter().map(|r| quad_patch[r[0] as usize]).collect();
-            ps.sort_unstable();
-            let at = corner_at([ps[0], ps[1], ps[2]], p).expect("checked above");
+            let at = a.corner_node[&v];
             let corner = add(&mut nodes, &mut roles, p, Role::Corner(at));
             pseudo.insert(corner, (side_dirs[0] + side_dirs[1] + side_dirs[2]).normalize_or_zero() * 2.0);
             let mut curves = Vec::new();
@@ -301,15 +274,57 @@ pub fn pillow(
     }
     hexes.extend(corner_hexes.iter().copied());
     let n_corner = corner_hexes.len();
-    // Orient the new edge and corner hexes by their shape in the direction of the copies.
+    // Orient the new edge and corner hexes against a neighbour already oriented (the pillow hexes
+    // are, by construction): a face two hexes share runs in opposite directions in the two. Edge
+    // hexes meet pillow hexes, corner hexes meet edge hexes. A hex with no such neighbour is
+    // oriented by its shape in the direction of the copies.
+    let mut faces: HashMap<[u32; 4], [u32; 4]> = HashMap::new();
+    let key = |f: [u32; 4]| {
+        let mut k = f;
+        k.sort_unstable();
+        k
+    };
+    let add_faces = |faces: &mut HashMap<[u32; 4], [u32; 4]>, h: &[u32; 8]| {
+        for f in HEX_FACES {
+            let q = f.map(|c| h[c]);
+            faces.insert(key(q), q);
+        }
+    };
+    let same_direction = |a: [u32; 4], b: [u32; 4]| {
+        let k = b.iter().position(|&x| x == a[0]).unwrap();
+        b[(k + 1) % 4] == a[1]
+    };
     let pos = |n: u32| nodes[n as usize] + pseudo.get(&n).copied().unwrap_or(DVec3::ZERO);
-    for h in hexes[start_new + quads.len()..].iter_mut() {
-        let p = h.map(pos);
-        let e1 = p[1] + p[2] + p[5] + p[6] - p[0] - p[3] - p[4] - p[7];
-        let e2 = p[2] + p[3] + p[6] + p[7] - p[0] - p[1] - p[4] - p[5];
-        let e3 = p[4] + p[5] + p[6] + p[7] - p[0] - p[1] - p[2] - p[3];
-        if e1.dot(e2.cross(e3)) < 0.0 {
-            *h = [h[0], h[3], h[2], h[1], h[4], h[7], h[6], h[5]];
+    let flip = |h: &mut [u32; 8]| *h = [h[0], h[3], h[2], h[1], h[4], h[7], h[6], h[5]];
+    for h in &hexes[start_new..start_new + quads.len()] {
+        add_faces(&mut faces, h);
+    }
+    let (edge_range, corner_range) = (
+        start_new + quads.len()..start_new + quads.len() + edge_hexes,
+        start_new + quads.len() + edge_hexes..hexes.len(),
+    );
+    for range in [edge_range, corner_range] {
+        for h in hexes[range.clone()].iter_mut() {
+            let shared = HEX_FACES.iter().map(|f| f.map(|c| h[c])).find_map(|q| faces.get(&key(q)).map(|o| (q, *o)));
+            match shared {
+                Some((mine, theirs)) => {
+                    if same_direction(mine, theirs) {
+                        flip(h);
+                    }
+                }
+                None => {
+                    let p = h.map(pos);
+                    let e1 = p[1] + p[2] + p[5] + p[6] - p[0] - p[3] - p[4] - p[7];
+                    let e2 = p[2] + p[3] + p[6] + p[7] - p[0] - p[1] - p[4] - p[5];
+                    let e3 = p[4] + p[5] + p[6] + p[7] - p[0] - p[1] - p[2] - p[3];
+                    if e1.dot(e2.cross(e3)) < 0.0 {
+                        flip(h);
+                    }
+                }
+            }
+        }
+        for h in &hexes[range] {
+            add_faces(&mut faces, h);
         }
     }
     Pillowed { mesh: HexMesh { nodes, hexes }, roles, anchors, edge_hexes, corner_hexes: n_corner }

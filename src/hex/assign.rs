@@ -1,0 +1,616 @@
+//! Assignment before movement: which CAD entity every boundary node of the sculpted mesh will
+//! capture, decided globally before any node moves.
+//!
+//! 1. **Corners.** Each CAD corner takes the nearest free boundary node (one node per corner).
+//! 2. **Curves.** Each CAD curve becomes a chain of boundary edges between its corners' nodes —
+//!    a loop for a closed curve, built from three arcs — chosen as the shortest path on the
+//!    boundary edge graph with each edge weighted by its distance to the curve
+//!    ([`tolerance::CHAIN_DIST_REL_H`]). Chains never share a node except at a corner. This is
+//!    what captures a curve that the grid does not follow (the sculpting paper's Figure 11: the
+//!    nodes that capture the rim of a cylinder standing on a plate are not the nearest ones).
+//! 3. **Patches.** The chains cut the boundary into regions. Along a chain the left and right
+//!    patches are known exactly (the oriented quads beside a chain edge against the oriented
+//!    triangles beside the curve), so a region takes the patch its chains name; a region no chain
+//!    names, or whose chains disagree (a curve was left out), falls back to the patch of the
+//!    triangle nearest each quad.
+//!
+//! Curves that cannot be chained at this cell size (shorter than a cell, corners on one node, no
+//! path inside the band) are counted and left to the nearest-point fit.
+use crate::features::FeatureModel;
+use crate::surface::Surface;
+use crate::tolerance;
+use glam::DVec3;
+use std::cmp::Reverse;
+use std::collections::{BTreeMap, BinaryHeap, HashMap, HashSet};
+
+/// The assignment of the sculpted boundary to the CAD model.
+#[derive(Debug, Clone)]
+pub struct Assignment {
+    /// Patch of every boundary quad (in `boundary_quads` order).
+    pub quad_patch: Vec<u32>,
+    /// Boundary node -> the corner position it captures.
+    pub corner_node: BTreeMap<u32, DVec3>,
+    /// Boundary node on a chain -> the curve (index into `FeatureModel::curves`).
+    pub node_curve: HashMap<u32, u32>,
+    /// Undirected chain edge `(min, max)` -> its curve.
+    pub chain_edge: HashMap<(u32, u32), u32>,
+    /// The chains are paths between corners (global assignment), not just the folds of the
+    /// sculpted boundary found edge by edge (nearest-patch strategy).
+    pub chains_are_paths: bool,
+    pub stats: AssignStats,
+}
+
+#[derive(Debug, Clone, Default, serde::Serialize)]
+pub struct AssignStats {
+    pub corners: usize,
+    pub corners_placed: usize,
+    /// Curves between two different patches (seams inside one patch need no chain).
+    pub curves: usize,
+    pub curves_chained: usize,
+    /// Curves left out, by index, with the reason.
+    pub curves_left_out: Vec<(u32, &'static str)>,
+    pub regions: usize,
+    /// Regions with disagreeing or no chain labels, assigned quad by quad.
+    pub regions_by_nearest_patch: usize,
+}
+
+impl Assignment {
+    /// Chains are paths: every chain node off a corner has exactly two chain edges, both of its
+    /// own curve; corner nodes are not on a chain's interior; every chain edge is a boundary edge
+    /// of `quads`, and a quad has a patch.
+    pub fn validate(&self, quads: &[[u32; 4]]) -> Result<(), String> {
+        if self.quad_patch.len() != quads.len() {
+            return Err(format!("{} quad patches for {} quads", self.quad_patch.len(), quads.len()));
+        }
+        let mut edges: HashSet<(u32, u32)> = HashSet::new();
+        for q in quads {
+            for i in 0..4 {
+                let (a, b) = (q[i], q[(i + 1) % 4]);
+                edges.insert((a.min(b), a.max(b)));
+            }
+        }
+        let mut at: BTreeMap<u32, Vec<u32>> = BTreeMap::new();
+        for (e, &c) in &self.chain_edge {
+            if !edges.contains(e) {
+                return Err(format!("chain edge {e:?} of curve {c} is not a boundary edge"));
+            }
+            at.entry(e.0).or_default().push(c);
+            at.entry(e.1).or_default().push(c);
+        }
+        for (n, cs) in &at {
+            if !self.chains_are_paths || self.corner_node.contains_key(n) {
+                continue;
+            }
+            let own = self.node_curve.get(n);
+            if cs.len() != 2 || cs.iter().any(|c| Some(c) != own) {
+                return Err(format!("chain node {n} has chain edges {cs:?} (its curve {own:?})"));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The segments of a piece of curve, each with the outward normals of the triangles left and
+/// right of it, bucketed in cubes of twice the cell size, for distances up to `2h`.
+struct Polyline {
+    cell: f64,
+    segs: Vec<(DVec3, DVec3, [DVec3; 2])>,
+    grid: HashMap<[i64; 3], Vec<u32>>,
+}
+
+impl Polyline {
+    fn new(solid: &Surface, directed: &HashMap<(u32, u32), u32>, ids: &[u32], h: f64) -> Self {
+        let cell = 2.0 * h;
+        let segs: Vec<(DVec3, DVec3, [DVec3; 2])> = ids
+            .windows(2)
+            .map(|w| {
+                let n = |a, b| solid.normal(directed[&(a, b)] as usize);
+                (solid.vertices[w[0] as usize], solid.vertices[w[1] as usize], [n(w[0], w[1]), n(w[1], w[0])])
+            })
+            .collect();
+        let mut grid: HashMap<[i64; 3], Vec<u32>> = HashMap::new();
+        for (i, (a, b, _)) in segs.iter().enumerate() {
+            let steps = ((*b - *a).length() / (0.5 * cell)).ceil().max(1.0) as usize;
+            let mut cs: Vec<[i64; 3]> = (0..=steps)
+                .map(|s| (*a + (*b - *a) * (s as f64 / steps as f64)) / cell)
+                .map(|p| p.floor().to_array().map(|c| c as i64))
+                .collect();
+            cs.sort_unstable();
+            cs.dedup();
+            for c in cs {
+                grid.entry(c).or_default().push(i as u32);
+            }
+        }
+        Polyline { cell, segs, grid }
+    }
+
+    /// Distance from `p` to the polyline, or infinity when it is farther than about `2h`.
+    fn distance(&self, p: DVec3) -> f64 {
+        self.closest(p).0
+    }
+
+    /// Distance from `p` to the polyline, the normals left and right of the closest segment, and
+    /// its unit direction.
+    fn closest(&self, p: DVec3) -> (f64, [DVec3; 2], DVec3) {
+        let k = (p / self.cell).floor().to_array().map(|c| c as i64);
+        let mut best = (f64::INFINITY, [DVec3::ZERO; 2], DVec3::ZERO);
+        for dz in -1..=1 {
+            for dy in -1..=1 {
+                for dx in -1..=1 {
+                    let Some(list) = self.grid.get(&[k[0] + dx, k[1] + dy, k[2] + dz]) else { continue };
+                    for &s in list {
+                        let (a, b, n) = self.segs[s as usize];
+                        let d = b - a;
+                        let t = ((p - a).dot(d) / d.length_squared().max(f64::MIN_POSITIVE)).clamp(0.0, 1.0);
+                        let dist = (a + d * t - p).length();
+                        if dist < best.0 {
+                            best = (dist, n, d.normalize_or_zero());
+                        }
+                    }
+                }
+            }
+        }
+        best
+    }
+}
+
+/// The boundary as a graph: directed edge -> quad, and each node's neighbours (sorted).
+struct BoundaryGraph<'a> {
+    nodes: &'a [DVec3],
+    quads: &'a [[u32; 4]],
+    edge_quad: HashMap<(u32, u32), u32>,
+    nbrs: HashMap<u32, Vec<u32>>,
+    /// Boundary nodes bucketed by cell, for nearest-node queries.
+    buckets: HashMap<[i64; 3], Vec<u32>>,
+    h: f64,
+}
+
+impl<'a> BoundaryGraph<'a> {
+    fn new(nodes: &'a [DVec3], quads: &'a [[u32; 4]], h: f64) -> Self {
+        let mut edge_quad = HashMap::with_capacity(quads.len() * 4);
+        let mut nbrs: HashMap<u32, Vec<u32>> = HashMap::new();
+        for (qi, q) in quads.iter().enumerate() {
+            for i in 0..4 {
+                let (a, b) = (q[i], q[(i + 1) % 4]);
+                edge_quad.insert((a, b), qi as u32);
+                nbrs.entry(a).or_default().push(b);
+                nbrs.entry(b).or_default().push(a);
+            }
+        }
+        let mut buckets: HashMap<[i64; 3], Vec<u32>> = HashMap::new();
+        for (n, list) in nbrs.iter_mut() {
+            list.sort_unstable();
+            list.dedup();
+            buckets.entry(Self::key(nodes[*n as usize], h)).or_default().push(*n);
+        }
+        buckets.values_mut().for_each(|b| b.sort_unstable());
+        BoundaryGraph { nodes, quads, edge_quad, nbrs, buckets, h }
+    }
+
+    /// A length in whole units of `CHAIN_QUANTUM_REL_H h`: choices made on these are the same
+    /// for the part in any position, where round-off would break near-ties one way or the other.
+    fn units(&self, x: f64) -> u64 {
+        (x / (tolerance::CHAIN_QUANTUM_REL_H * self.h)).round() as u64
+    }
+
+    fn quad_normal(&self, q: u32) -> DVec3 {
+        let p = self.quads[q as usize].map(|n| self.nodes[n as usize]);
+        (p[2] - p[0]).cross(p[3] - p[1]).normalize_or_zero()
+    }
+
+    fn key(p: DVec3, h: f64) -> [i64; 3] {
+        (p / h).floor().to_array().map(|c| c as i64)
+    }
+
+    /// The nearest boundary node to `p` within `reach` that `ok` accepts (ties: smallest id).
+    fn nearest(&self, p: DVec3, reach: f64, ok: impl Fn(u32) -> bool) -> Option<u32> {
+        let k = Self::key(p, self.h);
+        let r = (reach / self.h).ceil() as i64;
+        let mut best: Option<(u64, u32)> = None;
+        for dz in -r..=r {
+            for dy in -r..=r {
+                for dx in -r..=r {
+                    let Some(list) = self.buckets.get(&[k[0] + dx, k[1] + dy, k[2] + dz]) else { continue };
+                    for &n in list {
+                        let d = (self.nodes[n as usize] - p).length();
+                        let units = self.units(d);
+                        if d <= reach && ok(n) && best.map_or(true, |(bd, bn)| (units, n) < (bd, bn)) {
+                            let d = units;
+                            best = Some((d, n));
+                        }
+                    }
+                }
+            }
+        }
+        best.map(|(_, n)| n)
+    }
+
+    /// Shortest path from `s` to `t` through nodes `allowed` accepts. A directed edge costs its
+    /// length times `1 + (d / (CHAIN_DIST_REL_H h))^2 + CHAIN_NORMAL_WEIGHT m`, with `d` the
+    /// distance of its midpoint to the polyline and `m` how far the quads left and right of it
+    /// face away from the patches left and right of the curve (`1 - cos` each): a chain that runs
+    /// along a fold of the sculpted boundary shaped like the CAD edge costs less than one across a
+    /// flat stretch, which would leave quads of one patch lying on the other.
+    fn chain(&self, s: u32, t: u32, line: &Polyline, allowed: impl Fn(u32) -> bool) -> Option<Vec<u32>> {
+        let scale = tolerance::CHAIN_DIST_REL_H * self.h;
+        let band = tolerance::CHAIN_BAND_REL_H * self.h;
+        let mut dist: HashMap<u32, u64> = HashMap::new();
+        let mut prev: HashMap<u32, u32> = HashMap::new();
+        let mut heap = BinaryHeap::new();
+        dist.insert(s, 0);
+        heap.push(Reverse((0u64, s)));
+        while let Some(Reverse((d, u))) = heap.pop() {
+            if u == t {
+                break;
+            }
+            if d > dist[&u] {
+                continue;
+            }
+            let pu = self.nodes[u as usize];
+            for &v in &self.nbrs[&u] {
+                if v != t && !allowed(v) {
+                    continue;
+                }
+                let pv = self.nodes[v as usize];
+                if v != t && line.distance(pv) > band {
+                    continue;
+                }
+                let (off, [nl, nr], along) = line.closest((pu + pv) * 0.5);
+                // Against the curve's direction: the chain would fold back on itself once its
+                // nodes are on the curve.
+                let back = (-(pv - pu).normalize_or_zero().dot(along)).max(0.0);
+                let off = off / scale;
+                let m = (1.0 - self.quad_normal(self.edge_quad[&(u, v)]).dot(nl))
+                    + (1.0 - self.quad_normal(self.edge_quad[&(v, u)]).dot(nr));
+                let nd = d + self.units(
+                    (pv - pu).length()
+                        * (1.0
+                            + off * off
+                            + tolerance::CHAIN_NORMAL_WEIGHT * m
+                            + tolerance::CHAIN_BACKWARD_WEIGHT * back),
+                );
+                if dist.get(&v).map_or(true, |&old| nd < old) {
+                    dist.insert(v, nd);
+                    prev.insert(v, u);
+                    heap.push(Reverse((nd, v)));
+                }
+            }
+        }
+        if !dist.contains_key(&t) || s == t {
+            return None;
+        }
+        let mut path = vec![t];
+        let mut x = t;
+        while x != s {
+            x = prev[&x];
+            path.push(x);
+        }
+        path.reverse();
+        Some(path)
+    }
+}
+
+/// The patches left and right of a curve walked in the order of its vertices, seen from outside.
+fn sides(features: &FeatureModel, directed: &HashMap<(u32, u32), u32>, c: usize) -> [u32; 2] {
+    let v = &features.curves[c].vertices;
+    let (a, b) = (v[0], v[1]);
+    let left = directed[&(a, b)];
+    let right = directed[&(b, a)];
+    [features.triangle_patch[left as usize], features.triangle_patch[right as usize]]
+}
+
+/// Assign the boundary `quads` of `nodes` (in the solid's frame) to the CAD model of `solid`.
+/// `nearest_patch[q]` is the patch of the triangle nearest quad `q`'s centre.
+pub fn assign(
+    nodes: &[DVec3],
+    quads: &[[u32; 4]],
+    nearest_patch: &[u32],
+    solid: &Surface,
+    features: &FeatureModel,
+    h: f64,
+) -> Assignment {
+    let graph = BoundaryGraph::new(nodes, quads, h);
+    let mut stats = AssignStats { corners: features.corners.len(), ..Default::default() };
+    let reach = tolerance::CHAIN_BAND_REL_H * h;
+
+    // 1. Corners, in index order, each on the nearest node not taken.
+    let mut corner_node: BTreeMap<u32, DVec3> = BTreeMap::new();
+    let mut node_of_vertex: HashMap<u32, u32> = HashMap::new();
+    for k in &features.corners {
+        let p = solid.vertices[k.vertex as usize];
+        if let Some(n) = graph.nearest(p, reach, |n| !corner_node.contains_key(&n)) {
+            corner_node.insert(n, p);
+            node_of_vertex.insert(k.vertex, n);
+        }
+    }
+    stats.corners_placed = corner_node.len();
+
+    // 2. Curves: open ones first (their ends are fixed), then loops; each in index order.
+    let mut directed: HashMap<(u32, u32), u32> = HashMap::with_capacity(solid.triangles.len() * 3);
+    for (t, tri) in solid.triangles.iter().enumerate() {
+        for i in 0..3 {
+            directed.insert((tri[i], tri[(i + 1) % 3]), t as u32);
+        }
+    }
+    let mut used: HashSet<u32> = corner_node.keys().copied().collect();
+    let mut node_curve: HashMap<u32, u32> = HashMap::new();
+    let mut chain_edge: HashMap<(u32, u32), u32> = HashMap::new();
+    // Directed chain edges (in curve order) with the curve's left and right patches.
+    let mut labelled: Vec<((u32, u32), [u32; 2])> = Vec::new();
+    let mut order: Vec<usize> = (0..features.curves.len()).collect();
+    order.sort_by_key(|&c| features.curves[c].closed);
+    for c in order {
+        let curve = &features.curves[c];
+        if curve.patches[0] == curve.patches[1] {
+            continue;
+        }
+        stats.curves += 1;
+        let pts: Vec<DVec3> = curve.vertices.iter().map(|&v| solid.vertices[v as usize]).collect();
+        // Pieces: (start node, end node, the curve's vertices between them).
+        let mut pieces: Vec<(u32, u32, Vec<u32>)> = Vec::new();
+        if !curve.closed {
+            let (Some(&s), Some(&t)) =
+                (node_of_vertex.get(&curve.vertices[0]), node_of_vertex.get(curve.vertices.last().unwrap()))
+            else {
+                stats.curves_left_out.push((c as u32, "a corner has no node"));
+                continue;
+            };
+            if s == t {
+                stats.curves_left_out.push((c as u32, "both corners on one node"));
+                continue;
+            }
+            pieces.push((s, t, curve.vertices.clone()));
+        } else {
+            if curve.length < tolerance::MIN_LOOP_REL_H * h {
+                stats.curves_left_out.push((c as u32, "loop shorter than the cells around it"));
+                continue;
+            }
+            // Three arcs of about equal length.
+            let mut at = vec![0.0];
+            let mut closed = pts.clone();
+            closed.push(pts[0]);
+            for w in closed.windows(2) {
+                at.push(at.last().unwrap() + (w[1] - w[0]).length());
+            }
+            let cut = |f: f64| at.iter().position(|&s| s >= f * curve.length).unwrap_or(0).min(pts.len() - 1);
+            let (i1, i2) = (cut(1.0 / 3.0).max(1), cut(2.0 / 3.0));
+            let i2 = i2.max(i1 + 1).min(pts.len() - 1);
+            if i2 <= i1 {
+                stats.curves_left_out.push((c as u32, "loop with too few vertices"));
+                continue;
+            }
+            let mut ends = Vec::new();
+            for &i in &[0, i1, i2] {
+                match graph.nearest(pts[i], reach, |n| !used.contains(&n) && !ends.contains(&n)) {
+                    Some(n) => ends.push(n),
+                    None => break,
+                }
+            }
+            if ends.len() < 3 {
+                stats.curves_left_out.push((c as u32, "no free node near the loop"));
+                continue;
+            }
+            let mut ids = curve.vertices.clone();
+            ids.push(ids[0]);
+            pieces.push((ends[0], ends[1], ids[..=i1].to_vec()));
+            pieces.push((ends[1], ends[2], ids[i1..=i2].to_vec()));
+            pieces.push((ends[2], ends[0], ids[i2..].to_vec()));
+        }
+        // Nodes this curve may use: not on another chain or corner (its own ends excepted).
+        let ends: HashSet<u32> = pieces.iter().flat_map(|p| [p.0, p.1]).collect();
+        let mut mine: HashSet<u32> = ends.clone();
+        let mut path_all: Vec<u32> = Vec::new();
+        let mut ok = true;
+        for (s, t, line) in &pieces {
+            let line = Polyline::new(solid, &directed, line, h);
+            let path = graph.chain(*s, *t, &line, |n| !used.contains(&n) && (!mine.contains(&n) || ends.contains(&n)));
+            let Some(path) = path else {
+                ok = false;
+                break;
+            };
+            // An end may be passed through only where it is this piece's own end.
+            if path[1..path.len() - 1].iter().any(|n| ends.contains(n)) {
+                ok = false;
+                break;
+            }
+            mine.extend(path.iter().copied());
+            if path_all.last() == Some(&path[0]) {
+                path_all.extend_from_slice(&path[1..]);
+            } else {
+                path_all.extend_from_slice(&path);
+            }
+        }
+        if !ok {
+            stats.curves_left_out.push((c as u32, "no chain of boundary edges near the curve"));
+            continue;
+        }
+        let lr = sides(features, &directed, c);
+        for w in path_all.windows(2) {
+            let (a, b) = (w[0], w[1]);
+            chain_edge.insert((a.min(b), a.max(b)), c as u32);
+            labelled.push(((a, b), lr));
+        }
+        for &n in &path_all {
+            if !corner_node.contains_key(&n) {
+                node_curve.insert(n, c as u32);
+                used.insert(n);
+            }
+        }
+        stats.curves_chained += 1;
+    }
+
+    // 3. Regions of quads across edges that are not on a chain.
+    let mut parent: Vec<u32> = (0..quads.len() as u32).collect();
+    fn find(p: &mut [u32], mut x: u32) -> u32 {
+        while p[x as usize] != x {
+            p[x as usize] = p[p[x as usize] as usize];
+            x = p[x as usize];
+        }
+        x
+    }
+    for (qi, q) in quads.iter().enumerate() {
+        for i in 0..4 {
+            let (a, b) = (q[i], q[(i + 1) % 4]);
+            if a > b || chain_edge.contains_key(&(a, b)) {
+                continue;
+            }
+            let other = graph.edge_quad[&(b, a)];
+            let (x, y) = (find(&mut parent, qi as u32), find(&mut parent, other));
+            if x != y {
+                parent[x.max(y) as usize] = x.min(y);
+            }
+        }
+    }
+    let region: Vec<u32> = (0..quads.len() as u32).map(|q| find(&mut parent, q)).collect();
+    // Labels from the chains: the quad left of a directed chain edge gets the curve's left patch.
+    let mut quad_label: HashMap<u32, u32> = HashMap::new();
+    let mut region_labels: BTreeMap<u32, BTreeMap<u32, usize>> = BTreeMap::new();
+    for &((a, b), [l, r]) in &labelled {
+        for (q, p) in [(graph.edge_quad[&(a, b)], l), (graph.edge_quad[&(b, a)], r)] {
+            quad_label.insert(q, p);
+            *region_labels.entry(region[q as usize]).or_default().entry(p).or_default() += 1;
+        }
+    }
+    let mut members: BTreeMap<u32, Vec<u32>> = BTreeMap::new();
+    for (q, &r) in region.iter().enumerate() {
+        members.entry(r).or_default().push(q as u32);
+    }
+    stats.regions = members.len();
+    let mut quad_patch = nearest_patch.to_vec();
+    for (r, qs) in &members {
+        let labels = region_labels.get(r);
+        let mut votes: BTreeMap<u32, usize> = BTreeMap::new();
+        for &q in qs {
+            *votes.entry(nearest_patch[q as usize]).or_default() += 1;
+        }
+        let share = |p: u32| votes.get(&p).copied().unwrap_or(0) as f64 / qs.len() as f64;
+        let chosen = match labels {
+            Some(l) if l.len() == 1 => {
+                let p = *l.keys().next().unwrap();
+                // A region whose quads mostly lie nearer another patch holds a patch whose
+                // curves were left out: keep it quad by quad.
+                (share(p) >= tolerance::REGION_MIN_SHARE).then_some(p)
+            }
+            Some(_) => None,
+            None => {
+                let (&p, _) = votes.iter().max_by_key(|(p, n)| (**n, Reverse(**p))).unwrap();
+                (share(p) >= tolerance::REGION_UNLABELLED_SHARE).then_some(p)
+            }
+        };
+        match chosen {
+            Some(p) => qs.iter().for_each(|&q| quad_patch[q as usize] = p),
+            None => {
+                stats.regions_by_nearest_patch += 1;
+                for &q in qs {
+                    if let Some(&p) = quad_label.get(&q) {
+                        quad_patch[q as usize] = p;
+                    }
+                }
+            }
+        }
+    }
+    Assignment { quad_patch, corner_node, node_curve, chain_edge, chains_are_paths: true, stats }
+}
+
+/// The nearest-patch strategy: every quad on the patch of the triangle nearest its centre, and
+/// chains only where the sculpted boundary itself already folds along a convex CAD edge (two
+/// quads lying exactly on the surface, on different patches, the second behind the first); a
+/// corner where three such chains meet next to a CAD corner of the same three patches. Curves the
+/// grid does not follow are left to the nearest-point fit.
+pub fn assign_nearest(
+    nodes: &[DVec3],
+    quads: &[[u32; 4]],
+    nearest_patch: &[u32],
+    quad_on_surface: &[bool],
+    solid: &Surface,
+    features: &FeatureModel,
+) -> Assignment {
+    let mut stats = AssignStats { corners: features.corners.len(), ..Default::default() };
+    let mut edge_quad: HashMap<(u32, u32), u32> = HashMap::with_capacity(quads.len() * 4);
+    for (qi, q) in quads.iter().enumerate() {
+        for i in 0..4 {
+            edge_quad.insert((q[i], q[(i + 1) % 4]), qi as u32);
+        }
+    }
+    let curve_of_pair: BTreeMap<[u32; 2], u32> =
+        features.curves.iter().enumerate().rev().map(|(c, k)| (k.patches, c as u32)).collect();
+    let centre = |q: usize| quads[q].iter().map(|&n| nodes[n as usize]).sum::<DVec3>() * 0.25;
+    let mut chain_edge: HashMap<(u32, u32), u32> = HashMap::new();
+    for (qi, q) in quads.iter().enumerate() {
+        for i in 0..4 {
+            let (a, b) = (q[i], q[(i + 1) % 4]);
+            let other = edge_quad[&(b, a)] as usize;
+            let (p1, p2) = (nearest_patch[qi], nearest_patch[other]);
+            if a > b || p1 == p2 || !quad_on_surface[qi] || !quad_on_surface[other] {
+                continue;
+            }
+            let p = q.map(|n| nodes[n as usize]);
+            if (p[2] - p[0]).cross(p[3] - p[1]).dot(centre(other) - centre(qi)) >= 0.0 {
+                continue;
+            }
+            if let Some(&c) = curve_of_pair.get(&[p1.min(p2), p1.max(p2)]) {
+                chain_edge.insert((a, b), c);
+            }
+        }
+    }
+    let mut node_curve: HashMap<u32, u32> = HashMap::new();
+    let mut degree: BTreeMap<u32, usize> = BTreeMap::new();
+    for (&(a, b), &c) in &chain_edge {
+        for n in [a, b] {
+            node_curve.insert(n, c);
+            *degree.entry(n).or_default() += 1;
+        }
+    }
+    // Corners: each CAD corner's patches, for the nodes where three chains meet.
+    let mut corner_sets: BTreeMap<u32, Vec<u32>> = features.corners.iter().map(|k| (k.vertex, Vec::new())).collect();
+    for (t, tri) in solid.triangles.iter().enumerate() {
+        for v in tri {
+            if let Some(list) = corner_sets.get_mut(v) {
+                list.push(features.triangle_patch[t]);
+            }
+        }
+    }
+    corner_sets.values_mut().for_each(|l| {
+        l.sort_unstable();
+        l.dedup();
+    });
+    let mut around: HashMap<u32, Vec<u32>> = HashMap::new();
+    for (qi, q) in quads.iter().enumerate() {
+        for &n in q {
+            if degree.get(&n) == Some(&3) {
+                around.entry(n).or_default().push(nearest_patch[qi]);
+            }
+        }
+    }
+    let mut corner_node = BTreeMap::new();
+    for (&n, _) in degree.iter().filter(|(_, &d)| d == 3) {
+        let mut ps = around[&n].clone();
+        ps.sort_unstable();
+        ps.dedup();
+        let p = nodes[n as usize];
+        let best = corner_sets
+            .iter()
+            .filter(|(_, set)| ps.len() == 3 && ps.iter().all(|x| set.contains(x)))
+            .map(|(&v, _)| solid.vertices[v as usize])
+            .min_by(|a, b| (*a - p).length().total_cmp(&(*b - p).length()));
+        if let Some(c) = best {
+            corner_node.insert(n, c);
+            node_curve.remove(&n);
+        }
+    }
+    stats.corners_placed = corner_node.len();
+    stats.curves = features.curves.iter().filter(|c| c.patches[0] != c.patches[1]).count();
+    let mut chained: Vec<u32> = chain_edge.values().copied().collect();
+    chained.sort_unstable();
+    chained.dedup();
+    stats.curves_chained = chained.len();
+    stats.regions = 0;
+    Assignment {
+        quad_patch: nearest_patch.to_vec(),
+        corner_node,
+        node_curve,
+        chain_edge,
+        chains_are_paths: false,
+        stats,
+    }
+}

@@ -1,0 +1,74 @@
+//! Capture of CAD corners and curves: the sculpting paper's two cases (Figure 10, a re-entrant
+//! corner; Figure 11, a cylinder standing on a plate) and a through hole, with both capture
+//! strategies.
+mod common;
+use common::*;
+use hexsculpt::grid::orient::FrameChoice;
+use hexsculpt::pipeline::{run, Capture, Params, RunOutput, Size};
+use hexsculpt::shapes;
+
+fn mesh(tris: Vec<shapes::Tri>, capture: Capture, frame: FrameChoice, cells: usize) -> RunOutput {
+    mesh_soup(soup_of(tris), capture, frame, cells)
+}
+
+fn mesh_soup(soup: hexsculpt::io::stl::TriangleSoup, capture: Capture, frame: FrameChoice, cells: usize) -> RunOutput {
+    let p = Params { size: Size::Cells(cells), capture, frame, validate: true, ..Params::default() };
+    let out = run(&soup, &p, &|_| {}).unwrap();
+    out.fitted.mesh.validate().unwrap();
+    assert_eq!(out.report.quality.coincident_node_pairs, 0);
+    out
+}
+
+#[test]
+fn reentrant_corner_is_on_a_node_and_both_its_edges_along_mesh_edges() {
+    // Figure 10: the L-block's re-entrant edge and its two corners, rotated off the input axes.
+    let l = shapes::transform(&shapes::l_block(), shapes::rotation(0.4, -0.3, 0.7), glam::DVec3::new(1.0, 2.0, 3.0));
+    let out = mesh(l, Capture::Nearest, FrameChoice::Auto, 6000);
+    let c = &out.report.features_captured;
+    assert_eq!(c.corner_capture, 1.0, "{c:?}");
+    assert!(c.curve_capture >= 0.99, "{c:?}");
+    assert_eq!(out.report.quality.inverted, 0);
+}
+
+#[test]
+fn cylinder_on_a_plate_has_its_rims_on_chains_of_mesh_edges() {
+    // Figure 11: the base circle of the boss lies on the flat plate, the grid has no plane along the
+    // boss's wall; the nodes that capture the circle are not the nearest ones.
+    let boss = shapes::plate_with_circle(2.0, 0.6, 0.7, 48, Some(1.0));
+    let chains = mesh(boss.clone(), Capture::Chains, FrameChoice::Auto, 8000);
+    let a = chains.report.assignment.clone().unwrap();
+    assert_eq!(a.curves_chained, a.curves, "{a:?}");
+    assert_eq!(a.corners_placed, a.corners);
+    let c = &chains.report.features_captured;
+    assert!(c.curve_capture >= 0.99, "{c:?}");
+    assert_eq!(c.corner_capture, 1.0);
+    // The nearest-patch strategy rounds the circles off.
+    let nearest = mesh(boss, Capture::Nearest, FrameChoice::Auto, 8000);
+    let n = &nearest.report.features_captured;
+    assert!(n.curve_capture < c.curve_capture, "nearest {n:?} vs chains {c:?}");
+    assert!(chains.report.fidelity.hausdorff_rel < nearest.report.fidelity.hausdorff_rel);
+}
+
+#[test]
+fn through_hole_rims_are_captured_by_chains() {
+    let hole = shapes::plate_with_circle(2.0, 0.8, 0.7, 48, None);
+    let out = mesh(hole, Capture::Chains, FrameChoice::Auto, 8000);
+    let a = out.report.assignment.clone().unwrap();
+    assert_eq!(a.curves_chained, a.curves, "{a:?}");
+    assert_eq!(a.regions_by_nearest_patch, 0, "{a:?}");
+    assert!(out.report.features_captured.curve_capture >= 0.99);
+    assert!(out.report.fidelity.hausdorff_rel < 0.002, "{}", out.report.fidelity.hausdorff_rel);
+}
+
+#[test]
+fn chains_capture_every_edge_of_a_box_in_a_grid_it_does_not_align_with() {
+    // The input's axes, not the box's: no grid plane through any face, and every edge and
+    // corner is captured by the assignment alone.
+    let out = mesh_soup(soup("box_rotated.stl"), Capture::Chains, FrameChoice::Aabb, 6000);
+    let a = out.report.assignment.clone().unwrap();
+    assert_eq!((a.corners_placed, a.curves_chained), (8, 12), "{a:?}");
+    let c = &out.report.features_captured;
+    assert_eq!(c.corner_capture, 1.0, "{c:?}");
+    assert!(c.curve_capture >= 0.99, "{c:?}");
+    assert!(out.report.fidelity.hausdorff_rel < 1e-3, "{}", out.report.fidelity.hausdorff_rel);
+}
