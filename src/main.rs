@@ -103,7 +103,7 @@ struct MeshArgs {
     #[arg(long, value_enum, default_value = "pillow")]
     boundary: BoundaryArg,
     /// How the boundary is assigned to CAD corners, curves and faces before nodes move.
-    #[arg(long, value_enum, default_value = "nearest")]
+    #[arg(long, value_enum, default_value = "chains")]
     capture: CaptureArg,
     /// Worker threads (default: all cores). The mesh is the same for any number.
     #[arg(long)]
@@ -245,8 +245,10 @@ fn mesh(args: &MeshArgs) -> anyhow::Result<u8> {
         println!("wrote {}", args.output.display());
     } else if !out.report.valid() {
         eprintln!(
-            "warning: {} inverted hexes, {} coincident node pairs; the mesh is not valid for analysis",
-            out.report.quality.inverted, out.report.quality.coincident_node_pairs
+            "warning: {} inverted hexes, {} coincident node pairs, {} hanging nodes; the mesh is not valid for analysis",
+            out.report.quality.inverted,
+            out.report.quality.coincident_node_pairs,
+            out.report.quality.hanging_nodes
         );
     }
     Ok(if out.report.valid() { 0 } else { EXIT_INVERTED })

@@ -75,7 +75,7 @@ impl Default for Params {
         Params {
             size: Size::Auto,
             boundary: Boundary::Pillow,
-            capture: Capture::Nearest,
+            capture: Capture::Chains,
             memory_limit: None,
             feature_angle: tolerance::FEATURE_ANGLE_DEG,
             frame: FrameChoice::Auto,
@@ -487,13 +487,14 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
     let scaled_jacobian = quality::scaled_jacobians(&fitted.mesh);
     let (region, mesh_regions) = fitted.mesh.regions();
     let bodies = world.shells.iter().filter(|s| s.kind == crate::surface::ShellKind::Outer).count();
-    let quality = quality::quality(&fitted.mesh, &scaled_jacobian);
+    let mut quality = quality::quality(&fitted.mesh, &scaled_jacobian);
     drop(projector);
     drop(query);
     let world_query = SurfaceQuery::new(&world.vertices, &world.triangles, false)?;
     // The final boundary, found once for fidelity, feature capture, side sets and node sets.
     let faces = fitted.mesh.boundary_faces();
     let quads: Vec<[u32; 4]> = faces.iter().map(|&(h, f)| fitted.mesh.face_nodes(h as usize, f as usize)).collect();
+    quality.hanging_nodes = quality::hanging_nodes(&fitted.mesh, &quads);
     let fidelity = fidelity::fidelity(&fitted.mesh, &quads, &world, &world_query)?;
     let features_captured = fidelity::feature_capture(&fitted.mesh, &quads, &world, &feature_model, h);
     // Side sets: each boundary face on the patch of the input triangle closest to its centre.
@@ -558,7 +559,7 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
 impl RunReport {
     /// Is the mesh fit for analysis: no inverted hex and no coincident nodes?
     pub fn valid(&self) -> bool {
-        self.quality.inverted == 0 && self.quality.coincident_node_pairs == 0
+        self.quality.inverted == 0 && self.quality.coincident_node_pairs == 0 && self.quality.hanging_nodes == 0
     }
 
     /// The human summary printed at the end of a run.
@@ -608,6 +609,12 @@ impl RunReport {
             s += &format!(
                 "\nWARNING: {} pairs of distinct nodes coincide (collapsed faces); not a valid analysis mesh.",
                 q.coincident_node_pairs
+            );
+        }
+        if q.hanging_nodes > 0 {
+            s += &format!(
+                "\nWARNING: {} nodes lie inside boundary edges they do not end (the boundary folds onto itself); not a valid analysis mesh.",
+                q.hanging_nodes
             );
         }
         if q.inverted > 0 {

@@ -93,6 +93,9 @@ pub struct QualityReport {
     /// Pairs of distinct nodes at the same place (within 1e-9 of the mesh's diagonal): a mesh
     /// with any is not conformal for a solver, even where no hex is inverted.
     pub coincident_node_pairs: usize,
+    /// Nodes lying inside a boundary edge they are not an end of (a fold of the boundary onto
+    /// itself): not conformal either. Counted by [`hanging_nodes`].
+    pub hanging_nodes: usize,
 }
 
 /// Pairs of distinct nodes closer than 1e-9 of the mesh's bounding-box diagonal: a sweep over
@@ -113,6 +116,61 @@ pub fn coincident_node_pairs(mesh: &HexMesh) -> usize {
                 .count()
         })
         .sum()
+}
+
+/// Nodes of `mesh` that lie inside one of the boundary edges of `quads` (within
+/// [`tolerance::HANGING_REL_EDGE`] of its length, strictly between its ends) without being one of
+/// its ends: the boundary folds onto itself there, as with a node hanging on an edge.
+pub fn hanging_nodes(mesh: &HexMesh, quads: &[[u32; 4]]) -> usize {
+    let mut edges: Vec<(u32, u32)> =
+        quads.iter().flat_map(|q| (0..4).map(move |i| (q[i].min(q[(i + 1) % 4]), q[i].max(q[(i + 1) % 4])))).collect();
+    edges.sort_unstable();
+    edges.dedup();
+    if edges.is_empty() {
+        return 0;
+    }
+    let mean = edges.iter().map(|&(a, b)| (mesh.nodes[a as usize] - mesh.nodes[b as usize]).length()).sum::<f64>()
+        / edges.len() as f64;
+    let cell = mean.max(f64::MIN_POSITIVE);
+    let key = |p: glam::DVec3| (p / cell).floor().to_array().map(|c| c as i64);
+    let mut grid: std::collections::HashMap<[i64; 3], Vec<u32>> = std::collections::HashMap::new();
+    for (n, p) in mesh.nodes.iter().enumerate() {
+        grid.entry(key(*p)).or_default().push(n as u32);
+    }
+    let mut hanging: Vec<u32> = edges
+        .par_iter()
+        .flat_map_iter(|&(a, b)| {
+            let (pa, pb) = (mesh.nodes[a as usize], mesh.nodes[b as usize]);
+            let (lo, hi) = (key(pa.min(pb)), key(pa.max(pb)));
+            let d = pb - pa;
+            let l2 = d.length_squared().max(f64::MIN_POSITIVE);
+            let tol = tolerance::HANGING_REL_EDGE * l2.sqrt();
+            let mut out = Vec::new();
+            for x in lo[0]..=hi[0] {
+                for y in lo[1]..=hi[1] {
+                    for z in lo[2]..=hi[2] {
+                        for &n in grid.get(&[x, y, z]).map_or(&[][..], |v| &v[..]) {
+                            if n == a || n == b {
+                                continue;
+                            }
+                            let p = mesh.nodes[n as usize];
+                            let t = (p - pa).dot(d) / l2;
+                            if t > tolerance::HANGING_REL_EDGE
+                                && t < 1.0 - tolerance::HANGING_REL_EDGE
+                                && (pa + d * t - p).length() <= tol
+                            {
+                                out.push(n);
+                            }
+                        }
+                    }
+                }
+            }
+            out
+        })
+        .collect();
+    hanging.sort_unstable();
+    hanging.dedup();
+    hanging.len()
 }
 
 /// The summary of `mesh`, whose scaled Jacobians are `sj` (from [`scaled_jacobians`]).
@@ -147,6 +205,7 @@ pub fn quality(mesh: &HexMesh, sj: &[f64]) -> QualityReport {
         worst,
         mesh_volume: mesh.volume(),
         coincident_node_pairs: coincident_node_pairs(mesh),
+        hanging_nodes: 0,
     }
 }
 
@@ -186,6 +245,21 @@ mod tests {
         // Collapse a face diagonal: the scaled Jacobian does not see it, the count does.
         m.nodes[2] = m.nodes[0];
         assert_eq!(coincident_node_pairs(&m), 1);
+    }
+
+    #[test]
+    fn nodes_inside_boundary_edges_are_counted() {
+        let mut nodes = cube().to_vec();
+        // A ninth node just off the middle of edge 0-1, then on it.
+        nodes.push((nodes[0] + nodes[1]) * 0.5 + glam::DVec3::new(0.0, 1e-3, 0.0));
+        let mut m = HexMesh { nodes, hexes: vec![[0, 1, 2, 3, 4, 5, 6, 7]] };
+        let quads = m.boundary_quads();
+        assert_eq!(hanging_nodes(&m, &quads), 0);
+        m.nodes[8] = (m.nodes[0] + m.nodes[1]) * 0.5;
+        assert_eq!(hanging_nodes(&m, &quads), 1);
+        // At an end it is a coincident node, not a hanging one.
+        m.nodes[8] = m.nodes[1];
+        assert_eq!(hanging_nodes(&m, &quads), 0);
     }
 
     #[test]

@@ -161,7 +161,7 @@ pub const CHAIN_BAND_REL_H: f64 = 2.0;
 
 /// A closed curve shorter than this many cells is not chained: its loop would run around a
 /// single node or quad.
-pub const MIN_LOOP_REL_H: f64 = 3.0;
+pub const MIN_LOOP_REL_H: f64 = 8.0;
 
 /// A region that its chains name as one patch keeps that patch only if at least this share of its
 /// quads lie nearest that patch (otherwise a patch inside it lost its curves).
@@ -184,3 +184,15 @@ pub const CHAIN_BACKWARD_WEIGHT: f64 = 20.0;
 /// Curve chains: path costs and node distances are compared in whole units of this fraction of
 /// `h`, so that round-off does not break near-ties differently for a moved part.
 pub const CHAIN_QUANTUM_REL_H: f64 = 1.0e-6;
+
+/// Curve chains: weight of the square of `1 - |cos|` of a chain edge's angle with the curve, so that
+/// a chain does not climb across its curve (small for the 45-degree steps of a zigzag).
+pub const CHAIN_ACROSS_WEIGHT: f64 = 4.0;
+
+/// Capture by chains: a CAD corner closer than this many cells to another one gets no node (and
+/// its curves no chain): the grid cannot resolve the feature between them.
+pub const CORNER_SPACING_REL_H: f64 = 1.0;
+
+/// Hanging nodes: a node within this fraction of a boundary edge's length of the edge, and that
+/// far from its ends, lies on it.
+pub const HANGING_REL_EDGE: f64 = 1.0e-6;

@@ -44,6 +44,8 @@ pub struct Assignment {
 pub struct AssignStats {
     pub corners: usize,
     pub corners_placed: usize,
+    /// Corners closer than [`tolerance::CORNER_SPACING_REL_H`] cells to another: not placed.
+    pub corners_too_close: usize,
     /// Curves between two different patches (seams inside one patch need no chain).
     pub curves: usize,
     pub curves_chained: usize,
@@ -259,6 +261,8 @@ impl<'a> BoundaryGraph<'a> {
                 // Against the curve's direction: the chain would fold back on itself once its
                 // nodes are on the curve.
                 let back = (-(pv - pu).normalize_or_zero().dot(along)).max(0.0);
+                // Across the curve: the edge's two nodes would land on one point of it.
+                let across = 1.0 - (pv - pu).normalize_or_zero().dot(along).abs();
                 let off = off / scale;
                 let m = (1.0 - self.quad_normal(self.edge_quad[&(u, v)]).dot(nl))
                     + (1.0 - self.quad_normal(self.edge_quad[&(v, u)]).dot(nr));
@@ -267,7 +271,8 @@ impl<'a> BoundaryGraph<'a> {
                         * (1.0
                             + off * off
                             + tolerance::CHAIN_NORMAL_WEIGHT * m
-                            + tolerance::CHAIN_BACKWARD_WEIGHT * back),
+                            + tolerance::CHAIN_BACKWARD_WEIGHT * back
+                            + tolerance::CHAIN_ACROSS_WEIGHT * across * across),
                 );
                 if dist.get(&v).map_or(true, |&old| nd < old) {
                     dist.insert(v, nd);
@@ -313,11 +318,35 @@ pub fn assign(
     let mut stats = AssignStats { corners: features.corners.len(), ..Default::default() };
     let reach = tolerance::CHAIN_BAND_REL_H * h;
 
-    // 1. Corners, in index order, each on the nearest node not taken.
+    // 1. Corners, in index order, each on the nearest node not taken. A corner closer than
+    // `CORNER_SPACING_REL_H` cells to another one is a feature the grid does not resolve (the end
+    // of a needle, a step lower than a cell): it gets no node, and its curves no chain.
     let mut corner_node: BTreeMap<u32, DVec3> = BTreeMap::new();
     let mut node_of_vertex: HashMap<u32, u32> = HashMap::new();
-    for k in &features.corners {
-        let p = solid.vertices[k.vertex as usize];
+    let spacing = tolerance::CORNER_SPACING_REL_H * h;
+    let corner_pos: Vec<DVec3> = features.corners.iter().map(|k| solid.vertices[k.vertex as usize]).collect();
+    let mut corner_grid: HashMap<[i64; 3], Vec<usize>> = HashMap::new();
+    for (i, p) in corner_pos.iter().enumerate() {
+        corner_grid.entry((*p / spacing).floor().to_array().map(|c| c as i64)).or_default().push(i);
+    }
+    let crowded = |i: usize| {
+        let k = (corner_pos[i] / spacing).floor().to_array().map(|c| c as i64);
+        (-1..=1).any(|dz| {
+            (-1..=1).any(|dy| {
+                (-1..=1).any(|dx| {
+                    corner_grid.get(&[k[0] + dx, k[1] + dy, k[2] + dz]).is_some_and(|l| {
+                        l.iter().any(|&j| j != i && (corner_pos[j] - corner_pos[i]).length() < spacing)
+                    })
+                })
+            })
+        })
+    };
+    for (i, k) in features.corners.iter().enumerate() {
+        if crowded(i) {
+            stats.corners_too_close += 1;
+            continue;
+        }
+        let p = corner_pos[i];
         if let Some(n) = graph.nearest(p, reach, |n| !corner_node.contains_key(&n)) {
             corner_node.insert(n, p);
             node_of_vertex.insert(k.vertex, n);
@@ -336,7 +365,7 @@ pub fn assign(
     let mut node_curve: HashMap<u32, u32> = HashMap::new();
     let mut chain_edge: HashMap<(u32, u32), u32> = HashMap::new();
     // Directed chain edges (in curve order) with the curve's left and right patches.
-    let mut labelled: Vec<((u32, u32), [u32; 2])> = Vec::new();
+    let mut labelled: Vec<((u32, u32), [u32; 2], u32)> = Vec::new();
     let mut order: Vec<usize> = (0..features.curves.len()).collect();
     order.sort_by_key(|&c| features.curves[c].closed);
     for c in order {
@@ -428,7 +457,7 @@ pub fn assign(
         for w in path_all.windows(2) {
             let (a, b) = (w[0], w[1]);
             chain_edge.insert((a.min(b), a.max(b)), c as u32);
-            labelled.push(((a, b), lr));
+            labelled.push(((a, b), lr, c as u32));
         }
         for &n in &path_all {
             if !corner_node.contains_key(&n) {
@@ -439,7 +468,50 @@ pub fn assign(
         stats.curves_chained += 1;
     }
 
-    // 3. Regions of quads across edges that are not on a chain.
+    // 3. Regions of quads across edges that are not on a chain, and their patches. A patch is
+    // connected, so a patch named by two regions means the grid does not resolve it (a hole
+    // narrower than the cells it is sculpted from, filled in): its curves lose their chains and
+    // the regions are found again.
+    let quad_patch = loop {
+        let (quad_patch, region_of_patch, n_regions, by_nearest) =
+            label_regions(quads, &graph.edge_quad, &chain_edge, &labelled, nearest_patch);
+        stats.regions = n_regions;
+        stats.regions_by_nearest_patch = by_nearest;
+        let split: Vec<u32> = region_of_patch.iter().filter(|(_, rs)| rs.len() > 1).map(|(&p, _)| p).collect();
+        if split.is_empty() {
+            break quad_patch;
+        }
+        let drop: HashSet<u32> =
+            labelled.iter().filter(|(_, lr, _)| lr.iter().any(|p| split.contains(p))).map(|&(_, _, c)| c).collect();
+        let mut dropped: Vec<u32> = drop.iter().copied().collect();
+        dropped.sort_unstable();
+        for c in dropped {
+            stats.curves_left_out.push((c, "the grid does not resolve a face beside it"));
+            stats.curves_chained -= 1;
+        }
+        labelled.retain(|(_, _, c)| !drop.contains(c));
+        chain_edge.retain(|_, c| !drop.contains(c));
+        node_curve.retain(|_, c| !drop.contains(c));
+    };
+    stats.curves_left_out.sort_unstable();
+    Assignment { quad_patch, corner_node, node_curve, chain_edge, chains_are_paths: true, stats }
+}
+
+/// Regions of `quads` across the edges that are not chain edges, and the patch of every quad:
+/// a region takes the one patch its chains name (the quad left of a directed chain edge gets the
+/// curve's left patch) if at least `REGION_MIN_SHARE` of its quads lie nearest that patch; a
+/// region no chain names takes its most common nearest patch if that has
+/// `REGION_UNLABELLED_SHARE`; any other region is assigned quad by quad. Returns the patches, the
+/// regions each patch was given to (by their first quad), the number of regions and how many were
+/// assigned quad by quad.
+#[allow(clippy::type_complexity)]
+fn label_regions(
+    quads: &[[u32; 4]],
+    edge_quad: &HashMap<(u32, u32), u32>,
+    chain_edge: &HashMap<(u32, u32), u32>,
+    labelled: &[((u32, u32), [u32; 2], u32)],
+    nearest_patch: &[u32],
+) -> (Vec<u32>, BTreeMap<u32, Vec<u32>>, usize, usize) {
     let mut parent: Vec<u32> = (0..quads.len() as u32).collect();
     fn find(p: &mut [u32], mut x: u32) -> u32 {
         while p[x as usize] != x {
@@ -454,7 +526,7 @@ pub fn assign(
             if a > b || chain_edge.contains_key(&(a, b)) {
                 continue;
             }
-            let other = graph.edge_quad[&(b, a)];
+            let other = edge_quad[&(b, a)];
             let (x, y) = (find(&mut parent, qi as u32), find(&mut parent, other));
             if x != y {
                 parent[x.max(y) as usize] = x.min(y);
@@ -462,11 +534,10 @@ pub fn assign(
         }
     }
     let region: Vec<u32> = (0..quads.len() as u32).map(|q| find(&mut parent, q)).collect();
-    // Labels from the chains: the quad left of a directed chain edge gets the curve's left patch.
     let mut quad_label: HashMap<u32, u32> = HashMap::new();
     let mut region_labels: BTreeMap<u32, BTreeMap<u32, usize>> = BTreeMap::new();
-    for &((a, b), [l, r]) in &labelled {
-        for (q, p) in [(graph.edge_quad[&(a, b)], l), (graph.edge_quad[&(b, a)], r)] {
+    for &((a, b), [l, r], _) in labelled {
+        for (q, p) in [(edge_quad[&(a, b)], l), (edge_quad[&(b, a)], r)] {
             quad_label.insert(q, p);
             *region_labels.entry(region[q as usize]).or_default().entry(p).or_default() += 1;
         }
@@ -475,8 +546,9 @@ pub fn assign(
     for (q, &r) in region.iter().enumerate() {
         members.entry(r).or_default().push(q as u32);
     }
-    stats.regions = members.len();
     let mut quad_patch = nearest_patch.to_vec();
+    let mut region_of_patch: BTreeMap<u32, Vec<u32>> = BTreeMap::new();
+    let mut by_nearest = 0;
     for (r, qs) in &members {
         let labels = region_labels.get(r);
         let mut votes: BTreeMap<u32, usize> = BTreeMap::new();
@@ -498,9 +570,14 @@ pub fn assign(
             }
         };
         match chosen {
-            Some(p) => qs.iter().for_each(|&q| quad_patch[q as usize] = p),
+            Some(p) => {
+                qs.iter().for_each(|&q| quad_patch[q as usize] = p);
+                if labels.is_some() {
+                    region_of_patch.entry(p).or_default().push(*r);
+                }
+            }
             None => {
-                stats.regions_by_nearest_patch += 1;
+                by_nearest += 1;
                 for &q in qs {
                     if let Some(&p) = quad_label.get(&q) {
                         quad_patch[q as usize] = p;
@@ -509,7 +586,7 @@ pub fn assign(
             }
         }
     }
-    Assignment { quad_patch, corner_node, node_curve, chain_edge, chains_are_paths: true, stats }
+    (quad_patch, region_of_patch, members.len(), by_nearest)
 }
 
 /// The nearest-patch strategy: every quad on the patch of the triangle nearest its centre, and

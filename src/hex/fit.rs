@@ -220,7 +220,16 @@ pub fn fit_pillowed(
         mesh.nodes[*v as usize] = mesh.nodes[base as usize] - dir * depth;
     }
     let items: Vec<(Role, DVec3)> = again.iter().map(|&(c, v)| (roles[c as usize], mesh.nodes[v as usize])).collect();
+    // A copy that its projection would clamp onto a CAD corner (a side copy next to a corner that
+    // its chain does not pass through) keeps its first place: two nodes at one point make a
+    // degenerate hex that no smoothing can open, since the projection clamps it back.
+    let corners: Vec<DVec3> =
+        roles.iter().filter_map(|r| if let Role::Corner(p) = r { Some(*p) } else { None }).collect();
+    let near_corner = |p: DVec3| corners.iter().any(|c| (*c - p).length() <= tolerance::MIN_EDGE_REL_H * h);
     for (&(c, _), (p, t)) in again.iter().zip(projector.project(&items)?) {
+        if !matches!(roles[c as usize], Role::Corner(_)) && near_corner(p) {
+            continue;
+        }
         mesh.nodes[c as usize] = p;
         on_triangle[c as usize] = t;
     }

@@ -27,7 +27,7 @@ use crate::hex::assign::Assignment;
 use crate::hex::project::Role;
 use crate::hex::{HexMesh, HEX_FACES};
 use glam::DVec3;
-use std::collections::{HashMap, HashSet};
+use std::collections::{BTreeMap, HashMap, HashSet};
 
 /// How an old boundary node is copied, and where its copies must go.
 #[derive(Debug, Clone)]
@@ -110,9 +110,12 @@ pub fn pillow(mesh: HexMesh, quads: &[[u32; 4]], a: &Assignment, features: &Feat
         out
     };
     // Fix point: nodes with 1 or more than 3 split edges, or 3 without a corner, unsplit theirs.
+    // In rounds, as if every node were checked every round; only the nodes at the far end of an
+    // edge unsplit in the last round can have changed (a long chain unsplits one edge a round).
+    let mut candidates: Vec<u32> = nodes_sorted.clone();
     loop {
         let mut bad = Vec::new();
-        for &v in &nodes_sorted {
+        for &v in &candidates {
             let f = fan(v);
             let k = f.iter().filter(|&&q| is_split(&split, v, next_nb(q, v))).count();
             let ok = match k {
@@ -130,12 +133,18 @@ pub fn pillow(mesh: HexMesh, quads: &[[u32; 4]], a: &Assignment, features: &Feat
         if bad.is_empty() {
             break;
         }
+        let mut next = Vec::new();
         for v in bad {
             for q in fan(v) {
                 let n = next_nb(q, v);
-                split.remove(&(v.min(n), v.max(n)));
+                if split.remove(&(v.min(n), v.max(n))) {
+                    next.push(n);
+                }
             }
         }
+        next.sort_unstable();
+        next.dedup();
+        candidates = next;
     }
 
     let HexMesh { mut nodes, mut hexes } = mesh;
@@ -200,11 +209,28 @@ pub fn pillow(mesh: HexMesh, quads: &[[u32; 4]], a: &Assignment, features: &Feat
             }
             sectors.push(run);
         }
+        let cut_pairs: Vec<[u32; 2]> = cuts
+            .iter()
+            .map(|&i| {
+                let (x, y) = (quad_patch[f[i] as usize], quad_patch[f[(i + 1) % f.len()] as usize]);
+                [x.min(y), x.max(y)]
+            })
+            .collect();
         let mut side_copies = Vec::new();
         let mut side_dirs = Vec::new();
         for run in &sectors {
             let n: DVec3 = run.iter().map(|&q| quad_normal(q, &nodes)).sum::<DVec3>().normalize_or_zero();
-            let c = add(&mut nodes, &mut roles, p, role_of(run, v));
+            // A side copy stays off the curves split here (the curve copy is on them); where the
+            // assignment left quads of both sides in one sector, it takes the sector's main patch.
+            let role = match role_of(run, v) {
+                Role::Curve(pair) if !a.corner_node.contains_key(&v) || cut_pairs.contains(&pair) => {
+                    let mut count: BTreeMap<u32, usize> = BTreeMap::new();
+                    run.iter().for_each(|&q| *count.entry(quad_patch[q as usize]).or_default() += 1);
+                    Role::Patch(*count.iter().max_by_key(|(p, k)| (**k, std::cmp::Reverse(**p))).unwrap().0)
+                }
+                r => r,
+            };
+            let c = add(&mut nodes, &mut roles, p, role);
             pseudo.insert(c, n);
             for &q in run {
                 copy_for.insert((v, q), c);

@@ -91,9 +91,16 @@ fn better(a: (f64, f64), b: (f64, f64)) -> bool {
     b.0 > a.0 + tolerance::OPTIMISE_MIN_GAIN || (b.0 >= a.0 && b.1 < a.1 - tolerance::OPTIMISE_MIN_GAIN)
 }
 
+/// The length the optimiser's steps are fractions of: the node's shortest edge, or its mean edge
+/// when the shortest has collapsed (the steps would vanish exactly where a node most needs to move).
 fn shortest_edge(f: &Fitted, topo: &Topology, n: usize) -> f64 {
     let p = f.mesh.nodes[n];
-    topo.neighbours(n).iter().map(|&m| (f.mesh.nodes[m as usize] - p).length()).fold(f64::INFINITY, f64::min)
+    let nb = topo.neighbours(n);
+    let shortest = nb.iter().map(|&m| (f.mesh.nodes[m as usize] - p).length()).fold(f64::INFINITY, f64::min);
+    if shortest > tolerance::MIN_EDGE_REL_H * f.h {
+        return shortest;
+    }
+    nb.iter().map(|&m| (f.mesh.nodes[m as usize] - p).length()).sum::<f64>() / nb.len().max(1) as f64
 }
 
 /// Split `nodes` (sorted) into classes of which no two members share a hex: greedy, in order.
@@ -244,10 +251,27 @@ pub fn smooth(
         (Role::Curve(_), _) => false,
         _ => true,
     };
+    // A node on top of another node of its hexes (several nodes projected to one point of a sharp
+    // edge, or clamped at a curve's end) makes a degenerate hex.
+    let is_collapsed = |f: &Fitted, n: usize| {
+        let here = f.mesh.nodes[n];
+        topo.hexes(n).iter().any(|&h| {
+            f.mesh.hexes[h as usize]
+                .iter()
+                .any(|&m| m as usize != n && (f.mesh.nodes[m as usize] - here).length() <= coincident)
+        })
+    };
     for _ in 0..tolerance::SURFACE_SWEEPS {
         let targets: Vec<(Role, DVec3)> = surface_nodes
             .par_iter()
             .map(|&n| {
+                if is_collapsed(&f, n) {
+                    // Its neighbours on its own curve may sit at the same point: all of them
+                    // pull it out, and the projection keeps it on its curve or patch.
+                    let nb = topo.neighbours(n);
+                    let mean = nb.iter().map(|&m| f.mesh.nodes[m as usize]).sum::<DVec3>() / nb.len() as f64;
+                    return (f.roles[n], f.mesh.nodes[n] + (mean - f.mesh.nodes[n]) * 0.5);
+                }
                 let (sum, k) = topo
                     .neighbours(n)
                     .iter()
@@ -262,14 +286,8 @@ pub fn smooth(
         stats.surface_moves_kept += sweep_classes(&mut f, &surface_classes, |f, n| {
             let (p, t) = projected[slot[n] as usize];
             let here = f.mesh.nodes[n];
-            // A node on top of another node of its hexes (several nodes projected to one point of
-            // a sharp edge) makes a degenerate hex: it moves whatever the quality says.
-            let collapsed = topo.hexes(n).iter().any(|&h| {
-                f.mesh.hexes[h as usize]
-                    .iter()
-                    .any(|&m| m as usize != n && (f.mesh.nodes[m as usize] - here).length() <= coincident)
-            });
-            (collapsed || local_min(f, &topo, n, p) >= local_min(f, &topo, n, here)).then_some((p, t))
+            // A collapsed node moves whatever the quality says.
+            (is_collapsed(f, n) || local_min(f, &topo, n, p) >= local_min(f, &topo, n, here)).then_some((p, t))
         });
     }
 
