@@ -2,7 +2,7 @@
 # The test suite: install what is missing, check formatting, build and run every test.
 # Besides the build dependencies, the tests use real clients of hexsculpt's output: CalculiX
 # (Debian's calculix-ccx) solves a meshed bracket; meshio, netCDF4 and gmsh (PyPI, in a venv
-# under target/) read every written format back.
+# under target/) read every written format back. Last, a short run of each fuzz target.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/ensure-deps.sh
@@ -23,3 +23,5 @@ if cargo fmt --version >/dev/null 2>&1; then
   cargo fmt --all -- --check
 fi
 cargo test --release --locked
+# The fuzz targets build and run briefly (HEXSCULPT_FUZZ_SECONDS each, default 20); a crash fails.
+bash scripts/fuzz.sh "${HEXSCULPT_FUZZ_SECONDS:-20}"

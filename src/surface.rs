@@ -328,6 +328,33 @@ fn split_t_junctions(vertices: &[DVec3], tris: &mut Vec<[u32; 3]>, source: &mut 
 /// the triangles in the file nor their orientation); check that every edge has exactly two
 /// triangles; orient each shell consistently; nest shells by exact parity and orient outer shells
 /// outwards and cavities inwards; refuse self-intersections (CGAL).
+/// Drop triangles with the same vertex set as an earlier one (either orientation); returns how
+/// many.
+fn drop_duplicates(triangles: &mut Vec<[u32; 3]>, source: &mut Vec<u32>) -> usize {
+    let mut keyed: Vec<([u32; 3], u32)> = triangles
+        .iter()
+        .enumerate()
+        .map(|(i, t)| {
+            let mut k = *t;
+            k.sort_unstable();
+            (k, i as u32)
+        })
+        .collect();
+    keyed.sort_unstable();
+    let mut keep = vec![true; triangles.len()];
+    for w in keyed.windows(2) {
+        if w[0].0 == w[1].0 {
+            keep[w[1].1 as usize] = false;
+        }
+    }
+    let dropped = keep.iter().filter(|&&k| !k).count();
+    let mut it = keep.iter();
+    triangles.retain(|_| *it.next().unwrap());
+    let mut it = keep.iter();
+    source.retain(|_| *it.next().unwrap());
+    dropped
+}
+
 pub fn build_surface(soup: &TriangleSoup) -> Result<Surface, SurfaceError> {
     let mut report = RepairReport::default();
     let bbox_in = Aabb::of(soup.triangles.iter().flatten().copied());
@@ -350,31 +377,19 @@ pub fn build_surface(soup: &TriangleSoup) -> Result<Surface, SurfaceError> {
         }
     }
 
-    // Exact duplicates (same vertex set): keep the first.
-    {
-        let mut keyed: Vec<([u32; 3], u32)> = triangles
-            .iter()
-            .enumerate()
-            .map(|(i, t)| {
-                let mut k = *t;
-                k.sort_unstable();
-                (k, i as u32)
-            })
-            .collect();
-        keyed.sort_unstable();
-        let mut keep = vec![true; triangles.len()];
-        for w in keyed.windows(2) {
-            if w[0].0 == w[1].0 {
-                keep[w[1].1 as usize] = false;
-            }
-        }
-        report.duplicate_triangles_dropped = keep.iter().filter(|&&k| !k).count();
-        let mut it = keep.iter();
-        triangles.retain(|_| *it.next().unwrap());
-        let mut it = keep.iter();
-        source.retain(|_| *it.next().unwrap());
-    }
+    report.duplicate_triangles_dropped = drop_duplicates(&mut triangles, &mut source);
     report.triangles_split = split_t_junctions(&vertices, &mut triangles, &mut source, tol);
+    if report.triangles_split > 0 {
+        // Splitting can meet what welding made of far-apart input (all of it within the weld
+        // tolerance of a few points): pieces with a repeated corner, or the same piece twice.
+        let before = triangles.len();
+        let mut it =
+            triangles.iter().map(|t| t[0] != t[1] && t[1] != t[2] && t[0] != t[2]).collect::<Vec<_>>().into_iter();
+        source.retain(|_| it.next().unwrap());
+        triangles.retain(|t| t[0] != t[1] && t[1] != t[2] && t[0] != t[2]);
+        report.collapsed_triangles_dropped += before - triangles.len();
+        report.duplicate_triangles_dropped += drop_duplicates(&mut triangles, &mut source);
+    }
 
     // Canonical order: vertices by coordinates, triangles by their smallest vertex first.
     let used: Vec<bool> = {
