@@ -63,25 +63,25 @@ fn frame_choice_with_and_without_planar_faces() {
 #[test]
 fn featuretype_faces_lie_on_grid_planes_at_any_rotation_and_scale() {
     let part = soup("featuretype.stl").triangles;
-    // The grid and the sculpted mesh are invariant whatever the capture; the chain assignment is
-    // not yet (near-ties between chains through the nearest patches of quads differ by round-off,
-    // a few edge hexes in 7,000), so the hex count is compared with the nearest-patch capture.
-    let params = |cells| Params { capture: Capture::Nearest, ..params(cells) };
-    let base = mesh(part.clone(), &params(8000));
-    // 95.6 % of its planar area is axis-aligned in its own frame, 9 + 8 + 9 distinct face planes.
-    assert_eq!(base.report.frame.planes, [8, 8, 9]);
-    assert!(base.report.frame.aligned_area > 0.95 * base.report.frame.planar_area);
-    for (angles, scale) in [((0.3, 1.1, -0.7), 1.0), ((2.0, -0.4, 0.9), 1e-3), ((0.0, 0.0, 0.0), 1e3)] {
-        let r = shapes::rotation(angles.0, angles.1, angles.2) * scale;
-        let moved = mesh(shapes::transform(&part, r, DVec3::new(10.0, -3.0, 2.0) * scale), &params(8000));
-        assert_eq!(moved.report.frame.planes, base.report.frame.planes);
-        assert_eq!(moved.report.grid.cells, base.report.grid.cells, "{angles:?} x {scale}");
-        assert_eq!(moved.report.grid.sculpted_hexes, base.report.grid.sculpted_hexes, "{angles:?} x {scale}");
-        assert_eq!(moved.report.quality.hexes, base.report.quality.hexes, "{angles:?} x {scale}");
-        assert!(
-            (moved.report.grid.cell_size / scale - base.report.grid.cell_size).abs()
-                < 1e-6 * base.report.grid.cell_size
-        );
+    // With either capture: the chains are chosen in the frame's order, not the input's.
+    for capture in [Capture::Chains, Capture::Nearest] {
+        let params = |cells| Params { capture, ..params(cells) };
+        let base = mesh(part.clone(), &params(8000));
+        // 95.6 % of its planar area is axis-aligned in its own frame, 9 + 8 + 9 distinct face planes.
+        assert_eq!(base.report.frame.planes, [8, 8, 9]);
+        assert!(base.report.frame.aligned_area > 0.95 * base.report.frame.planar_area);
+        for (angles, scale) in [((0.3, 1.1, -0.7), 1.0), ((2.0, -0.4, 0.9), 1e-3), ((0.0, 0.0, 0.0), 1e3)] {
+            let r = shapes::rotation(angles.0, angles.1, angles.2) * scale;
+            let moved = mesh(shapes::transform(&part, r, DVec3::new(10.0, -3.0, 2.0) * scale), &params(8000));
+            assert_eq!(moved.report.frame.planes, base.report.frame.planes);
+            assert_eq!(moved.report.grid.cells, base.report.grid.cells, "{angles:?} x {scale}");
+            assert_eq!(moved.report.grid.sculpted_hexes, base.report.grid.sculpted_hexes, "{angles:?} x {scale}");
+            assert_eq!(moved.report.quality.hexes, base.report.quality.hexes, "{capture:?} {angles:?} x {scale}");
+            assert!(
+                (moved.report.grid.cell_size / scale - base.report.grid.cell_size).abs()
+                    < 1e-6 * base.report.grid.cell_size
+            );
+        }
     }
 }
 

@@ -296,8 +296,7 @@ impl<'a> BoundaryGraph<'a> {
 }
 
 /// The patches left and right of a curve walked in the order of its vertices, seen from outside.
-fn sides(features: &FeatureModel, directed: &HashMap<(u32, u32), u32>, c: usize) -> [u32; 2] {
-    let v = &features.curves[c].vertices;
+fn sides(features: &FeatureModel, directed: &HashMap<(u32, u32), u32>, v: &[u32]) -> [u32; 2] {
     let (a, b) = (v[0], v[1]);
     let left = directed[&(a, b)];
     let right = directed[&(b, a)];
@@ -318,7 +317,7 @@ pub fn assign(
     let mut stats = AssignStats { corners: features.corners.len(), ..Default::default() };
     let reach = tolerance::CHAIN_BAND_REL_H * h;
 
-    // 1. Corners, in index order, each on the nearest node not taken. A corner closer than
+    // 1. Corners, in the frame's order (below), each on the nearest node not taken. A corner closer than
     // `CORNER_SPACING_REL_H` cells to another one is a feature the grid does not resolve (the end
     // of a needle, a step lower than a cell): it gets no node, and its curves no chain.
     let mut corner_node: BTreeMap<u32, DVec3> = BTreeMap::new();
@@ -341,7 +340,16 @@ pub fn assign(
             })
         })
     };
-    for (i, k) in features.corners.iter().enumerate() {
+    // Everything below goes in an order fixed by the part in the grid's frame (the frame is the
+    // part's own), not by the input's numbering: a moved part gets the same chains.
+    let q = tolerance::CHAIN_QUANTUM_REL_H * h;
+    let key = |p: DVec3| (p / q).round().to_array();
+    let cmp =
+        |a: &[f64; 3], b: &[f64; 3]| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])).then(a[2].total_cmp(&b[2]));
+    let mut corner_order: Vec<usize> = (0..features.corners.len()).collect();
+    corner_order.sort_by(|&i, &j| cmp(&key(corner_pos[i]), &key(corner_pos[j])));
+    for i in corner_order {
+        let k = &features.corners[i];
         if crowded(i) {
             stats.corners_too_close += 1;
             continue;
@@ -354,7 +362,7 @@ pub fn assign(
     }
     stats.corners_placed = corner_node.len();
 
-    // 2. Curves: open ones first (their ends are fixed), then loops; each in index order.
+    // 2. Curves: open ones first (their ends are fixed), then loops; each in the frame's order.
     let mut directed: HashMap<(u32, u32), u32> = HashMap::with_capacity(solid.triangles.len() * 3);
     for (t, tri) in solid.triangles.iter().enumerate() {
         for i in 0..3 {
@@ -366,20 +374,47 @@ pub fn assign(
     let mut chain_edge: HashMap<(u32, u32), u32> = HashMap::new();
     // Directed chain edges (in curve order) with the curve's left and right patches.
     let mut labelled: Vec<((u32, u32), [u32; 2], u32)> = Vec::new();
+    // Each curve's vertices from its first point in that order (a loop: from its first vertex,
+    // towards the first of its two neighbours).
+    let vkey = |v: u32| key(solid.vertices[v as usize]);
+    let canonical: Vec<Vec<u32>> = features
+        .curves
+        .iter()
+        .map(|c| {
+            let mut v = c.vertices.clone();
+            if c.closed {
+                let first = (0..v.len()).min_by(|&i, &j| cmp(&vkey(v[i]), &vkey(v[j]))).unwrap();
+                v.rotate_left(first);
+                if v.len() > 2 && cmp(&vkey(v[v.len() - 1]), &vkey(v[1])).is_lt() {
+                    v[1..].reverse();
+                }
+            } else if cmp(&vkey(*v.last().unwrap()), &vkey(v[0])).is_lt() {
+                v.reverse();
+            }
+            v
+        })
+        .collect();
     let mut order: Vec<usize> = (0..features.curves.len()).collect();
-    order.sort_by_key(|&c| features.curves[c].closed);
+    order.sort_by(|&a, &b| {
+        let (ka, kb) = (&canonical[a], &canonical[b]);
+        features.curves[a]
+            .closed
+            .cmp(&features.curves[b].closed)
+            .then(cmp(&vkey(ka[0]), &vkey(kb[0])))
+            .then(cmp(&vkey(ka[1]), &vkey(kb[1])))
+    });
     for c in order {
         let curve = &features.curves[c];
         if curve.patches[0] == curve.patches[1] {
             continue;
         }
         stats.curves += 1;
-        let pts: Vec<DVec3> = curve.vertices.iter().map(|&v| solid.vertices[v as usize]).collect();
+        let verts = &canonical[c];
+        let pts: Vec<DVec3> = verts.iter().map(|&v| solid.vertices[v as usize]).collect();
         // Pieces: (start node, end node, the curve's vertices between them).
         let mut pieces: Vec<(u32, u32, Vec<u32>)> = Vec::new();
         if !curve.closed {
-            let (Some(&s), Some(&t)) =
-                (node_of_vertex.get(&curve.vertices[0]), node_of_vertex.get(curve.vertices.last().unwrap()))
+            let (Some(&s), Some(&t)) = (node_of_vertex.get(&verts[0]), node_of_vertex.get(verts.last().unwrap()))
             else {
                 stats.curves_left_out.push((c as u32, "a corner has no node"));
                 continue;
@@ -388,7 +423,7 @@ pub fn assign(
                 stats.curves_left_out.push((c as u32, "both corners on one node"));
                 continue;
             }
-            pieces.push((s, t, curve.vertices.clone()));
+            pieces.push((s, t, verts.clone()));
         } else {
             if curve.length < tolerance::MIN_LOOP_REL_H * h {
                 stats.curves_left_out.push((c as u32, "loop shorter than the cells around it"));
@@ -419,7 +454,7 @@ pub fn assign(
                 stats.curves_left_out.push((c as u32, "no free node near the loop"));
                 continue;
             }
-            let mut ids = curve.vertices.clone();
+            let mut ids = verts.clone();
             ids.push(ids[0]);
             pieces.push((ends[0], ends[1], ids[..=i1].to_vec()));
             pieces.push((ends[1], ends[2], ids[i1..=i2].to_vec()));
@@ -453,7 +488,7 @@ pub fn assign(
             stats.curves_left_out.push((c as u32, "no chain of boundary edges near the curve"));
             continue;
         }
-        let lr = sides(features, &directed, c);
+        let lr = sides(features, &directed, &verts);
         for w in path_all.windows(2) {
             let (a, b) = (w[0], w[1]);
             chain_edge.insert((a.min(b), a.max(b)), c as u32);
