@@ -196,3 +196,7 @@ pub const CORNER_SPACING_REL_H: f64 = 1.0;
 /// Hanging nodes: a node within this fraction of a boundary edge's length of the edge, and that
 /// far from its ends, lies on it.
 pub const HANGING_REL_EDGE: f64 = 1.0e-6;
+
+/// Pillow fit: how many times the depth of a tucked node may be halved where it comes nearer
+/// another part of the surface than half its depth.
+pub const TUCK_HALVINGS: usize = 3;

@@ -201,6 +201,7 @@ pub fn fit_pillowed(
     }
     let depth = tolerance::PILLOW_DEPTH_REL_H * h;
     let mut again = Vec::new();
+    let mut tucks: Vec<(u32, DVec3, DVec3, f64)> = Vec::with_capacity(anchors.len());
     for (v, anchor) in &anchors {
         let (base, copies): (u32, Vec<u32>) = match anchor {
             Anchor::Single { copy } => (*copy, vec![*copy]),
@@ -218,6 +219,24 @@ pub fn fit_pillowed(
             .fold((DMat3::ZERO, DVec3::ZERO), |acc, &c| (acc.0 + sums[c as usize].0, acc.1 + sums[c as usize].1));
         let dir = offset_direction(m, r).unwrap_or_else(|| solid.normal(on_triangle[base as usize] as usize));
         mesh.nodes[*v as usize] = mesh.nodes[base as usize] - dir * depth;
+        tucks.push((*v, mesh.nodes[base as usize], dir, depth));
+    }
+    // A tucked node nearer another part of the surface than half its depth has gone through a
+    // feature thinner than the layer (a boss or rib narrower than a cell): its depth is halved,
+    // up to three times.
+    for _ in 0..tolerance::TUCK_HALVINGS {
+        let items: Vec<(Role, DVec3)> = tucks.iter().map(|t| (Role::Surface, mesh.nodes[t.0 as usize])).collect();
+        let mut changed = false;
+        for (t, (p, _)) in tucks.iter_mut().zip(projector.project(&items)?) {
+            if (p - mesh.nodes[t.0 as usize]).length() < 0.5 * t.3 {
+                t.3 *= 0.5;
+                mesh.nodes[t.0 as usize] = t.1 - t.2 * t.3;
+                changed = true;
+            }
+        }
+        if !changed {
+            break;
+        }
     }
     let items: Vec<(Role, DVec3)> = again.iter().map(|&(c, v)| (roles[c as usize], mesh.nodes[v as usize])).collect();
     // A copy that its projection would clamp onto a CAD corner (a side copy next to a corner that
