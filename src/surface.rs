@@ -321,13 +321,20 @@ fn split_t_junctions(vertices: &[DVec3], tris: &mut Vec<[u32; 3]>, source: &mut 
     splits
 }
 
-/// Weld, repair, check and orient a triangle soup into a solid's boundary.
-///
-/// Order of work: weld; drop collapsed, zero-area and duplicate triangles; split T-junctions;
-/// put vertices and triangles in a canonical order (so the result depends on neither the order of
-/// the triangles in the file nor their orientation); check that every edge has exactly two
-/// triangles; orient each shell consistently; nest shells by exact parity and orient outer shells
-/// outwards and cavities inwards; refuse self-intersections (CGAL).
+/// Keep the triangles (and their sources) that `keep` marks; returns how many were dropped.
+fn retain_marked(triangles: &mut Vec<[u32; 3]>, source: &mut Vec<u32>, keep: &[bool]) -> usize {
+    let mut it = keep.iter();
+    triangles.retain(|_| *it.next().unwrap());
+    let mut it = keep.iter();
+    source.retain(|_| *it.next().unwrap());
+    keep.iter().filter(|&&k| !k).count()
+}
+
+/// Two corners of `t` are the same vertex.
+fn has_repeated_corner(t: &[u32; 3]) -> bool {
+    t[0] == t[1] || t[1] == t[2] || t[0] == t[2]
+}
+
 /// Drop triangles with the same vertex set as an earlier one (either orientation); returns how
 /// many.
 fn drop_duplicates(triangles: &mut Vec<[u32; 3]>, source: &mut Vec<u32>) -> usize {
@@ -347,14 +354,16 @@ fn drop_duplicates(triangles: &mut Vec<[u32; 3]>, source: &mut Vec<u32>) -> usiz
             keep[w[1].1 as usize] = false;
         }
     }
-    let dropped = keep.iter().filter(|&&k| !k).count();
-    let mut it = keep.iter();
-    triangles.retain(|_| *it.next().unwrap());
-    let mut it = keep.iter();
-    source.retain(|_| *it.next().unwrap());
-    dropped
+    retain_marked(triangles, source, &keep)
 }
 
+/// Weld, repair, check and orient a triangle soup into a solid's boundary.
+///
+/// Order of work: weld; drop collapsed, zero-area and duplicate triangles; split T-junctions;
+/// put vertices and triangles in a canonical order (so the result depends on neither the order of
+/// the triangles in the file nor their orientation); check that every edge has exactly two
+/// triangles; orient each shell consistently; nest shells by exact parity and orient outer shells
+/// outwards and cavities inwards; refuse self-intersections (CGAL).
 pub fn build_surface(soup: &TriangleSoup) -> Result<Surface, SurfaceError> {
     let mut report = RepairReport::default();
     let bbox_in = Aabb::of(soup.triangles.iter().flatten().copied());
@@ -365,7 +374,7 @@ pub fn build_surface(soup: &TriangleSoup) -> Result<Surface, SurfaceError> {
     let mut triangles = Vec::with_capacity(welded.len());
     let mut source = Vec::with_capacity(welded.len());
     for (t, idx) in welded.into_iter().enumerate() {
-        if idx[0] == idx[1] || idx[1] == idx[2] || idx[0] == idx[2] {
+        if has_repeated_corner(&idx) {
             report.collapsed_triangles_dropped += 1;
             report.first_dropped_triangle.get_or_insert(t as u32);
         } else if collinear(vertices[idx[0] as usize], vertices[idx[1] as usize], vertices[idx[2] as usize]) {
@@ -382,12 +391,8 @@ pub fn build_surface(soup: &TriangleSoup) -> Result<Surface, SurfaceError> {
     if report.triangles_split > 0 {
         // Splitting can meet what welding made of far-apart input (all of it within the weld
         // tolerance of a few points): pieces with a repeated corner, or the same piece twice.
-        let before = triangles.len();
-        let mut it =
-            triangles.iter().map(|t| t[0] != t[1] && t[1] != t[2] && t[0] != t[2]).collect::<Vec<_>>().into_iter();
-        source.retain(|_| it.next().unwrap());
-        triangles.retain(|t| t[0] != t[1] && t[1] != t[2] && t[0] != t[2]);
-        report.collapsed_triangles_dropped += before - triangles.len();
+        let keep: Vec<bool> = triangles.iter().map(|t| !has_repeated_corner(t)).collect();
+        report.collapsed_triangles_dropped += retain_marked(&mut triangles, &mut source, &keep);
         report.duplicate_triangles_dropped += drop_duplicates(&mut triangles, &mut source);
     }
 

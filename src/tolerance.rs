@@ -197,6 +197,7 @@ pub const CORNER_SPACING_REL_H: f64 = 1.0;
 /// far from its ends, lies on it.
 pub const HANGING_REL_EDGE: f64 = 1.0e-6;
 
-/// Pillow fit: how many times the depth of a tucked node may be halved where it comes nearer
-/// another part of the surface than half its depth.
+/// Pillow fit: a tucked node nearer the surface than this fraction of its depth has gone through
+/// a feature thinner than the layer, and its depth is halved, at most `TUCK_HALVINGS` times.
+pub const TUCK_CLEARANCE: f64 = 0.5;
 pub const TUCK_HALVINGS: usize = 3;

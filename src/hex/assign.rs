@@ -93,7 +93,7 @@ impl Assignment {
 }
 
 /// The segments of a piece of curve, each with the outward normals of the triangles left and
-/// right of it, bucketed in cubes of twice the cell size, for distances up to `2h`.
+/// right of it, bucketed in cubes as wide as the chain band, for distances up to the band.
 struct Polyline {
     cell: f64,
     segs: Vec<(DVec3, DVec3, [DVec3; 2])>,
@@ -102,7 +102,7 @@ struct Polyline {
 
 impl Polyline {
     fn new(solid: &Surface, directed: &HashMap<(u32, u32), u32>, ids: &[u32], h: f64) -> Self {
-        let cell = 2.0 * h;
+        let cell = tolerance::CHAIN_BAND_REL_H * h;
         let segs: Vec<(DVec3, DVec3, [DVec3; 2])> = ids
             .windows(2)
             .map(|w| {
@@ -126,7 +126,7 @@ impl Polyline {
         Polyline { cell, segs, grid }
     }
 
-    /// Distance from `p` to the polyline, or infinity when it is farther than about `2h`.
+    /// Distance from `p` to the polyline, or infinity when it is farther than about the band.
     fn distance(&self, p: DVec3) -> f64 {
         self.closest(p).0
     }
@@ -488,7 +488,7 @@ pub fn assign(
             stats.curves_left_out.push((c as u32, "no chain of boundary edges near the curve"));
             continue;
         }
-        let lr = sides(features, &directed, &verts);
+        let lr = sides(features, &directed, verts);
         for w in path_all.windows(2) {
             let (a, b) = (w[0], w[1]);
             chain_edge.insert((a.min(b), a.max(b)), c as u32);

@@ -111,12 +111,6 @@ fn relax_boundary(
     }
     nbrs.sort_unstable();
     nbrs.dedup();
-    let follows = |n: u32, m: u32| match (roles[n as usize], roles[m as usize]) {
-        (Role::Curve(a), Role::Curve(b)) => a == b,
-        (Role::Curve(_), Role::Corner(_)) => true,
-        (Role::Curve(_), _) => false,
-        _ => true,
-    };
     for _ in 0..tolerance::BOUNDARY_RELAX_SWEEPS {
         let mut items: Vec<(Role, DVec3)> = Vec::new();
         let mut who: Vec<u32> = Vec::new();
@@ -129,7 +123,7 @@ fn relax_boundary(
             }
             let (sum, k) = run
                 .iter()
-                .filter(|&&(_, m)| follows(n, m))
+                .filter(|&&(_, m)| roles[n as usize].follows(&roles[m as usize]))
                 .fold((DVec3::ZERO, 0usize), |(s, k), &(_, m)| (s + mesh.nodes[m as usize], k + 1));
             if k > 0 {
                 who.push(n);
@@ -221,14 +215,14 @@ pub fn fit_pillowed(
         mesh.nodes[*v as usize] = mesh.nodes[base as usize] - dir * depth;
         tucks.push((*v, mesh.nodes[base as usize], dir, depth));
     }
-    // A tucked node nearer another part of the surface than half its depth has gone through a
-    // feature thinner than the layer (a boss or rib narrower than a cell): its depth is halved,
-    // up to three times.
+    // A tucked node nearer another part of the surface than `TUCK_CLEARANCE` of its depth has
+    // gone through a feature thinner than the layer (a boss or rib narrower than a cell): its
+    // depth is halved, up to `TUCK_HALVINGS` times.
     for _ in 0..tolerance::TUCK_HALVINGS {
         let items: Vec<(Role, DVec3)> = tucks.iter().map(|t| (Role::Surface, mesh.nodes[t.0 as usize])).collect();
         let mut changed = false;
         for (t, (p, _)) in tucks.iter_mut().zip(projector.project(&items)?) {
-            if (p - mesh.nodes[t.0 as usize]).length() < 0.5 * t.3 {
+            if (p - mesh.nodes[t.0 as usize]).length() < tolerance::TUCK_CLEARANCE * t.3 {
                 t.3 *= 0.5;
                 mesh.nodes[t.0 as usize] = t.1 - t.2 * t.3;
                 changed = true;

@@ -6,9 +6,9 @@
 //! hex meets it with one face. At a convex sharp edge that wraps one layer around the edge, and
 //! the hexes there get a 45-degree face (scaled Jacobian 0.7 at best, 0.58 at a box corner).
 //! So the boundary quads are first assigned to CAD patches and curves (`hex::assign`); a chain
-//! edge of a convex curve whose two quads lie on different patches is a *split edge*. A node on a chain of split
-//! edges gets one copy per side (*sector*) and one more on the curve, and each split edge gets an
-//! *edge hex* between the two sides' pillow hexes:
+//! edge of a convex curve whose two quads lie on different patches is a *split edge*. A node on a
+//! chain of split edges gets one copy per side (*sector*) and one more on the curve, and each
+//! split edge gets an *edge hex* between the two sides' pillow hexes:
 //!
 //! ```text
 //!   patch A        patch B            seen along the curve (2D cut):
@@ -209,13 +209,13 @@ pub fn pillow(mesh: HexMesh, quads: &[[u32; 4]], a: &Assignment, features: &Feat
             }
             sectors.push(run);
         }
-        let cut_pairs: Vec<[u32; 2]> = cuts
-            .iter()
-            .map(|&i| {
-                let (x, y) = (quad_patch[f[i] as usize], quad_patch[f[(i + 1) % f.len()] as usize]);
-                [x.min(y), x.max(y)]
-            })
-            .collect();
+        // The split edge at cut position i runs from v to next_nb(f[i]); it lies between the
+        // sector ending at f[i] and the one starting at f[i+1].
+        let pair_of = |i: usize| {
+            let (x, y) = (quad_patch[f[i] as usize], quad_patch[f[(i + 1) % f.len()] as usize]);
+            [x.min(y), x.max(y)]
+        };
+        let cut_pairs: Vec<[u32; 2]> = cuts.iter().map(|&i| pair_of(i)).collect();
         let mut side_copies = Vec::new();
         let mut side_dirs = Vec::new();
         for run in &sectors {
@@ -238,12 +238,6 @@ pub fn pillow(mesh: HexMesh, quads: &[[u32; 4]], a: &Assignment, features: &Feat
             side_copies.push(c);
             side_dirs.push(n);
         }
-        // The split edge at cut position i runs from v to next_nb(f[i]); it lies between the
-        // sector ending at f[i] and the one starting at f[i+1].
-        let pair_of = |i: usize| {
-            let (a, b) = (quad_patch[f[i] as usize], quad_patch[f[(i + 1) % f.len()] as usize]);
-            [a.min(b), a.max(b)]
-        };
         if cuts.len() == 2 {
             let dir = (side_dirs[0] + side_dirs[1]).normalize_or_zero();
             let role = match a.corner_node.get(&v) {

@@ -29,6 +29,19 @@ impl Role {
     pub fn is_free(&self) -> bool {
         matches!(self, Role::Free)
     }
+
+    /// Does a node of this role follow a neighbour of role `other` when it is smoothed? A curve
+    /// node follows its own curve and corners only; any other surface node follows every surface
+    /// neighbour; nobody follows a free (interior) node.
+    pub fn follows(&self, other: &Role) -> bool {
+        match (self, other) {
+            (_, Role::Free) => false,
+            (Role::Curve(a), Role::Curve(b)) => a == b,
+            (Role::Curve(_), Role::Corner(_)) => true,
+            (Role::Curve(_), _) => false,
+            _ => true,
+        }
+    }
 }
 
 pub struct Projector<'a> {

@@ -95,12 +95,12 @@ fn better(a: (f64, f64), b: (f64, f64)) -> bool {
 /// when the shortest has collapsed (the steps would vanish exactly where a node most needs to move).
 fn shortest_edge(f: &Fitted, topo: &Topology, n: usize) -> f64 {
     let p = f.mesh.nodes[n];
-    let nb = topo.neighbours(n);
-    let shortest = nb.iter().map(|&m| (f.mesh.nodes[m as usize] - p).length()).fold(f64::INFINITY, f64::min);
+    let lengths: Vec<f64> = topo.neighbours(n).iter().map(|&m| (f.mesh.nodes[m as usize] - p).length()).collect();
+    let shortest = lengths.iter().copied().fold(f64::INFINITY, f64::min);
     if shortest > tolerance::MIN_EDGE_REL_H * f.h {
         return shortest;
     }
-    nb.iter().map(|&m| (f.mesh.nodes[m as usize] - p).length()).sum::<f64>() / nb.len().max(1) as f64
+    lengths.iter().sum::<f64>() / lengths.len().max(1) as f64
 }
 
 /// Split `nodes` (sorted) into classes of which no two members share a hex: greedy, in order.
@@ -244,13 +244,6 @@ pub fn smooth(
     let surface_nodes: Vec<usize> =
         (0..n_nodes).filter(|&n| f.is_surface(n) && !matches!(f.roles[n], Role::Corner(_))).collect();
     let surface_classes = colour_classes(&surface_nodes, &f, &topo);
-    let follows = |f: &Fitted, n: usize, m: usize| match (f.roles[n], f.roles[m]) {
-        (_, Role::Free) => false,
-        (Role::Curve(a), Role::Curve(b)) => a == b,
-        (Role::Curve(_), Role::Corner(_)) => true,
-        (Role::Curve(_), _) => false,
-        _ => true,
-    };
     // A node on top of another node of its hexes (several nodes projected to one point of a sharp
     // edge, or clamped at a curve's end) makes a degenerate hex.
     let is_collapsed = |f: &Fitted, n: usize| {
@@ -275,7 +268,7 @@ pub fn smooth(
                 let (sum, k) = topo
                     .neighbours(n)
                     .iter()
-                    .filter(|&&m| follows(&f, n, m as usize))
+                    .filter(|&&m| f.roles[n].follows(&f.roles[m as usize]))
                     .fold((DVec3::ZERO, 0usize), |(s, k), &m| (s + f.mesh.nodes[m as usize], k + 1));
                 (f.roles[n], if k == 0 { f.mesh.nodes[n] } else { sum / k as f64 })
             })
