@@ -50,6 +50,11 @@ impl SegmentGrid {
 
     /// Ids of the segments within `tol` of `p` (an id may come more than once).
     pub(crate) fn near(&self, p: DVec3, tol: f64) -> impl Iterator<Item = u32> + '_ {
+        self.near_segments(p, tol).map(|e| e.0)
+    }
+
+    /// The segments `(id, a, b)` within `tol` of `p` (a segment may come more than once).
+    pub(crate) fn near_segments(&self, p: DVec3, tol: f64) -> impl Iterator<Item = (u32, DVec3, DVec3)> + '_ {
         let k = self.cell(p);
         (-1..=1)
             .flat_map(move |dz| (-1..=1).flat_map(move |dy| (-1..=1).map(move |dx| [k[0] + dx, k[1] + dy, k[2] + dz])))
@@ -60,8 +65,154 @@ impl SegmentGrid {
                 let t = ((p - a).dot(d) / d.length_squared().max(f64::MIN_POSITIVE)).clamp(0.0, 1.0);
                 (a + d * t - p).length() <= tol
             })
-            .map(|e| e.0)
+            .copied()
     }
+}
+
+/// The segments of every CAD curve of `features`, each with its curve's index.
+pub fn curve_segments(surface: &Surface, features: &FeatureModel) -> Vec<(u32, DVec3, DVec3)> {
+    let mut out = Vec::new();
+    for (c, curve) in features.curves.iter().enumerate() {
+        let n = curve.vertices.len();
+        let segs = if curve.closed { n } else { n - 1 };
+        for i in 0..segs {
+            let (a, b) =
+                (surface.vertices[curve.vertices[i] as usize], surface.vertices[curve.vertices[(i + 1) % n] as usize]);
+            out.push((c as u32, a, b));
+        }
+    }
+    out
+}
+
+/// `segments` bucketed in cells of size `cell` (for queries with a tolerance up to a quarter of it).
+pub(crate) fn segment_grid(segments: &[(u32, DVec3, DVec3)], cell: f64) -> SegmentGrid {
+    let mut grid = SegmentGrid::new(cell);
+    for &(c, a, b) in segments {
+        grid.insert(c, a, b);
+    }
+    grid
+}
+
+/// How the hexes of a mesh meet its boundary, the measure of the boundary-layer treatment. On a
+/// smooth or slanted surface, node movement flattens the angle between two boundary faces of one
+/// hex towards 180 degrees (and three faces towards a plane): such hexes are sound only where a
+/// CAD curve (or corner) runs along their shared edge (node).
+#[derive(Debug, Clone, Default, PartialEq, Eq, serde::Serialize)]
+pub struct BoundaryClasses {
+    /// Exactly one boundary face.
+    pub one_face: usize,
+    /// Two adjacent boundary faces, with their shared edge along a CAD curve, or not.
+    pub two_faces_on_curve: usize,
+    pub two_faces: usize,
+    /// Three boundary faces around one node, with the node on a CAD corner, or not.
+    pub three_faces_at_corner: usize,
+    pub three_faces: usize,
+    /// Two opposite boundary faces, or more than three: a hex across a thin wall.
+    pub other_faces: usize,
+    /// A boundary edge but no boundary face: at a concave step of the staircase, or with every
+    /// such edge along a CAD curve (the hex inside a re-entrant CAD edge).
+    pub edge_only: usize,
+    pub edge_only_on_curve: usize,
+    /// Boundary nodes only.
+    pub node_only: usize,
+}
+
+impl BoundaryClasses {
+    /// The classes that movement onto a smooth surface flattens: two or three faces away from
+    /// CAD curves and corners, and edge-only hexes.
+    pub fn flattened(&self) -> usize {
+        self.two_faces + self.three_faces + self.edge_only
+    }
+}
+
+/// Count the [`BoundaryClasses`] of `mesh`, whose boundary faces are `faces`, with the CAD
+/// curves as `curves` (from [`curve_segments`]) and the CAD corners at `corners`; a node is on a
+/// curve or corner when within [`tolerance::CAPTURE_REL_H`] of `h` of it.
+pub fn boundary_classes(
+    mesh: &HexMesh,
+    faces: &[(u32, u8)],
+    curves: &[(u32, DVec3, DVec3)],
+    corners: &[DVec3],
+    h: f64,
+) -> BoundaryClasses {
+    use crate::hex::{HEX_EDGES, HEX_FACES};
+    let tol = tolerance::CAPTURE_REL_H * h;
+    let curves = segment_grid(curves, 4.0 * tol);
+    let mut face_mask = vec![0u8; mesh.hexes.len()];
+    let mut edges: Vec<[u32; 2]> = Vec::with_capacity(4 * faces.len());
+    let mut on_boundary = vec![false; mesh.nodes.len()];
+    for &(hx, f) in faces {
+        face_mask[hx as usize] |= 1 << f;
+        let q = mesh.face_nodes(hx as usize, f as usize);
+        for i in 0..4 {
+            on_boundary[q[i] as usize] = true;
+            edges.push([q[i].min(q[(i + 1) % 4]), q[i].max(q[(i + 1) % 4])]);
+        }
+    }
+    edges.sort_unstable();
+    edges.dedup();
+    let on_curves = |n: u32| -> Vec<u32> {
+        let mut c: Vec<u32> = curves.near(mesh.nodes[n as usize], tol).collect();
+        c.sort_unstable();
+        c.dedup();
+        c
+    };
+    let along_curve = |a: u32, b: u32| {
+        let (ca, cb) = (on_curves(a), on_curves(b));
+        ca.iter().any(|c| cb.contains(c))
+    };
+    let mut out = BoundaryClasses::default();
+    for (hx, hex) in mesh.hexes.iter().enumerate() {
+        let mask = face_mask[hx];
+        let fs: Vec<usize> = (0..6).filter(|f| mask & (1 << f) != 0).collect();
+        let shared = |a: usize, b: usize| -> Vec<u32> {
+            HEX_FACES[a].iter().filter(|c| HEX_FACES[b].contains(c)).map(|&c| hex[c]).collect()
+        };
+        match fs.len() {
+            0 => {
+                let on: Vec<[u32; 2]> = HEX_EDGES
+                    .iter()
+                    .map(|&[a, b]| [hex[a].min(hex[b]), hex[a].max(hex[b])])
+                    .filter(|e| edges.binary_search(e).is_ok())
+                    .collect();
+                if !on.is_empty() {
+                    if on.iter().all(|e| along_curve(e[0], e[1])) {
+                        out.edge_only_on_curve += 1;
+                    } else {
+                        out.edge_only += 1;
+                    }
+                } else if hex.iter().any(|&n| on_boundary[n as usize]) {
+                    out.node_only += 1;
+                }
+            }
+            1 => out.one_face += 1,
+            2 => {
+                let e = shared(fs[0], fs[1]);
+                if e.len() != 2 {
+                    out.other_faces += 1;
+                } else {
+                    if along_curve(e[0], e[1]) {
+                        out.two_faces_on_curve += 1;
+                    } else {
+                        out.two_faces += 1;
+                    }
+                }
+            }
+            3 => {
+                let n: Vec<u32> =
+                    shared(fs[0], fs[1]).into_iter().filter(|n| shared(fs[0], fs[2]).contains(n)).collect();
+                match n.as_slice() {
+                    [n] if corners.iter().any(|k| (*k - mesh.nodes[*n as usize]).length() <= tol) => {
+                        out.three_faces_at_corner += 1
+                    }
+                    [_] => out.three_faces += 1,
+                    _ => out.other_faces += 1,
+                }
+            }
+            _ => out.other_faces += 1,
+        }
+    }
+    out
 }
 
 /// How well the mesh boundary follows the CAD curves and corners of `features` (cell size `h`).

@@ -53,6 +53,11 @@ struct InspectArgs {
 enum BoundaryArg {
     /// One layer of hexes between the grid and the surface (every boundary hex has one face on it).
     Pillow,
+    /// The paper's hex collapsing: zip each chain of concave staircase edges shut, so that the
+    /// hexes beside it keep one boundary face instead of two; then project onto the surface.
+    Collapse,
+    /// Collapse first, then pillow.
+    Both,
     /// Project the grid's own boundary nodes onto the surface (fewer hexes, worse boundary).
     None,
 }
@@ -184,6 +189,8 @@ fn mesh(args: &MeshArgs) -> anyhow::Result<u8> {
         size,
         boundary: match args.boundary {
             BoundaryArg::Pillow => Boundary::Pillow,
+            BoundaryArg::Collapse => Boundary::Collapse,
+            BoundaryArg::Both => Boundary::Both,
             BoundaryArg::None => Boundary::None,
         },
         capture: match args.capture {

@@ -36,6 +36,10 @@ pub enum Size {
 pub enum Boundary {
     /// Insert one layer of hexes between the sculpted grid and the surface.
     Pillow,
+    /// Zip the chains of collapsible edges (the paper's hex collapsing), then project.
+    Collapse,
+    /// Collapse, then pillow.
+    Both,
     /// Project the sculpted grid's boundary nodes straight onto the surface.
     None,
 }
@@ -204,6 +208,11 @@ pub struct RunReport {
     pub grid: GridSummary,
     /// How the sculpted boundary was assigned to CAD corners, curves and patches (pillowed runs).
     pub assignment: Option<hex::assign::AssignStats>,
+    /// What the collapse found and zipped (collapsing runs).
+    pub collapse: Option<hex::collapse::CollapseStats>,
+    /// How the hexes meet the boundary in the sculpted mesh, and in the final mesh.
+    pub sculpted_classes: fidelity::BoundaryClasses,
+    pub boundary_classes: fidelity::BoundaryClasses,
     pub smoothing: hex::smooth::SmoothStats,
     pub quality: QualityReport,
     pub fidelity: fidelity::Fidelity,
@@ -277,16 +286,7 @@ fn feature_node_sets(
     h: f64,
 ) -> Vec<(String, Vec<u32>)> {
     let tol = tolerance::MIN_EDGE_REL_H * h;
-    let mut grid = fidelity::SegmentGrid::new(h);
-    for (c, curve) in features.curves.iter().enumerate() {
-        let n = curve.vertices.len();
-        let segs = if curve.closed { n } else { n - 1 };
-        for i in 0..segs {
-            let (a, b) =
-                (world.vertices[curve.vertices[i] as usize], world.vertices[curve.vertices[(i + 1) % n] as usize]);
-            grid.insert(c as u32, a, b);
-        }
-    }
+    let grid = fidelity::segment_grid(&fidelity::curve_segments(world, features), h);
     let mut boundary: Vec<u32> = quads.iter().flatten().copied().collect();
     boundary.sort_unstable();
     boundary.dedup();
@@ -404,42 +404,60 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
     };
     // A boundary already on the surface needs no pillow and no movement.
     let sculpted_quads = sculpted.mesh.boundary_quads();
-    let captured = params.boundary == Boundary::Pillow
+    let captured = params.boundary != Boundary::None
         && hex::fit::boundary_captured(&sculpted.mesh, &sculpted_quads, &sculpted.grid_node, &classes, &query, h)?;
     grid_summary.boundary_captured = captured;
+    let solid_curves = fidelity::curve_segments(&solid, &feature_model);
+    let solid_corners: Vec<glam::DVec3> =
+        feature_model.corners.iter().map(|k| solid.vertices[k.vertex as usize]).collect();
+    let sculpted_classes =
+        fidelity::boundary_classes(&sculpted.mesh, &sculpted.mesh.boundary_faces(), &solid_curves, &solid_corners, h);
     clock.done(
         "sculpt",
         format!("{} hexes ({} added for a manifold boundary)", sculpted.mesh.hexes.len(), sculpted.cells_added),
     );
 
+    let (base, grid_node, collapse_stats) = if matches!(params.boundary, Boundary::Collapse | Boundary::Both)
+        && !captured
+    {
+        let c = hex::collapse::collapse(sculpted.mesh, sculpted.grid_node, &solid_curves, h);
+        check(v, "collapse", || c.mesh.validate())?;
+        let s = &c.stats;
+        clock.done(
+            "collapse",
+            format!(
+                "{} of {} chains of collapsible edges zipped ({} edges); left: {} near CAD curves, {} with a closed end, {} in conflict, {} unsound",
+                s.zipped_chains, s.chains, s.zipped_edges, s.left_near_curve, s.left_closed_end, s.left_conflict, s.left_unsound
+            ),
+        );
+        (c.mesh, c.grid_node, Some(c.stats))
+    } else {
+        (sculpted.mesh, sculpted.grid_node, None)
+    };
+    let base_quads = if collapse_stats.is_some() { base.boundary_quads() } else { sculpted_quads };
+
     let global_projector;
     let mut pillow_stats = (0, 0);
     let mut assign_stats = None;
     let (fitted, projector) = match params.boundary {
-        Boundary::Pillow if !captured => {
-            let quad_patch = hex::fit::assign_quad_patches(&sculpted.mesh, &sculpted_quads, &query, &feature_model)?;
+        Boundary::Pillow | Boundary::Both if !captured => {
+            let quad_patch = hex::fit::assign_quad_patches(&base, &base_quads, &query, &feature_model)?;
             let assignment = if params.capture == Capture::Nearest {
-                let on_surface: Vec<bool> = sculpted_quads
+                let on_surface: Vec<bool> = base_quads
                     .iter()
                     .map(|q| {
                         q.iter().all(|&n| {
-                            classes.nodes[sculpted.grid_node[n as usize] as usize] == grid::NodeClass::Boundary
+                            let g = grid_node[n as usize];
+                            g != u32::MAX && classes.nodes[g as usize] == grid::NodeClass::Boundary
                         })
                     })
                     .collect();
-                hex::assign::assign_nearest(
-                    &sculpted.mesh.nodes,
-                    &sculpted_quads,
-                    &quad_patch,
-                    &on_surface,
-                    &solid,
-                    &feature_model,
-                )
+                hex::assign::assign_nearest(&base.nodes, &base_quads, &quad_patch, &on_surface, &solid, &feature_model)
             } else {
-                hex::assign::assign(&sculpted.mesh.nodes, &sculpted_quads, &quad_patch, &solid, &feature_model, h)
+                hex::assign::assign(&base.nodes, &base_quads, &quad_patch, &solid, &feature_model, h)
             };
-            check(v, "assign", || assignment.validate(&sculpted_quads))?;
-            let p = hex::pillow::pillow(sculpted.mesh, &sculpted_quads, &assignment, &feature_model);
+            check(v, "assign", || assignment.validate(&base_quads))?;
+            let p = hex::pillow::pillow(base, &base_quads, &assignment, &feature_model);
             assign_stats = Some(assignment.stats);
             check(v, "pillow", || p.mesh.validate())?;
             pillow_stats = (p.edge_hexes, p.corner_hexes);
@@ -448,7 +466,7 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
             (hex::fit::fit_pillowed(p, &projector, &solid, h, relax)?, projector)
         }
         _ => {
-            let f = hex::fit::fit_direct(sculpted.mesh, &query, h)?;
+            let f = hex::fit::fit_direct(base, &query, h)?;
             global_projector = Projector::new(&solid, &feature_model, &query, &[])?;
             (f, global_projector)
         }
@@ -462,7 +480,7 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
             fitted.mesh.hexes.len(),
             pillow_stats.0,
             pillow_stats.1,
-            if captured { " (the grid already captures every face: no pillow needed)" } else { "" }
+            if captured { " (the grid already captures every face: no boundary treatment needed)" } else { "" }
         ),
     );
     if let Some(a) = &assign_stats {
@@ -495,6 +513,15 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
     let faces = fitted.mesh.boundary_faces();
     let quads: Vec<[u32; 4]> = faces.iter().map(|&(h, f)| fitted.mesh.face_nodes(h as usize, f as usize)).collect();
     quality.hanging_nodes = quality::hanging_nodes(&fitted.mesh, &quads);
+    let world_corners: Vec<glam::DVec3> =
+        feature_model.corners.iter().map(|k| world.vertices[k.vertex as usize]).collect();
+    let boundary_classes = fidelity::boundary_classes(
+        &fitted.mesh,
+        &faces,
+        &fidelity::curve_segments(&world, &feature_model),
+        &world_corners,
+        h,
+    );
     let fidelity = fidelity::fidelity(&fitted.mesh, &quads, &world, &world_query)?;
     let features_captured = fidelity::feature_capture(&fitted.mesh, &quads, &world, &feature_model, h);
     // Side sets: each boundary face on the patch of the input triangle closest to its centre.
@@ -537,6 +564,9 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
         frame: frame_report,
         grid: grid_summary,
         assignment: assign_stats.clone(),
+        collapse: collapse_stats,
+        sculpted_classes,
+        boundary_classes,
         smoothing,
         quality,
         fidelity,

@@ -201,3 +201,7 @@ pub const HANGING_REL_EDGE: f64 = 1.0e-6;
 /// a feature thinner than the layer, and its depth is halved, at most `TUCK_HALVINGS` times.
 pub const TUCK_CLEARANCE: f64 = 0.5;
 pub const TUCK_HALVINGS: usize = 3;
+
+/// A chain of collapsible edges with an edge whose middle is within this many cells of a sharp
+/// CAD curve, running along it, is not zipped: its hexes are the ones that capture the curve.
+pub const COLLAPSE_CURVE_CLEARANCE_REL_H: f64 = 0.5;

@@ -41,16 +41,58 @@ fn smooth_parts_mesh_without_inverted_hexes() {
     }
 }
 
+/// Every boundary mode keeps every part all-hex, conformal and closed (each stage validated).
+/// The default mode must remove at least 90 % of the hexes that movement flattens (two or three
+/// boundary faces away from CAD curves and corners, edge-only boundary hexes) that `none` leaves,
+/// and the zip must remove some of them too. Where the pillow's curve chains leave no inverted
+/// hexes (smooth parts, the plate with holes and the through hole at this size), the default's
+/// minimum scaled Jacobian must also be at least `none`'s; on featuretype and on the L-block in an
+/// unaligned grid it is not yet (the chains' zigzags, see ARCHITECTURE.md).
 #[test]
-fn cad_parts_mesh_conformal_and_closed_in_both_boundary_modes() {
-    for name in ["featuretype.stl", "plate_holes.stl", "box_rotated.stl"] {
-        for boundary in [Boundary::Pillow, Boundary::None] {
-            let out = mesh(name, &Params { boundary, ..params(6000) });
+fn every_boundary_mode_is_valid_and_the_default_removes_flattened_hexes() {
+    use hexsculpt::grid::orient::FrameChoice;
+    let parts = [
+        ("featuretype.stl", FrameChoice::Auto, false),
+        ("l_block_rotated.stl", FrameChoice::Aabb, false),
+        ("plate_holes.stl", FrameChoice::Auto, true),
+        ("cylinder.stl", FrameChoice::Auto, true),
+        ("sphere.stl", FrameChoice::Auto, true),
+    ];
+    for (name, frame, min_no_worse) in parts {
+        let run_mode = |boundary| {
+            let out = mesh(name, &Params { boundary, frame, ..params(6000) });
             assert_valid(name, &out.fitted.mesh);
             let q = &out.report.quality;
             assert_eq!(q.inverted, out.scaled_jacobian.iter().filter(|&&s| s <= 0.0).count());
             assert_eq!(q.coincident_node_pairs, 0, "{name} {boundary:?}");
+            out.report
+        };
+        let none = run_mode(Boundary::None);
+        let collapse = run_mode(Boundary::Collapse);
+        let both = run_mode(Boundary::Both);
+        let default = run_mode(Params::default().boundary);
+        let flat = |r: &hexsculpt::pipeline::RunReport| r.boundary_classes.flattened();
+        assert!(flat(&none) > 0, "{name}: nothing to remove");
+        for (mode, r) in [("default", &default), ("both", &both)] {
+            assert!(
+                10 * flat(r) <= flat(&none),
+                "{name}: {mode} leaves {} flattened hexes, none {}",
+                flat(r),
+                flat(&none)
+            );
         }
+        if min_no_worse {
+            assert!(
+                default.quality.min_scaled_jacobian >= none.quality.min_scaled_jacobian,
+                "{name}: default min SJ {} below none's {}",
+                default.quality.min_scaled_jacobian,
+                none.quality.min_scaled_jacobian
+            );
+        }
+        let zipped = collapse.collapse.as_ref().unwrap().zipped_chains;
+        assert!(zipped > 0 && flat(&collapse) < flat(&none), "{name}: {zipped} chains zipped");
+        // The sculpted mesh is the same whatever comes after it.
+        assert_eq!(none.sculpted_classes, collapse.sculpted_classes);
     }
 }
 

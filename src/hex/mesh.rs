@@ -46,6 +46,21 @@ pub enum MeshDefect {
     BoundaryEdge(u32, u32),
     #[error("boundary is non-manifold at node {0} (its boundary faces form {1} fans)")]
     NonManifoldVertex(u32, usize),
+    #[error("hexes {0} and {1} share nodes that are not one node, edge or face of both")]
+    BadIntersection(usize, usize),
+}
+
+/// Do two hexes meet properly: in nothing, one node, one edge of both or one face of both? Two
+/// hexes that share three nodes, or two nodes that are not an edge, fold onto each other (a
+/// doublet or a knife), even where every face is matched.
+pub fn meet_properly(a: &[u32; 8], b: &[u32; 8]) -> bool {
+    let shared = |corners: &[usize], hex: &[u32; 8], other: &[u32; 8]| corners.iter().all(|&c| other.contains(&hex[c]));
+    match a.iter().filter(|n| b.contains(n)).count() {
+        0 | 1 => true,
+        2 => HEX_EDGES.iter().any(|e| shared(e, a, b)) && HEX_EDGES.iter().any(|e| shared(e, b, a)),
+        4 => HEX_FACES.iter().any(|f| shared(f, a, b)) && HEX_FACES.iter().any(|f| shared(f, b, a)),
+        _ => false,
+    }
 }
 
 impl HexMesh {
@@ -143,7 +158,8 @@ impl HexMesh {
     /// Topological checks: node ids in range and distinct in each hex; every face in at most two
     /// hexes, with opposite orientations when in two (conformal and consistently oriented); every
     /// boundary edge matched by exactly one opposite boundary edge (closed, manifold along edges);
-    /// the boundary faces around each boundary node form a single fan (manifold at vertices).
+    /// the boundary faces around each boundary node form a single fan (manifold at vertices); any
+    /// two hexes meet in nothing, a node, an edge or a face ([`meet_properly`]).
     /// Inverted hexes are not a topological defect: the quality stage counts them.
     pub fn validate(&self) -> Result<(), MeshDefect> {
         for (h, hex) in self.hexes.iter().enumerate() {
@@ -233,6 +249,21 @@ impl HexMesh {
             if fans != 1 {
                 return Err(MeshDefect::NonManifoldVertex(g[0].0, fans));
             }
+        }
+        let bad = (0..self.hexes.len()).into_par_iter().find_first(|&h| {
+            self.hexes[h].iter().any(|&n| {
+                inc.1[inc.0[n as usize] as usize..inc.0[n as usize + 1] as usize]
+                    .iter()
+                    .any(|&g| g as usize > h && !meet_properly(&self.hexes[h], &self.hexes[g as usize]))
+            })
+        });
+        if let Some(h) = bad {
+            let g = self.hexes[h]
+                .iter()
+                .flat_map(|&n| inc.1[inc.0[n as usize] as usize..inc.0[n as usize + 1] as usize].iter())
+                .find(|&&g| g as usize > h && !meet_properly(&self.hexes[h], &self.hexes[g as usize]))
+                .unwrap();
+            return Err(MeshDefect::BadIntersection(h, *g as usize));
         }
         Ok(())
     }
@@ -352,5 +383,20 @@ mod tests {
         }
         two.hexes.push(ids);
         assert!(two.validate().is_err());
+    }
+
+    #[test]
+    fn hexes_meet_in_a_node_edge_or_face_only() {
+        let a = [0, 1, 2, 3, 4, 5, 6, 7];
+        let far = [10, 11, 12, 13, 14, 15, 16, 17];
+        assert!(meet_properly(&a, &far));
+        assert!(meet_properly(&a, &[6, 11, 12, 13, 14, 15, 16, 17]));
+        // The edge 1-2, and the face 1-2-6-5, of both.
+        assert!(meet_properly(&a, &[1, 11, 12, 2, 14, 15, 16, 17]));
+        assert!(meet_properly(&a, &[1, 11, 12, 2, 5, 15, 16, 6]));
+        // A diagonal of a face; three nodes of a face (a doublet); the same hex twice.
+        assert!(!meet_properly(&a, &[0, 11, 12, 13, 14, 15, 6, 17]));
+        assert!(!meet_properly(&a, &[0, 1, 2, 13, 14, 15, 16, 17]));
+        assert!(!meet_properly(&a, &a));
     }
 }

@@ -1,5 +1,6 @@
 //! Hex meshes and the stages that make and shape them.
 pub mod assign;
+pub mod collapse;
 pub mod fit;
 pub mod mesh;
 pub mod pillow;
@@ -7,4 +8,4 @@ pub mod project;
 pub mod sculpt;
 pub mod smooth;
 
-pub use mesh::{HexMesh, MeshDefect, HEX_EDGES, HEX_FACES};
+pub use mesh::{meet_properly, HexMesh, MeshDefect, HEX_EDGES, HEX_FACES};
