@@ -205,3 +205,12 @@ pub const TUCK_HALVINGS: usize = 3;
 /// A chain of collapsible edges with an edge whose middle is within this many cells of a sharp
 /// CAD curve, running along it, is not zipped: its hexes are the ones that capture the curve.
 pub const COLLAPSE_CURVE_CLEARANCE_REL_H: f64 = 0.5;
+
+/// Smoothing: a free node whose worst hex is below this scaled Jacobian first tries the exact
+/// untangling position (the maximum of its smallest corner Jacobian), within this many times its
+/// mean edge length of where it is.
+pub const UNTANGLE_BELOW_SJ: f64 = 0.2;
+pub const UNTANGLE_REACH: f64 = 0.5;
+/// Smoothing: at most this many untangling passes (over the nodes of inverted hexes) before the
+/// optimisation passes.
+pub const UNTANGLE_PASSES: usize = 24;

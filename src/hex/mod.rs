@@ -7,5 +7,6 @@ pub mod pillow;
 pub mod project;
 pub mod sculpt;
 pub mod smooth;
+pub mod untangle;
 
 pub use mesh::{meet_properly, HexMesh, MeshDefect, HEX_EDGES, HEX_FACES};

@@ -23,7 +23,8 @@
 use crate::cgal::CgalError;
 use crate::hex::fit::Fitted;
 use crate::hex::project::{Projector, Role};
-use crate::quality::scaled_jacobian_or;
+use crate::hex::untangle::{maximise_min, Affine};
+use crate::quality::{scaled_jacobian_or, HEX_CORNER_FRAMES};
 use crate::tolerance;
 use glam::DVec3;
 use rayon::prelude::*;
@@ -66,12 +67,21 @@ impl Topology {
 
 /// Smallest scaled Jacobian of the hexes around node `n` if it stood at `p`.
 fn local_min(f: &Fitted, topo: &Topology, n: usize, p: DVec3) -> f64 {
-    local_quality(f, topo, n, p).0
+    local_quality(f, topo, n, p).worst
 }
 
-/// Smallest scaled Jacobian and the sum of `(1 - sj)^2` over the hexes around node `n` at `p`.
-fn local_quality(f: &Fitted, topo: &Topology, n: usize, p: DVec3) -> (f64, f64) {
-    let (mut worst, mut sum) = (f64::INFINITY, 0.0);
+/// The quality of the hexes around a node: how many are inverted (scaled Jacobian at most 0),
+/// the smallest scaled Jacobian, and the sum of `(1 - sj)^2`.
+#[derive(Debug, Clone, Copy)]
+struct Local {
+    inverted: usize,
+    worst: f64,
+    sum: f64,
+}
+
+/// [`Local`] quality of the hexes around node `n` if it stood at `p`.
+fn local_quality(f: &Fitted, topo: &Topology, n: usize, p: DVec3) -> Local {
+    let (mut worst, mut sum, mut inverted) = (f64::INFINITY, 0.0, 0);
     let tol2 = (tolerance::MIN_EDGE_REL_H * f.h).powi(2);
     for &h in topo.hexes(n) {
         let hex = &f.mesh.hexes[h as usize];
@@ -82,13 +92,23 @@ fn local_quality(f: &Fitted, topo: &Topology, n: usize, p: DVec3) -> (f64, f64) 
         let s = if on_top { DEGENERATE_VALUE } else { scaled_jacobian_or(&pts, DEGENERATE_VALUE) };
         worst = worst.min(s);
         sum += (1.0 - s) * (1.0 - s);
+        inverted += (s <= 0.0) as usize;
     }
-    (worst, sum)
+    Local { inverted, worst, sum }
 }
 
-/// Is quality `b` better than `a`: a higher minimum, or the same minimum and a lower sum.
-fn better(a: (f64, f64), b: (f64, f64)) -> bool {
-    b.0 > a.0 + tolerance::OPTIMISE_MIN_GAIN || (b.0 >= a.0 && b.1 < a.1 - tolerance::OPTIMISE_MIN_GAIN)
+/// Is quality `b` no worse than `a`: no more inverted hexes and no lower minimum?
+fn no_worse(a: Local, b: Local) -> bool {
+    b.inverted <= a.inverted && b.worst >= a.worst
+}
+
+/// Is quality `b` better than `a`: fewer inverted hexes; or as many and a higher minimum; or the
+/// same minimum and a lower sum. So no move ever inverts a hex that was not, even next to one that is.
+fn better(a: Local, b: Local) -> bool {
+    b.inverted < a.inverted
+        || (b.inverted == a.inverted
+            && (b.worst > a.worst + tolerance::OPTIMISE_MIN_GAIN
+                || (b.worst >= a.worst && b.sum < a.sum - tolerance::OPTIMISE_MIN_GAIN)))
 }
 
 /// The length the optimiser's steps are fractions of: the node's shortest edge, or its mean edge
@@ -149,14 +169,95 @@ where
     moved
 }
 
-/// Best pattern-search position for free node `n`, if better than where it is.
-fn optimise_free(f: &Fitted, topo: &Topology, n: usize) -> Option<(DVec3, u32)> {
+/// The corner Jacobians of the hexes around node `n` that depend on its position, as affine
+/// functions of its offset from where it is, each scaled by its edge lengths there (so that the
+/// values are the corners' scaled Jacobians at the present position).
+fn corner_constraints(f: &Fitted, topo: &Topology, n: usize, l: f64) -> Vec<Affine> {
+    let p0 = f.mesh.nodes[n];
+    let floor = (tolerance::MIN_EDGE_REL_H * l).powi(3);
+    let mut out = Vec::with_capacity(4 * topo.hexes(n).len());
+    for &h in topo.hexes(n) {
+        let hex = &f.mesh.hexes[h as usize];
+        for fr in HEX_CORNER_FRAMES {
+            if !fr.iter().any(|&c| hex[c] as usize == n) {
+                continue;
+            }
+            let det = |p: DVec3| {
+                let at = |c: usize| if hex[c] as usize == n { p } else { f.mesh.nodes[hex[c] as usize] };
+                let o = at(fr[3]);
+                (at(fr[0]) - o).dot((at(fr[1]) - o).cross(at(fr[2]) - o))
+            };
+            let o = f.mesh.nodes[hex[fr[3]] as usize];
+            let lengths: f64 = fr[..3]
+                .iter()
+                .map(|&c| {
+                    let q = if hex[c] as usize == n { p0 } else { f.mesh.nodes[hex[c] as usize] };
+                    (q - if hex[fr[3]] as usize == n { p0 } else { o }).length()
+                })
+                .product();
+            let scale = 1.0 / lengths.max(floor);
+            let a0 = det(p0);
+            let g = [DVec3::X, DVec3::Y, DVec3::Z].map(|e| (det(p0 + e * l) - a0) / l * scale);
+            out.push(Affine { gradient: g, value: a0 * scale });
+        }
+    }
+    out
+}
+
+/// Fractions of the untangling offset tried, largest first.
+const UNTANGLE_FRACTIONS: [f64; 3] = [1.0, 0.5, 0.25];
+
+/// The offset of node `n` to the position that maximises the smallest corner Jacobian of its
+/// hexes (within [`tolerance::UNTANGLE_REACH`] of its mean edge), when its worst hex (scaled
+/// Jacobian `worst`) is below [`tolerance::UNTANGLE_BELOW_SJ`] and that position is better.
+fn untangling_offset(f: &Fitted, topo: &Topology, n: usize, worst: f64) -> Option<DVec3> {
+    if worst >= tolerance::UNTANGLE_BELOW_SJ {
+        return None;
+    }
+    let p = f.mesh.nodes[n];
+    let nb = topo.neighbours(n);
+    let mean = nb.iter().map(|&m| (f.mesh.nodes[m as usize] - p).length()).sum::<f64>() / nb.len().max(1) as f64;
+    let corners = corner_constraints(f, topo, n, mean);
+    let now = corners.iter().map(|c| c.value).fold(f64::INFINITY, f64::min);
+    let (d, t) = maximise_min(&corners, tolerance::UNTANGLE_REACH * mean)?;
+    (t > now + tolerance::OPTIMISE_MIN_GAIN).then(|| DVec3::from_array(d))
+}
+
+/// Does a node take an untangling candidate of quality `v` (`best` where it is)? While untangling,
+/// around an inverted hex, a gain in the smallest corner Jacobian is what untangles: a free node
+/// takes it unless it inverts more hexes (the scaled Jacobian of an inverted hex can fall while its
+/// corners come right). A surface node, which its projection moves off the optimum, and every node
+/// outside the untangling passes, take only what is [`better`].
+fn takes_untangling(free: bool, untangle: bool, best: Local, v: Local) -> bool {
+    if untangle && free && best.inverted > 0 {
+        v.inverted <= best.inverted
+    } else {
+        better(best, v)
+    }
+}
+
+/// Best position for free node `n`, if better than where it is: the untangling position (the
+/// maximum of the smallest corner Jacobian, see `hex::untangle`) or a point towards it; outside
+/// the untangling passes, then a pattern search on the scaled Jacobians.
+fn optimise_free(f: &Fitted, topo: &Topology, n: usize, untangle: bool) -> Option<(DVec3, u32)> {
     let mut p = f.mesh.nodes[n];
     let mut best = local_quality(f, topo, n, p);
     let l = shortest_edge(f, topo, n);
     let nb = topo.neighbours(n);
     let centroid = nb.iter().map(|&m| f.mesh.nodes[m as usize]).sum::<DVec3>() / nb.len() as f64;
     let mut moved = false;
+    if let Some(d) = untangling_offset(f, topo, n, best.worst) {
+        for s in UNTANGLE_FRACTIONS {
+            let q = p + d * s;
+            let v = local_quality(f, topo, n, q);
+            if takes_untangling(true, untangle, best, v) {
+                best = v;
+                p = q;
+                moved = true;
+                break;
+            }
+        }
+    }
     for s in tolerance::OPTIMISE_STEPS {
         let step = s * l;
         for _ in 0..3 {
@@ -222,7 +323,8 @@ pub fn smooth(
             sweep_classes(&mut f, &band_classes, |f, n| {
                 let nb = topo.neighbours(n);
                 let p = nb.iter().map(|&m| f.mesh.nodes[m as usize]).sum::<DVec3>() / nb.len() as f64;
-                (local_min(f, &topo, n, p) >= local_min(f, &topo, n, f.mesh.nodes[n])).then_some((p, u32::MAX))
+                no_worse(local_quality(f, &topo, n, f.mesh.nodes[n]), local_quality(f, &topo, n, p))
+                    .then_some((p, u32::MAX))
             });
             continue;
         }
@@ -240,6 +342,12 @@ pub fn smooth(
 
     // 2. Tangential smoothing of the surface nodes.
     let coincident = tolerance::ON_SURFACE_REL_H * f.h;
+    // A curve node that its projection clamps onto a CAD corner would sit on the corner's node (in
+    // no hex of its own, so the quality of its hexes does not see it): such moves are refused.
+    let corners: Vec<DVec3> =
+        f.roles.iter().filter_map(|r| if let Role::Corner(p) = r { Some(*p) } else { None }).collect();
+    let corner_tol = tolerance::MIN_EDGE_REL_H * f.h;
+    let on_corner = |p: DVec3| corners.iter().any(|c| (*c - p).length() <= corner_tol);
     // Corners never move; curve nodes follow their curve neighbours only.
     let surface_nodes: Vec<usize> =
         (0..n_nodes).filter(|&n| f.is_surface(n) && !matches!(f.roles[n], Role::Corner(_))).collect();
@@ -280,30 +388,52 @@ pub fn smooth(
             let (p, t) = projected[slot[n] as usize];
             let here = f.mesh.nodes[n];
             // A collapsed node moves whatever the quality says.
-            (is_collapsed(f, n) || local_min(f, &topo, n, p) >= local_min(f, &topo, n, here)).then_some((p, t))
+            (!on_corner(p)
+                && (is_collapsed(f, n) || no_worse(local_quality(f, &topo, n, here), local_quality(f, &topo, n, p))))
+            .then_some((p, t))
         });
     }
 
-    // 3. Optimisation of the nodes of poor hexes.
+    // 3. Untangling of the nodes of inverted hexes, then optimisation of the nodes of poor hexes.
     let mut optimised = vec![false; n_nodes];
-    for _ in 0..tolerance::OPTIMISE_PASSES {
+    let mut done_phase = false;
+    let phases =
+        [(true, tolerance::UNTANGLE_PASSES, 0.0), (false, tolerance::OPTIMISE_PASSES, tolerance::OPTIMISE_BELOW_SJ)];
+    for (pass, untangle, below) in phases.into_iter().flat_map(|(u, k, b)| (0..k).map(move |i| (i, u, b))) {
+        if pass == 0 {
+            done_phase = false;
+        }
+        if done_phase {
+            continue;
+        }
         stats.optimisation_passes += 1;
         let sj: Vec<f64> = crate::quality::scaled_jacobians(&f.mesh);
         let mut flagged: Vec<usize> = sj
             .iter()
             .enumerate()
-            .filter(|(_, &s)| s < tolerance::OPTIMISE_BELOW_SJ)
+            .filter(|(_, &s)| if untangle { s <= below } else { s < below })
             .flat_map(|(h, _)| f.mesh.hexes[h].map(|n| n as usize))
             .collect();
         flagged.sort_unstable();
         flagged.dedup();
+        if untangle {
+            // The hexes around an inverted one can make room for it: their nodes move too.
+            let ring: Vec<usize> = flagged
+                .iter()
+                .flat_map(|&n| topo.hexes(n).iter().flat_map(|&h| f.mesh.hexes[h as usize].map(|m| m as usize)))
+                .collect();
+            flagged.extend(ring);
+            flagged.sort_unstable();
+            flagged.dedup();
+        }
         if flagged.is_empty() {
-            break;
+            done_phase = true;
+            continue;
         }
         // Surface nodes: candidates in the tangent plane, projected in one batch.
         let surf: Vec<usize> =
             flagged.iter().copied().filter(|&n| f.is_surface(n) && !matches!(f.roles[n], Role::Corner(_))).collect();
-        let per_node = SURFACE_DIRS.len() * SURFACE_STEPS.len();
+        let per_node = SURFACE_DIRS.len() * SURFACE_STEPS.len() + UNTANGLE_FRACTIONS.len();
         // Along the frame's axes, then projected by role: no dependence on which triangle a node
         // sits on (on an edge either of two does), so that equal geometry gives equal candidates.
         let cands: Vec<(Role, DVec3)> = surf
@@ -312,7 +442,12 @@ pub fn smooth(
                 let p = f.mesh.nodes[n];
                 let l = shortest_edge(&f, &topo, n);
                 let role = f.roles[n];
-                SURFACE_STEPS.into_iter().flat_map(move |s| SURFACE_DIRS.iter().map(move |d| (role, p + *d * (s * l))))
+                // The untangling offset (see `optimise_free`), projected by role like the others.
+                let d = untangling_offset(&f, &topo, n, local_min(&f, &topo, n, p)).unwrap_or(DVec3::ZERO);
+                SURFACE_STEPS
+                    .into_iter()
+                    .flat_map(move |s| SURFACE_DIRS.iter().map(move |d| (role, p + *d * (s * l))))
+                    .chain(UNTANGLE_FRACTIONS.into_iter().map(move |s| (role, p + d * s)))
             })
             .collect();
         let proj = projector.project(&cands)?;
@@ -321,11 +456,19 @@ pub fn smooth(
         let classes = colour_classes(&surf, &f, &topo);
         let mut moves = sweep_classes(&mut f, &classes, |f, n| {
             let i = slot[n] as usize;
-            let mut best = local_quality(f, &topo, n, f.mesh.nodes[n]);
-            let mut pick = None;
-            for &(p, t) in &proj[i * per_node..(i + 1) * per_node] {
+            let here = f.mesh.nodes[n];
+            let mut best = local_quality(f, &topo, n, here);
+            let untangling = per_node - UNTANGLE_FRACTIONS.len();
+            for &(p, t) in &proj[i * per_node + untangling..(i + 1) * per_node] {
                 let v = local_quality(f, &topo, n, p);
-                if better(best, v) {
+                if p != here && !on_corner(p) && takes_untangling(false, untangle, best, v) {
+                    return Some((p, t));
+                }
+            }
+            let mut pick = None;
+            for &(p, t) in &proj[i * per_node..i * per_node + untangling] {
+                let v = local_quality(f, &topo, n, p);
+                if !on_corner(p) && better(best, v) {
                     best = v;
                     pick = Some((p, t));
                 }
@@ -336,16 +479,18 @@ pub fn smooth(
         // Free nodes: pattern search in space.
         let free: Vec<usize> = flagged.iter().copied().filter(|&n| !f.is_surface(n)).collect();
         let classes = colour_classes(&free, &f, &topo);
-        moves += sweep_classes(&mut f, &classes, |f, n| optimise_free(f, &topo, n));
+        moves += sweep_classes(&mut f, &classes, |f, n| optimise_free(f, &topo, n, untangle));
         free.iter().for_each(|&n| optimised[n] = true);
         stats.optimisation_moves += moves;
         progress(&format!(
-            "            optimisation pass {}: {} nodes of poor hexes, {moves} moved",
-            stats.optimisation_passes,
-            flagged.len()
+            "            {} pass {}: {} nodes of {} hexes, {moves} moved",
+            if untangle { "untangling" } else { "optimisation" },
+            pass + 1,
+            flagged.len(),
+            if untangle { "inverted" } else { "poor" }
         ));
         if moves == 0 {
-            break;
+            done_phase = true;
         }
     }
     stats.optimised_nodes = optimised.iter().filter(|&&o| o).count();
