@@ -214,3 +214,8 @@ pub const UNTANGLE_REACH: f64 = 0.5;
 /// Smoothing: at most this many untangling passes (over the nodes of inverted hexes) before the
 /// optimisation passes.
 pub const UNTANGLE_PASSES: usize = 24;
+/// Smoothing: a curve node at a straight or reflex turn of its chain inside a boundary quad of a
+/// hex with a scaled Jacobian at most this (inverted) leaves the curve for the patch beyond it.
+/// Not for merely poor hexes: the quad then folds across its diagonal, off the surface (on the
+/// plate with a boss, releasing below 0.05 lifts the Hausdorff distance from 0.05 to 0.33 %).
+pub const RELEASE_BELOW_SJ: f64 = 0.0;

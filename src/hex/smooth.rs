@@ -47,6 +47,8 @@ pub struct SmoothStats {
     pub optimised_nodes: usize,
     pub optimisation_moves: usize,
     pub optimisation_passes: usize,
+    /// Curve nodes at reflex turns of their chain inside inverted hexes, moved to a patch.
+    pub released_turn_nodes: usize,
 }
 
 struct Topology {
@@ -284,6 +286,50 @@ fn optimise_free(f: &Fitted, topo: &Topology, n: usize, untangle: bool) -> Optio
     moved.then_some((p, u32::MAX))
 }
 
+/// Where a chain turns inside one boundary quad `[a, b, c, d]` of an inverted or flat hex (scaled
+/// Jacobian at most [`tolerance::RELEASE_BELOW_SJ`]; a, b and c on one curve, or a or c its
+/// corner) and the curve runs straight or bends away from the quad, the quad's angle at `b` is
+/// 180 degrees or more, and with `b` on the curve no position of the nodes under it makes the
+/// hex sound. `b` leaves the curve for the patch on the other side, where its other quads lie: the
+/// quad then folds along its diagonal `a`-`c`, which follows the curve. Returns how many nodes
+/// left their curve.
+fn release_reflex_turns(f: &mut Fitted) -> usize {
+    let sj = crate::quality::scaled_jacobians(&f.mesh);
+    let flat = |s: f64| s <= tolerance::RELEASE_BELOW_SJ;
+    if !sj.iter().any(|&s| flat(s)) {
+        return 0;
+    }
+    let mut released = Vec::new();
+    for (h, fc) in f.mesh.boundary_faces() {
+        if !flat(sj[h as usize]) {
+            continue;
+        }
+        let q = f.mesh.face_nodes(h as usize, fc as usize);
+        for i in 0..4 {
+            let (a, b, c, d) = (q[i], q[(i + 1) % 4], q[(i + 2) % 4], q[(i + 3) % 4]);
+            let Role::Curve(pair) = f.roles[b as usize] else { continue };
+            let on =
+                |n: u32| matches!(f.roles[n as usize], Role::Corner(_)) || f.roles[n as usize] == Role::Curve(pair);
+            let Role::Patch(own) = f.roles[d as usize] else { continue };
+            if !on(a) || !on(c) || !pair.contains(&own) {
+                continue;
+            }
+            let p = |n: u32| f.mesh.nodes[n as usize];
+            // The normal of the quad's half on its own patch.
+            let n = (p(d) - p(c)).cross(p(a) - p(c));
+            if (p(c) - p(b)).cross(p(a) - p(b)).dot(n) <= 0.0 {
+                released.push((b, if pair[0] == own { pair[1] } else { pair[0] }));
+            }
+        }
+    }
+    released.sort_unstable();
+    released.dedup_by_key(|r| r.0);
+    for &(b, other) in &released {
+        f.roles[b as usize] = Role::Patch(other);
+    }
+    released.len()
+}
+
 /// `progress` receives a line after each optimisation pass.
 pub fn smooth(
     mut f: Fitted,
@@ -397,11 +443,22 @@ pub fn smooth(
     // 3. Untangling of the nodes of inverted hexes, then optimisation of the nodes of poor hexes.
     let mut optimised = vec![false; n_nodes];
     let mut done_phase = false;
-    let phases =
-        [(true, tolerance::UNTANGLE_PASSES, 0.0), (false, tolerance::OPTIMISE_PASSES, tolerance::OPTIMISE_BELOW_SJ)];
-    for (pass, untangle, below) in phases.into_iter().flat_map(|(u, k, b)| (0..k).map(move |i| (i, u, b))) {
+    // (untangle, release reflex turns first, passes, flag hexes below)
+    let phases = [
+        (true, false, tolerance::UNTANGLE_PASSES, 0.0),
+        (true, true, tolerance::UNTANGLE_PASSES, 0.0),
+        (false, false, tolerance::OPTIMISE_PASSES, tolerance::OPTIMISE_BELOW_SJ),
+    ];
+    for (pass, untangle, release, below) in
+        phases.into_iter().flat_map(|(u, r, k, b)| (0..k).map(move |i| (i, u, r, b)))
+    {
         if pass == 0 {
             done_phase = false;
+            if release {
+                let released = release_reflex_turns(&mut f);
+                stats.released_turn_nodes += released;
+                done_phase = released == 0;
+            }
         }
         if done_phase {
             continue;

@@ -1,0 +1,53 @@
+//! Quality at the default size (about 50,000 hexes), asserted a margin below what this build
+//! measures, so that a regression fails. The numbers measured are in ARCHITECTURE.md and the
+//! README; the parts are the fixtures and the two generated plates with a circular rim (the same as
+//! `cargo run --example shape_stl boss|hole`).
+mod common;
+use common::*;
+use hexsculpt::pipeline::{run, Params};
+
+struct Floor {
+    name: &'static str,
+    min_sj: f64,
+    mean_sj: f64,
+    max_inverted: usize,
+}
+
+fn check(soup: &hexsculpt::io::stl::TriangleSoup, f: &Floor) {
+    let out = run(soup, &Params::default(), &|_| {}).unwrap_or_else(|e| panic!("{}: {e}", f.name));
+    let q = &out.report.quality;
+    assert!(q.inverted <= f.max_inverted, "{}: {} inverted hexes", f.name, q.inverted);
+    assert!(q.min_scaled_jacobian >= f.min_sj, "{}: min SJ {}", f.name, q.min_scaled_jacobian);
+    assert!(q.mean_scaled_jacobian >= f.mean_sj, "{}: mean SJ {}", f.name, q.mean_scaled_jacobian);
+}
+
+#[test]
+fn smooth_parts_stay_above_half() {
+    for name in ["sphere.stl", "torus.stl", "cylinder.stl", "thin_ring.stl"] {
+        check(&soup(name), &Floor { name, min_sj: 0.55, mean_sj: 0.87, max_inverted: 0 });
+    }
+}
+
+/// Coordinates as an STL file holds them (single precision), as a user's file would give them.
+fn as_stored(tris: Vec<[glam::DVec3; 3]>) -> hexsculpt::io::stl::TriangleSoup {
+    soup_of(tris.into_iter().map(|t| t.map(|p| p.as_vec3().as_dvec3())).collect())
+}
+
+#[test]
+fn plates_with_a_circular_rim_are_valid() {
+    let boss = || hexsculpt::shapes::plate_with_circle(2.0, 0.6, 0.7, 48, Some(1.0));
+    check(&as_stored(boss()), &Floor { name: "boss", min_sj: 0.08, mean_sj: 0.97, max_inverted: 0 });
+    // In double precision one hex of the thin layer under the rim comes out flat (scaled
+    // Jacobian about 1e-15, its tucked nodes almost in the plate's plane): valid, not yet good.
+    check(&soup_of(boss()), &Floor { name: "boss (f64)", min_sj: 0.0, mean_sj: 0.97, max_inverted: 0 });
+    let hole = hexsculpt::shapes::plate_with_circle(2.0, 0.8, 0.7, 48, None);
+    check(&as_stored(hole), &Floor { name: "hole", min_sj: 0.4, mean_sj: 0.98, max_inverted: 0 });
+}
+
+#[test]
+fn cad_parts_have_few_inverted_hexes() {
+    // featuretype: 16 inverted at min SJ -0.009 (120 at -0.244 before untangling); plate_holes: 4
+    // at -0.004 (36 at -0.256). Both still short of the bar: these floors only stop regressions.
+    check(&soup("featuretype.stl"), &Floor { name: "featuretype", min_sj: -0.1, mean_sj: 0.9, max_inverted: 24 });
+    check(&soup("plate_holes.stl"), &Floor { name: "plate_holes", min_sj: -0.05, mean_sj: 0.97, max_inverted: 8 });
+}

@@ -1,0 +1,77 @@
+//! Untangling: a block of hexes whose inner nodes have been thrown across each other comes out
+//! of the smoother with every hex valid, its boundary held.
+mod common;
+use common::*;
+use glam::DVec3;
+use hexsculpt::cgal::SurfaceQuery;
+use hexsculpt::hex::fit::Fitted;
+use hexsculpt::hex::project::{Projector, Role};
+use hexsculpt::hex::HexMesh;
+use hexsculpt::quality::scaled_jacobians;
+
+/// A k x k x k block of unit hexes, boundary nodes fixed (corner roles), inner nodes free.
+fn block(k: usize) -> Fitted {
+    let id = |i: usize, j: usize, l: usize| (i + (k + 1) * (j + (k + 1) * l)) as u32;
+    let mut nodes = Vec::new();
+    let mut roles = Vec::new();
+    for l in 0..=k {
+        for j in 0..=k {
+            for i in 0..=k {
+                let p = DVec3::new(i as f64, j as f64, l as f64);
+                nodes.push(p);
+                let edge = [i, j, l].iter().any(|&c| c == 0 || c == k);
+                roles.push(if edge { Role::Corner(p) } else { Role::Free });
+            }
+        }
+    }
+    let mut hexes = Vec::new();
+    for l in 0..k {
+        for j in 0..k {
+            for i in 0..k {
+                hexes.push([
+                    id(i, j, l),
+                    id(i + 1, j, l),
+                    id(i + 1, j + 1, l),
+                    id(i, j + 1, l),
+                    id(i, j, l + 1),
+                    id(i + 1, j, l + 1),
+                    id(i + 1, j + 1, l + 1),
+                    id(i, j + 1, l + 1),
+                ]);
+            }
+        }
+    }
+    let on_triangle = vec![u32::MAX; nodes.len()];
+    Fitted { mesh: HexMesh { nodes, hexes }, roles, on_triangle, h: 1.0 }
+}
+
+#[test]
+fn thrown_inner_nodes_are_untangled() {
+    // Deep enough that the Laplacian band along the boundary does not reach the middle: only the
+    // optimisation passes act there.
+    let k = 12;
+    let mut f = block(k);
+    // Throw a row of inner nodes across their neighbours, and one node the other way.
+    let id = |i: usize, j: usize, l: usize| i + (k + 1) * (j + (k + 1) * l);
+    for i in 5..8 {
+        f.mesh.nodes[id(i, 6, 6)] += DVec3::new(0.3, 1.6, 1.7);
+    }
+    f.mesh.nodes[id(6, 5, 6)] += DVec3::new(-0.2, -1.4, 1.5);
+    let before = scaled_jacobians(&f.mesh).iter().filter(|&&s| s <= 0.0).count();
+    assert!(before >= 10, "{before} inverted to start with");
+    // The projector is only asked about the fixed boundary; any surface will do.
+    let soup = soup_of(hexsculpt::shapes::cuboid(DVec3::ZERO, DVec3::splat(k as f64)));
+    let solid = hexsculpt::surface::build_surface(&soup).unwrap();
+    let features = hexsculpt::features::features(&solid, hexsculpt::tolerance::FEATURE_ANGLE_DEG);
+    let query = SurfaceQuery::new(&solid.vertices, &solid.triangles, false).unwrap();
+    let projector = Projector::new(&solid, &features, &query, &f.roles).unwrap();
+    let boundary: Vec<DVec3> =
+        (0..f.mesh.nodes.len()).filter(|&n| !f.roles[n].is_free()).map(|n| f.mesh.nodes[n]).collect();
+    let (out, _) = hexsculpt::hex::smooth::smooth(f, &projector, &|_| {}).unwrap();
+    let sj = scaled_jacobians(&out.mesh);
+    let worst = sj.iter().copied().fold(f64::INFINITY, f64::min);
+    assert!(worst > 0.5, "min SJ {worst} after untangling ({before} inverted before)");
+    let held: Vec<DVec3> =
+        (0..out.mesh.nodes.len()).filter(|&n| !out.roles[n].is_free()).map(|n| out.mesh.nodes[n]).collect();
+    assert_eq!(held, boundary);
+}
