@@ -20,6 +20,10 @@ pub struct FeatureCapture {
     /// CAD corners, and the share of them within 0.1 h of a boundary node.
     pub corners: usize,
     pub corner_capture: f64,
+    /// Boundary quads that a CAD curve runs across instead of along their edges: the quad whose
+    /// centre is nearest to each curve sample farther than 0.1 h from every mesh edge, counted
+    /// once each.
+    pub straddling_quads: usize,
 }
 
 /// Segments bucketed in cubic cells of size `h`, for "which segments pass within `tol` of this
@@ -240,16 +244,33 @@ pub fn feature_capture(
         }
     }
     let tol = tolerance::CAPTURE_REL_H * h;
+    // Quad centres, for the quad an uncaptured sample lies in (within a cell of its centre).
+    let mut centres = SegmentGrid::new(4.0 * h);
+    for (i, q) in quads.iter().enumerate() {
+        let c = q.iter().map(|&n| mesh.nodes[n as usize]).sum::<DVec3>() * 0.25;
+        centres.insert(i as u32, c, c);
+    }
     let (mut samples, mut hit) = (0usize, 0usize);
+    let mut straddling = Vec::new();
     for e in &features.sharp {
         let (a, b) = (surface.vertices[e.v[0] as usize], surface.vertices[e.v[1] as usize]);
         let n = ((b - a).length() / (tolerance::CAPTURE_REL_H * h)).ceil().max(5.0) as usize;
         for s in 0..=n {
             let p = a + (b - a) * (s as f64 / n as f64);
             samples += 1;
-            hit += edges.near(p, tol).next().is_some() as usize;
+            if edges.near(p, tol).next().is_some() {
+                hit += 1;
+            } else if let Some((q, _)) = centres
+                .near_segments(p, h)
+                .map(|(q, c, _)| (q, (c - p).length()))
+                .min_by(|x, y| x.1.total_cmp(&y.1).then(x.0.cmp(&y.0)))
+            {
+                straddling.push(q);
+            }
         }
     }
+    straddling.sort_unstable();
+    straddling.dedup();
     let corners_hit = features
         .corners
         .iter()
@@ -264,6 +285,7 @@ pub fn feature_capture(
         curve_capture: share(hit, samples),
         corners: features.corners.len(),
         corner_capture: share(corners_hit, features.corners.len()),
+        straddling_quads: straddling.len(),
     }
 }
 

@@ -70,6 +70,9 @@ enum CaptureArg {
     /// Every CAD corner gets a node and every CAD curve a chain of mesh edges, chosen globally
     /// (shortest paths along the curve); captures rims and edges the grid does not follow.
     Chains,
+    /// The sculpting paper's rule for ambiguous moves: a node about a cell from its nearest face
+    /// follows its neighbours to another face within three cells; then as `nearest`.
+    Paper,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -196,6 +199,7 @@ fn mesh(args: &MeshArgs) -> anyhow::Result<u8> {
         capture: match args.capture {
             CaptureArg::Nearest => Capture::Nearest,
             CaptureArg::Chains => Capture::Chains,
+            CaptureArg::Paper => Capture::Paper,
         },
         feature_angle: args.feature_angle,
         blocks: args.blocks == "on",

@@ -52,6 +52,9 @@ pub enum Capture {
     Nearest,
     /// Global assignment: corners on nodes, curves on chains of edges, patches by region.
     Chains,
+    /// The sculpting paper's rule for ambiguous moves, node by node (`hex::assign::paper_patches`);
+    /// CAD edges captured where the grid folds along them, as with `Nearest`.
+    Paper,
 }
 
 #[derive(Debug, Clone)]
@@ -208,6 +211,8 @@ pub struct RunReport {
     pub grid: GridSummary,
     /// How the sculpted boundary was assigned to CAD corners, curves and patches (pillowed runs).
     pub assignment: Option<hex::assign::AssignStats>,
+    /// What the paper's rule for ambiguous moves decided (`--capture paper`).
+    pub ambiguous_moves: Option<hex::assign::PaperStats>,
     /// What the collapse found and zipped (collapsing runs).
     pub collapse: Option<hex::collapse::CollapseStats>,
     /// How the hexes meet the boundary in the sculpted mesh, and in the final mesh.
@@ -439,11 +444,12 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
     let global_projector;
     let mut pillow_stats = (0, 0);
     let mut assign_stats = None;
+    let mut paper_stats = None;
     let (fitted, projector) = match params.boundary {
         Boundary::Pillow | Boundary::Both if !captured => {
             let quad_patch = hex::fit::assign_quad_patches(&base, &base_quads, &query, &feature_model)?;
-            let assignment = if params.capture == Capture::Nearest {
-                let on_surface: Vec<bool> = base_quads
+            let on_surface = || -> Vec<bool> {
+                base_quads
                     .iter()
                     .map(|q| {
                         q.iter().all(|&n| {
@@ -451,10 +457,47 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
                             g != u32::MAX && classes.nodes[g as usize] == grid::NodeClass::Boundary
                         })
                     })
-                    .collect();
-                hex::assign::assign_nearest(&base.nodes, &base_quads, &quad_patch, &on_surface, &solid, &feature_model)
-            } else {
-                hex::assign::assign(&base.nodes, &base_quads, &quad_patch, &solid, &feature_model, h)
+                    .collect()
+            };
+            let assignment = match params.capture {
+                Capture::Nearest => hex::assign::assign_nearest(
+                    &base.nodes,
+                    &base_quads,
+                    &quad_patch,
+                    &on_surface(),
+                    &solid,
+                    &feature_model,
+                ),
+                Capture::Paper => {
+                    let every: Vec<hex::project::Role> =
+                        (0..feature_model.patches.len() as u32).map(hex::project::Role::Patch).collect();
+                    let patches = Projector::new(&solid, &feature_model, &query, &every)?;
+                    let (paper_patch, stats) =
+                        hex::assign::paper_patches(&base.nodes, &base_quads, &quad_patch, h, |items| {
+                            let asked: Vec<(hex::project::Role, glam::DVec3)> =
+                                items.iter().map(|&(p, at)| (hex::project::Role::Patch(p), at)).collect();
+                            Ok::<_, CgalError>(
+                                patches
+                                    .project(&asked)?
+                                    .iter()
+                                    .zip(items)
+                                    .map(|((q, _), (_, at))| (*q - *at).length())
+                                    .collect(),
+                            )
+                        })?;
+                    paper_stats = Some(stats);
+                    hex::assign::assign_nearest(
+                        &base.nodes,
+                        &base_quads,
+                        &paper_patch,
+                        &on_surface(),
+                        &solid,
+                        &feature_model,
+                    )
+                }
+                Capture::Chains => {
+                    hex::assign::assign(&base.nodes, &base_quads, &quad_patch, &solid, &feature_model, h)
+                }
             };
             check(v, "assign", || assignment.validate(&base_quads))?;
             let p = hex::pillow::pillow(base, &base_quads, &assignment, &feature_model);
@@ -564,6 +607,7 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
         frame: frame_report,
         grid: grid_summary,
         assignment: assign_stats.clone(),
+        ambiguous_moves: paper_stats,
         collapse: collapse_stats,
         sculpted_classes,
         boundary_classes,
@@ -612,9 +656,14 @@ impl RunReport {
         let mut capture = Vec::new();
         if c.curve_samples > 0 {
             capture.push(format!(
-                "CAD curves: {:.1} % of {} samples within 0.1 h of a mesh edge",
+                "CAD curves: {:.1} % of {} samples within 0.1 h of a mesh edge{}",
                 100.0 * c.curve_capture,
-                c.curve_samples
+                c.curve_samples,
+                if c.straddling_quads > 0 {
+                    format!(" ({} boundary quads lie across a curve)", c.straddling_quads)
+                } else {
+                    String::new()
+                }
             ));
         }
         if c.corners > 0 {

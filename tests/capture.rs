@@ -42,10 +42,18 @@ fn cylinder_on_a_plate_has_its_rims_on_chains_of_mesh_edges() {
     let c = &chains.report.features_captured;
     assert!(c.curve_capture >= 0.99, "{c:?}");
     assert_eq!(c.corner_capture, 1.0);
+    assert_eq!(c.straddling_quads, 0, "{c:?}");
     // The nearest-patch strategy rounds the circles off.
     let nearest = mesh(boss, Capture::Nearest, FrameChoice::Auto, 8000);
     let n = &nearest.report.features_captured;
     assert!(n.curve_capture < c.curve_capture, "nearest {n:?} vs chains {c:?}");
+    assert!(n.straddling_quads > 0, "{n:?}");
+    // The paper's rule for ambiguous moves sends some nodes to the wall instead of the plate, but
+    // node by node it cannot lay the circle on mesh edges as the chains do.
+    let paper = mesh(shapes::plate_with_circle(2.0, 0.6, 0.7, 48, Some(1.0)), Capture::Paper, FrameChoice::Auto, 8000);
+    assert!(paper.report.ambiguous_moves.as_ref().unwrap().moved_elsewhere > 0);
+    let p = &paper.report.features_captured;
+    assert!(p.curve_capture < c.curve_capture && p.straddling_quads > 0, "paper {p:?} vs chains {c:?}");
     assert!(chains.report.fidelity.hausdorff_rel < nearest.report.fidelity.hausdorff_rel);
 }
 
@@ -57,6 +65,7 @@ fn through_hole_rims_are_captured_by_chains() {
     assert_eq!(a.curves_chained, a.curves, "{a:?}");
     assert_eq!(a.regions_by_nearest_patch, 0, "{a:?}");
     assert!(out.report.features_captured.curve_capture >= 0.99);
+    assert_eq!(out.report.features_captured.straddling_quads, 0);
     assert!(out.report.fidelity.hausdorff_rel < 0.002, "{}", out.report.fidelity.hausdorff_rel);
 }
 

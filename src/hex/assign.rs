@@ -21,7 +21,7 @@ use crate::surface::Surface;
 use crate::tolerance;
 use glam::DVec3;
 use std::cmp::Reverse;
-use std::collections::{BTreeMap, BinaryHeap, HashMap, HashSet};
+use std::collections::{BTreeMap, BTreeSet, BinaryHeap, HashMap, HashSet};
 
 /// The assignment of the sculpted boundary to the CAD model.
 #[derive(Debug, Clone)]
@@ -725,4 +725,121 @@ pub fn assign_nearest(
         chains_are_paths: false,
         stats,
     }
+}
+
+/// What the paper's rule for ambiguous moves decided.
+#[derive(Debug, Clone, Default, serde::Serialize)]
+pub struct PaperStats {
+    /// Boundary nodes whose nearest patch is about a cell away (at least half a cell).
+    pub ambiguous_nodes: usize,
+    /// Of those, the nodes sent to another patch within three cells, after their neighbours.
+    pub moved_elsewhere: usize,
+}
+
+/// The patch of every boundary quad by the sculpting paper's rule for ambiguous moves (its
+/// section 4), node by node: each boundary node's distances to the patches near it (those of the
+/// quads around it and around its neighbours) give the nearest, at `d`, and the others in order.
+/// A node with `d` under half a cell simply moves there. A node about a cell from its nearest
+/// patch (`d >= h / 2`) looks at the patches within three cells: if a neighbour already went to
+/// one of them, it follows (the one most of its neighbours took); if none has, it takes one that
+/// a neighbour can reach within a cell; else it keeps the nearest. Nodes are decided nearest
+/// first, so that each ambiguous node sees its unambiguous neighbours. A quad then takes the
+/// patch most of its nodes went to (ties: its own nearest patch). `distances(items)` gives the
+/// distance from each `(patch, point)` to that patch.
+pub fn paper_patches<E>(
+    nodes: &[DVec3],
+    quads: &[[u32; 4]],
+    nearest_patch: &[u32],
+    h: f64,
+    distances: impl Fn(&[(u32, DVec3)]) -> Result<Vec<f64>, E>,
+) -> Result<(Vec<u32>, PaperStats), E> {
+    // Boundary nodes, their quads and their neighbours.
+    let mut node_quads: BTreeMap<u32, Vec<u32>> = BTreeMap::new();
+    let mut nbrs: BTreeMap<u32, BTreeSet<u32>> = BTreeMap::new();
+    for (qi, q) in quads.iter().enumerate() {
+        for i in 0..4 {
+            node_quads.entry(q[i]).or_default().push(qi as u32);
+            nbrs.entry(q[i]).or_default().extend([q[(i + 1) % 4], q[(i + 3) % 4]]);
+        }
+    }
+    let boundary: Vec<u32> = node_quads.keys().copied().collect();
+    let candidates: Vec<Vec<u32>> = boundary
+        .iter()
+        .map(|n| {
+            let mut c: Vec<u32> = std::iter::once(n)
+                .chain(nbrs[n].iter())
+                .flat_map(|m| node_quads[m].iter().map(|&q| nearest_patch[q as usize]))
+                .collect();
+            c.sort_unstable();
+            c.dedup();
+            c
+        })
+        .collect();
+    let items: Vec<(u32, DVec3)> =
+        boundary.iter().zip(&candidates).flat_map(|(&n, cs)| cs.iter().map(move |&p| (p, nodes[n as usize]))).collect();
+    let dist = distances(&items)?;
+    // Per node: (distance, patch), nearest first.
+    let mut at = 0;
+    let options: Vec<Vec<(f64, u32)>> = candidates
+        .iter()
+        .map(|cs| {
+            let mut o: Vec<(f64, u32)> =
+                cs.iter().map(|&p| (dist[at + cs.iter().position(|&x| x == p).unwrap()], p)).collect();
+            at += cs.len();
+            o.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+            o
+        })
+        .collect();
+    let index: HashMap<u32, usize> = boundary.iter().enumerate().map(|(i, &n)| (n, i)).collect();
+    let mut order: Vec<usize> = (0..boundary.len()).collect();
+    order.sort_by(|&a, &b| options[a][0].0.total_cmp(&options[b][0].0).then(a.cmp(&b)));
+    let mut target: Vec<Option<u32>> = vec![None; boundary.len()];
+    let mut stats = PaperStats::default();
+    for i in order {
+        let (d, nearest) = options[i][0];
+        if d < 0.5 * h {
+            target[i] = Some(nearest);
+            continue;
+        }
+        stats.ambiguous_nodes += 1;
+        let within: Vec<u32> = options[i].iter().filter(|o| o.0 < 3.0 * h).map(|o| o.1).collect();
+        let mut votes: BTreeMap<u32, usize> = BTreeMap::new();
+        for m in &nbrs[&boundary[i]] {
+            if let Some(t) = target[index[m]].filter(|t| within.contains(t)) {
+                *votes.entry(t).or_default() += 1;
+            }
+        }
+        let pick = match votes.iter().max_by_key(|(p, k)| (**k, Reverse(**p))) {
+            Some((&p, _)) => p,
+            // No neighbour has gone to one of them: a neighbour that can reach one of them
+            // within a cell shows the way.
+            None => nbrs[&boundary[i]]
+                .iter()
+                .map(|m| options[index[m]][0])
+                .filter(|&(dm, t)| dm < h && within.contains(&t))
+                .map(|(_, t)| t)
+                .next()
+                .unwrap_or(nearest),
+        };
+        if pick != nearest {
+            stats.moved_elsewhere += 1;
+        }
+        target[i] = Some(pick);
+    }
+    let quad_patch = quads
+        .iter()
+        .enumerate()
+        .map(|(qi, q)| {
+            let mut votes: BTreeMap<u32, usize> = BTreeMap::new();
+            q.iter().for_each(|n| *votes.entry(target[index[n]].unwrap()).or_default() += 1);
+            let own = nearest_patch[qi];
+            let best = votes.values().copied().max().unwrap();
+            if votes.get(&own) == Some(&best) {
+                own
+            } else {
+                *votes.iter().find(|(_, &k)| k == best).unwrap().0
+            }
+        })
+        .collect();
+    Ok((quad_patch, stats))
 }
