@@ -225,3 +225,38 @@ pub fn plate_with_circle(a: f64, t: f64, r: f64, n: usize, boss: Option<f64>) ->
     }
     out
 }
+
+/// A spur gear: `teeth` trapezoidal teeth between radii `root` and `tip` around a bore of radius
+/// `bore`, `height` thick (axis z). Each tooth pitch has five profile points (root, root, tip,
+/// tip, root at 0, 0.15, 0.3, 0.55 and 0.7 of the pitch); the faces are rings of quads between
+/// the profile and the bore, two triangles each.
+pub fn gear(teeth: usize, root: f64, tip: f64, bore: f64, height: f64) -> Vec<Tri> {
+    let pitch = std::f64::consts::TAU / teeth as f64;
+    let profile: Vec<(f64, f64)> = (0..teeth)
+        .flat_map(|i| {
+            [(0.0, root), (0.15, root), (0.3, tip), (0.55, tip), (0.7, root)].map(|(f, r)| ((i as f64 + f) * pitch, r))
+        })
+        .collect();
+    let m = profile.len();
+    let outer = |i: usize, z: f64| {
+        let (a, r) = profile[i % m];
+        DVec3::new(r * a.cos(), r * a.sin(), z)
+    };
+    let inner = |i: usize, z: f64| {
+        let a = profile[i % m].0;
+        DVec3::new(bore * a.cos(), bore * a.sin(), z)
+    };
+    let mut out = Vec::with_capacity(8 * m);
+    for i in 0..m {
+        let (j, h) = (i + 1, height);
+        out.push([inner(i, h), outer(i, h), outer(j, h)]);
+        out.push([inner(i, h), outer(j, h), inner(j, h)]);
+        out.push([inner(i, 0.0), outer(j, 0.0), outer(i, 0.0)]);
+        out.push([inner(i, 0.0), inner(j, 0.0), outer(j, 0.0)]);
+        out.push([outer(i, 0.0), outer(j, 0.0), outer(j, h)]);
+        out.push([outer(i, 0.0), outer(j, h), outer(i, h)]);
+        out.push([inner(i, 0.0), inner(j, h), inner(j, 0.0)]);
+        out.push([inner(i, 0.0), inner(i, h), inner(j, h)]);
+    }
+    out
+}
