@@ -308,9 +308,21 @@ fn release_reflex_turns(f: &mut Fitted) -> usize {
         for i in 0..4 {
             let (a, b, c, d) = (q[i], q[(i + 1) % 4], q[(i + 2) % 4], q[(i + 3) % 4]);
             let Role::Curve(pair) = f.roles[b as usize] else { continue };
-            let on =
-                |n: u32| matches!(f.roles[n as usize], Role::Corner(_)) || f.roles[n as usize] == Role::Curve(pair);
-            let Role::Patch(own) = f.roles[d as usize] else { continue };
+            // The quad's own patch: its fourth node's, or the one its curve shares with b's.
+            let own = match f.roles[d as usize] {
+                Role::Patch(p) => p,
+                Role::Curve(other) if other != pair => match pair.iter().find(|p| other.contains(p)) {
+                    Some(&p) => p,
+                    None => continue,
+                },
+                _ => continue,
+            };
+            // a and c on b's curve, on another curve of the quad's patch, or on corners.
+            let on = |n: u32| match f.roles[n as usize] {
+                Role::Corner(_) => true,
+                Role::Curve(x) => x == pair || x.contains(&own),
+                _ => false,
+            };
             if !on(a) || !on(c) || !pair.contains(&own) {
                 continue;
             }
