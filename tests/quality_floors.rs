@@ -46,8 +46,11 @@ fn plates_with_a_circular_rim_are_valid() {
 
 #[test]
 fn cad_parts_have_few_inverted_hexes() {
-    // featuretype: 16 inverted at min SJ -0.009 (120 at -0.244 before untangling); plate_holes: 4
-    // at -0.004 (36 at -0.256). Both still short of the bar: these floors only stop regressions.
-    check(&soup("featuretype.stl"), &Floor { name: "featuretype", min_sj: -0.1, mean_sj: 0.9, max_inverted: 24 });
+    // featuretype: 10 inverted at min SJ -0.009 (120 at -0.244 before untangling); plate_holes: 4
+    // at -0.004 (36 at -0.256); the gear: 65 at -0.063. All short of the bar: these floors only
+    // stop regressions.
+    check(&soup("featuretype.stl"), &Floor { name: "featuretype", min_sj: -0.1, mean_sj: 0.9, max_inverted: 15 });
     check(&soup("plate_holes.stl"), &Floor { name: "plate_holes", min_sj: -0.05, mean_sj: 0.97, max_inverted: 8 });
+    let gear = as_stored(hexsculpt::shapes::gear(24, 44.0, 50.0, 12.0, 15.0));
+    check(&gear, &Floor { name: "gear", min_sj: -0.15, mean_sj: 0.9, max_inverted: 80 });
 }
