@@ -1,7 +1,7 @@
 //! Quality at the default size (about 50,000 hexes), asserted a margin below what this build
 //! measures, so that a regression fails. The numbers measured are in ARCHITECTURE.md and the
-//! README; the parts are the fixtures and the two generated plates with a circular rim (the same as
-//! `cargo run --example shape_stl boss|hole`).
+//! README; the parts are the fixtures, the two generated plates with a circular rim and the
+//! generated gear (the same as `cargo run --example shape_stl boss|hole|gear`).
 mod common;
 use common::*;
 use hexsculpt::pipeline::{run, Params};
