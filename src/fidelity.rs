@@ -88,6 +88,11 @@ pub fn curve_segments(surface: &Surface, features: &FeatureModel) -> Vec<(u32, D
     out
 }
 
+/// The position of every CAD corner of `features`.
+pub fn corner_points(surface: &Surface, features: &FeatureModel) -> Vec<DVec3> {
+    features.corners.iter().map(|k| surface.vertices[k.vertex as usize]).collect()
+}
+
 /// `segments` bucketed in cells of size `cell` (for queries with a tolerance up to a quarter of it).
 pub(crate) fn segment_grid(segments: &[(u32, DVec3, DVec3)], cell: f64) -> SegmentGrid {
     let mut grid = SegmentGrid::new(cell);

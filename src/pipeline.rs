@@ -413,8 +413,7 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
         && hex::fit::boundary_captured(&sculpted.mesh, &sculpted_quads, &sculpted.grid_node, &classes, &query, h)?;
     grid_summary.boundary_captured = captured;
     let solid_curves = fidelity::curve_segments(&solid, &feature_model);
-    let solid_corners: Vec<glam::DVec3> =
-        feature_model.corners.iter().map(|k| solid.vertices[k.vertex as usize]).collect();
+    let solid_corners = fidelity::corner_points(&solid, &feature_model);
     let sculpted_classes =
         fidelity::boundary_classes(&sculpted.mesh, &sculpted.mesh.boundary_faces(), &solid_curves, &solid_corners, h);
     clock.done(
@@ -474,16 +473,7 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
                     let patches = Projector::new(&solid, &feature_model, &query, &every)?;
                     let (paper_patch, stats) =
                         hex::assign::paper_patches(&base.nodes, &base_quads, &quad_patch, h, |items| {
-                            let asked: Vec<(hex::project::Role, glam::DVec3)> =
-                                items.iter().map(|&(p, at)| (hex::project::Role::Patch(p), at)).collect();
-                            Ok::<_, CgalError>(
-                                patches
-                                    .project(&asked)?
-                                    .iter()
-                                    .zip(items)
-                                    .map(|((q, _), (_, at))| (*q - *at).length())
-                                    .collect(),
-                            )
+                            patches.patch_distances(items)
                         })?;
                     paper_stats = Some(stats);
                     hex::assign::assign_nearest(
@@ -556,13 +546,11 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
     let faces = fitted.mesh.boundary_faces();
     let quads: Vec<[u32; 4]> = faces.iter().map(|&(h, f)| fitted.mesh.face_nodes(h as usize, f as usize)).collect();
     quality.hanging_nodes = quality::hanging_nodes(&fitted.mesh, &quads);
-    let world_corners: Vec<glam::DVec3> =
-        feature_model.corners.iter().map(|k| world.vertices[k.vertex as usize]).collect();
     let boundary_classes = fidelity::boundary_classes(
         &fitted.mesh,
         &faces,
         &fidelity::curve_segments(&world, &feature_model),
-        &world_corners,
+        &fidelity::corner_points(&world, &feature_model),
         h,
     );
     let fidelity = fidelity::fidelity(&fitted.mesh, &quads, &world, &world_query)?;

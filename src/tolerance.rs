@@ -219,3 +219,11 @@ pub const UNTANGLE_PASSES: usize = 24;
 /// Not for merely poor hexes: the quad then folds across its diagonal, off the surface (on the
 /// plate with a boss, releasing below 0.05 lifts the Hausdorff distance from 0.05 to 0.33 %).
 pub const RELEASE_BELOW_SJ: f64 = 0.0;
+
+/// The sculpting paper's rule for ambiguous moves (`--capture paper`): a node whose nearest patch
+/// is at least this many cells away counts as "about a cell" away, and looks for another patch
+/// within `PAPER_REACH_REL_H` cells (the most a node can move, in the paper), following a
+/// neighbour that reaches one within `PAPER_NEIGHBOUR_REL_H` cells.
+pub const PAPER_AMBIGUOUS_REL_H: f64 = 0.5;
+pub const PAPER_REACH_REL_H: f64 = 3.0;
+pub const PAPER_NEIGHBOUR_REL_H: f64 = 1.0;

@@ -6,7 +6,7 @@
 //! gain boundary faces. Then one test per kind of chain end point.
 use glam::DVec3;
 use hexsculpt::hex::collapse::{chain_ends, collapse, EndPoint};
-use hexsculpt::hex::HexMesh;
+use hexsculpt::hex::{HexMesh, CELL_CORNERS};
 use hexsculpt::quality::{hex_points, scaled_jacobian};
 
 const NX: usize = 3;
@@ -22,16 +22,7 @@ fn block(cells: u32) -> (HexMesh, Vec<u32>) {
         for j in 0..NY {
             for i in 0..NX {
                 if cells & (1 << (i + NX * (j + NY * k))) != 0 {
-                    hexes.push([
-                        node(i, j, k),
-                        node(i + 1, j, k),
-                        node(i + 1, j + 1, k),
-                        node(i, j + 1, k),
-                        node(i, j, k + 1),
-                        node(i + 1, j, k + 1),
-                        node(i + 1, j + 1, k + 1),
-                        node(i, j + 1, k + 1),
-                    ]);
+                    hexes.push(CELL_CORNERS.map(|(a, b, c)| node(i + a, j + b, k + c)));
                 }
             }
         }

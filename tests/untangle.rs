@@ -6,7 +6,7 @@ use glam::DVec3;
 use hexsculpt::cgal::SurfaceQuery;
 use hexsculpt::hex::fit::Fitted;
 use hexsculpt::hex::project::{Projector, Role};
-use hexsculpt::hex::HexMesh;
+use hexsculpt::hex::{HexMesh, CELL_CORNERS};
 use hexsculpt::quality::scaled_jacobians;
 
 /// A k x k x k block of unit hexes, boundary nodes fixed (corner roles), inner nodes free.
@@ -28,16 +28,7 @@ fn block(k: usize) -> Fitted {
     for l in 0..k {
         for j in 0..k {
             for i in 0..k {
-                hexes.push([
-                    id(i, j, l),
-                    id(i + 1, j, l),
-                    id(i + 1, j + 1, l),
-                    id(i, j + 1, l),
-                    id(i, j, l + 1),
-                    id(i + 1, j, l + 1),
-                    id(i + 1, j + 1, l + 1),
-                    id(i, j + 1, l + 1),
-                ]);
+                hexes.push(CELL_CORNERS.map(|(a, b, c)| id(i + a, j + b, l + c)));
             }
         }
     }

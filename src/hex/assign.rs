@@ -778,14 +778,14 @@ pub fn paper_patches<E>(
     let items: Vec<(u32, DVec3)> =
         boundary.iter().zip(&candidates).flat_map(|(&n, cs)| cs.iter().map(move |&p| (p, nodes[n as usize]))).collect();
     let dist = distances(&items)?;
-    // Per node: (distance, patch), nearest first.
-    let mut at = 0;
+    // Per node: (distance, patch), nearest first (`items` holds each node's candidates in turn).
+    let mut rest = &dist[..];
     let options: Vec<Vec<(f64, u32)>> = candidates
         .iter()
         .map(|cs| {
-            let mut o: Vec<(f64, u32)> =
-                cs.iter().map(|&p| (dist[at + cs.iter().position(|&x| x == p).unwrap()], p)).collect();
-            at += cs.len();
+            let (mine, more) = rest.split_at(cs.len());
+            rest = more;
+            let mut o: Vec<(f64, u32)> = mine.iter().copied().zip(cs.iter().copied()).collect();
             o.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
             o
         })
@@ -797,12 +797,13 @@ pub fn paper_patches<E>(
     let mut stats = PaperStats::default();
     for i in order {
         let (d, nearest) = options[i][0];
-        if d < 0.5 * h {
+        if d < tolerance::PAPER_AMBIGUOUS_REL_H * h {
             target[i] = Some(nearest);
             continue;
         }
         stats.ambiguous_nodes += 1;
-        let within: Vec<u32> = options[i].iter().filter(|o| o.0 < 3.0 * h).map(|o| o.1).collect();
+        let within: Vec<u32> =
+            options[i].iter().filter(|o| o.0 < tolerance::PAPER_REACH_REL_H * h).map(|o| o.1).collect();
         let mut votes: BTreeMap<u32, usize> = BTreeMap::new();
         for m in &nbrs[&boundary[i]] {
             if let Some(t) = target[index[m]].filter(|t| within.contains(t)) {
@@ -816,7 +817,7 @@ pub fn paper_patches<E>(
             None => nbrs[&boundary[i]]
                 .iter()
                 .map(|m| options[index[m]][0])
-                .filter(|&(dm, t)| dm < h && within.contains(&t))
+                .filter(|&(dm, t)| dm < tolerance::PAPER_NEIGHBOUR_REL_H * h && within.contains(&t))
                 .map(|(_, t)| t)
                 .next()
                 .unwrap_or(nearest),

@@ -9,7 +9,7 @@ use crate::cgal::{CgalError, SurfaceQuery};
 use crate::features::FeatureModel;
 use crate::grid::{CellClasses, NodeClass};
 use crate::hex::pillow::{Anchor, Pillowed};
-use crate::hex::project::{Projector, Role};
+use crate::hex::project::{CornerPoints, Projector, Role};
 use crate::hex::HexMesh;
 use crate::surface::Surface;
 use crate::tolerance;
@@ -236,11 +236,9 @@ pub fn fit_pillowed(
     // A copy that its projection would clamp onto a CAD corner (a side copy next to a corner that
     // its chain does not pass through) keeps its first place: two nodes at one point make a
     // degenerate hex that no smoothing can open, since the projection clamps it back.
-    let corners: Vec<DVec3> =
-        roles.iter().filter_map(|r| if let Role::Corner(p) = r { Some(*p) } else { None }).collect();
-    let near_corner = |p: DVec3| corners.iter().any(|c| (*c - p).length() <= tolerance::MIN_EDGE_REL_H * h);
+    let corners = CornerPoints::of(&roles, h);
     for (&(c, _), (p, t)) in again.iter().zip(projector.project(&items)?) {
-        if !matches!(roles[c as usize], Role::Corner(_)) && near_corner(p) {
+        if !matches!(roles[c as usize], Role::Corner(_)) && corners.near(p) {
             continue;
         }
         mesh.nodes[c as usize] = p;

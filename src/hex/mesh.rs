@@ -15,6 +15,12 @@
 use glam::DVec3;
 use rayon::prelude::*;
 
+/// The grid offsets `(dx, dy, dz)` of the eight corners of a cell, in the corner order above: the
+/// hex of the cell whose lowest corner is grid node `(i, j, k)` has corner `c` at
+/// `(i, j, k) + CELL_CORNERS[c]`.
+pub const CELL_CORNERS: [(usize, usize, usize); 8] =
+    [(0, 0, 0), (1, 0, 0), (1, 1, 0), (0, 1, 0), (0, 0, 1), (1, 0, 1), (1, 1, 1), (0, 1, 1)];
+
 /// The six faces, each ordered so that its right-hand normal points out of a positive hex.
 pub const HEX_FACES: [[usize; 4]; 6] =
     [[0, 3, 2, 1], [4, 5, 6, 7], [0, 1, 5, 4], [1, 2, 6, 5], [2, 3, 7, 6], [3, 0, 4, 7]];

@@ -9,4 +9,4 @@ pub mod sculpt;
 pub mod smooth;
 pub mod untangle;
 
-pub use mesh::{meet_properly, HexMesh, MeshDefect, HEX_EDGES, HEX_FACES};
+pub use mesh::{meet_properly, HexMesh, MeshDefect, CELL_CORNERS, HEX_EDGES, HEX_FACES};

@@ -44,6 +44,27 @@ impl Role {
     }
 }
 
+/// The CAD corners the nodes of `roles` are fixed on, for "would this point sit on a corner's
+/// node": a copy or curve node that its projection clamps onto a corner makes a degenerate hex
+/// or two nodes at one point, which no smoothing can open since the projection clamps it back.
+pub struct CornerPoints {
+    points: Vec<DVec3>,
+    tol: f64,
+}
+
+impl CornerPoints {
+    /// The corners of `roles`, with points within [`crate::tolerance::MIN_EDGE_REL_H`] of `h`
+    /// counting as on them.
+    pub fn of(roles: &[Role], h: f64) -> Self {
+        let points = roles.iter().filter_map(|r| if let Role::Corner(p) = r { Some(*p) } else { None }).collect();
+        CornerPoints { points, tol: crate::tolerance::MIN_EDGE_REL_H * h }
+    }
+
+    pub fn near(&self, p: DVec3) -> bool {
+        self.points.iter().any(|c| (*c - p).length() <= self.tol)
+    }
+}
+
 pub struct Projector<'a> {
     global: &'a SurfaceQuery,
     /// Per patch: its query (built for the patches asked for) and its triangles' global ids.
@@ -86,6 +107,13 @@ impl<'a> Projector<'a> {
             curves.entry(e.patches).or_default().push((seg, beside[&(e.v[0].min(e.v[1]), e.v[0].max(e.v[1]))]));
         }
         Ok(Projector { global, patches, curves })
+    }
+
+    /// The distance from each point to its patch (`(patch, point)` pairs; patches without their
+    /// own query measure to the whole surface).
+    pub fn patch_distances(&self, items: &[(u32, DVec3)]) -> Result<Vec<f64>, CgalError> {
+        let asked: Vec<(Role, DVec3)> = items.iter().map(|&(p, at)| (Role::Patch(p), at)).collect();
+        Ok(self.project(&asked)?.iter().zip(items).map(|((q, _), (_, at))| (*q - *at).length()).collect())
     }
 
     /// Does a curve between these two patches exist?

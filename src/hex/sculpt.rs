@@ -7,7 +7,7 @@
 //! cells are counted in the result. Then every kept cell becomes a hex, in grid order, with
 //! nodes numbered in grid order: the mesh is deterministic and conformal by construction.
 use crate::grid::{CellClasses, GridFrame};
-use crate::hex::HexMesh;
+use crate::hex::{HexMesh, CELL_CORNERS};
 
 pub struct Sculpted {
     pub mesh: HexMesh,
@@ -88,11 +88,10 @@ pub fn sculpt(classes: &CellClasses, frame: &GridFrame) -> Sculpted {
 
     // Number the nodes used by kept cells in grid order.
     let mut used = vec![false; nx * ny * nz];
-    let corners = [(0, 0, 0), (1, 0, 0), (1, 1, 0), (0, 1, 0), (0, 0, 1), (1, 0, 1), (1, 1, 1), (0, 1, 1)];
     let kept: Vec<usize> = (0..keep.len()).filter(|&c| keep[c]).collect();
     for &c in &kept {
         let (i, j, k) = (c % cx, (c / cx) % cy, c / (cx * cy));
-        for (a, b, d) in corners {
+        for (a, b, d) in CELL_CORNERS {
             used[(i + a) + nx * ((j + b) + ny * (k + d))] = true;
         }
     }
@@ -111,7 +110,7 @@ pub fn sculpt(classes: &CellClasses, frame: &GridFrame) -> Sculpted {
         .iter()
         .map(|&c| {
             let (i, j, k) = (c % cx, (c / cx) % cy, c / (cx * cy));
-            corners.map(|(a, b, d)| id[(i + a) + nx * ((j + b) + ny * (k + d))])
+            CELL_CORNERS.map(|(a, b, d)| id[(i + a) + nx * ((j + b) + ny * (k + d))])
         })
         .collect();
     Sculpted { mesh: HexMesh { nodes, hexes }, grid_node, cells_added }

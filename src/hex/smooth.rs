@@ -22,7 +22,7 @@
 //! what is left), nor any particular minimum.
 use crate::cgal::CgalError;
 use crate::hex::fit::Fitted;
-use crate::hex::project::{Projector, Role};
+use crate::hex::project::{CornerPoints, Projector, Role};
 use crate::hex::untangle::{maximise_min, Affine};
 use crate::quality::{scaled_jacobian_or, HEX_CORNER_FRAMES};
 use crate::tolerance;
@@ -402,10 +402,8 @@ pub fn smooth(
     let coincident = tolerance::ON_SURFACE_REL_H * f.h;
     // A curve node that its projection clamps onto a CAD corner would sit on the corner's node (in
     // no hex of its own, so the quality of its hexes does not see it): such moves are refused.
-    let corners: Vec<DVec3> =
-        f.roles.iter().filter_map(|r| if let Role::Corner(p) = r { Some(*p) } else { None }).collect();
-    let corner_tol = tolerance::MIN_EDGE_REL_H * f.h;
-    let on_corner = |p: DVec3| corners.iter().any(|c| (*c - p).length() <= corner_tol);
+    let corners = CornerPoints::of(&f.roles, f.h);
+    let on_corner = |p: DVec3| corners.near(p);
     // Corners never move; curve nodes follow their curve neighbours only.
     let surface_nodes: Vec<usize> =
         (0..n_nodes).filter(|&n| f.is_surface(n) && !matches!(f.roles[n], Role::Corner(_))).collect();
