@@ -214,11 +214,23 @@ pub const UNTANGLE_REACH: f64 = 0.5;
 /// Smoothing: at most this many untangling passes (over the nodes of inverted hexes) before the
 /// optimisation passes.
 pub const UNTANGLE_PASSES: usize = 24;
+/// Smoothing: a hex with a scaled Jacobian at most this is flat (a corner's edges coplanar, as
+/// where three nodes of a boundary quad lie on one straight curve: zero up to round-off, of either
+/// sign once the mesh is rotated back) and is untangled like an inverted one.
+pub const FLAT_SJ: f64 = 1.0e-6;
 /// Smoothing: a curve node at a straight or reflex turn of its chain inside a boundary quad of a
-/// hex with a scaled Jacobian at most this (inverted) leaves the curve for the patch beyond it.
-/// Not for merely poor hexes: the quad then folds across its diagonal, off the surface (on the
-/// plate with a boss, releasing below 0.05 lifts the Hausdorff distance from 0.05 to 0.33 %).
-pub const RELEASE_BELOW_SJ: f64 = 0.0;
+/// hex with a scaled Jacobian at most this (inverted or flat) leaves the curve for the patch
+/// beyond it. Not for merely poor hexes: the quad then folds across its diagonal, off the surface
+/// (on the plate with a boss, releasing below 0.05 lifts the Hausdorff distance from 0.05 to 0.33 %).
+pub const RELEASE_BELOW_SJ: f64 = FLAT_SJ;
+/// Smoothing: such a node, and any curve node let go below, stays within this many cells of
+/// the curve it leaves, under the 0.1 h by which curve capture is measured, so its edges still
+/// follow the curve.
+pub const RELEASE_CURVE_REACH_REL_H: f64 = 0.08;
+/// Smoothing: a curve or patch node of a hex that stays inverted goes anywhere on the surface, and
+/// if that is not enough, off it; either way by at most this many cells from where it was (what
+/// it may cost the Hausdorff distance).
+pub const RELEASE_REACH_REL_H: f64 = 0.2;
 
 /// The sculpting paper's rule for ambiguous moves (`--capture paper`): a node whose nearest patch
 /// is at least this many cells away counts as "about a cell" away, and looks for another patch

@@ -11,6 +11,8 @@ struct Floor {
     min_sj: f64,
     mean_sj: f64,
     max_inverted: usize,
+    /// Hexes below 0.2, which counts the flat ones (scaled Jacobian about zero) too.
+    max_poor: usize,
 }
 
 fn check(soup: &hexsculpt::io::stl::TriangleSoup, f: &Floor) {
@@ -19,12 +21,13 @@ fn check(soup: &hexsculpt::io::stl::TriangleSoup, f: &Floor) {
     assert!(q.inverted <= f.max_inverted, "{}: {} inverted hexes", f.name, q.inverted);
     assert!(q.min_scaled_jacobian >= f.min_sj, "{}: min SJ {}", f.name, q.min_scaled_jacobian);
     assert!(q.mean_scaled_jacobian >= f.mean_sj, "{}: mean SJ {}", f.name, q.mean_scaled_jacobian);
+    assert!(q.below_0_2 <= f.max_poor, "{}: {} hexes below 0.2", f.name, q.below_0_2);
 }
 
 #[test]
 fn smooth_parts_stay_above_half() {
     for name in ["sphere.stl", "torus.stl", "cylinder.stl", "thin_ring.stl"] {
-        check(&soup(name), &Floor { name, min_sj: 0.55, mean_sj: 0.87, max_inverted: 0 });
+        check(&soup(name), &Floor { name, min_sj: 0.55, mean_sj: 0.87, max_inverted: 0, max_poor: 0 });
     }
 }
 
@@ -36,21 +39,26 @@ fn as_stored(tris: Vec<[glam::DVec3; 3]>) -> hexsculpt::io::stl::TriangleSoup {
 #[test]
 fn plates_with_a_circular_rim_are_valid() {
     let boss = || hexsculpt::shapes::plate_with_circle(2.0, 0.6, 0.7, 48, Some(1.0));
-    check(&as_stored(boss()), &Floor { name: "boss", min_sj: 0.08, mean_sj: 0.97, max_inverted: 0 });
-    // In double precision one hex of the thin layer under the rim comes out flat (scaled
-    // Jacobian about 1e-15, its tucked nodes almost in the plate's plane): valid, not yet good.
-    check(&soup_of(boss()), &Floor { name: "boss (f64)", min_sj: 0.0, mean_sj: 0.97, max_inverted: 0 });
+    // 0.188 and 0.209 measured. In double precision one hex of the thin layer under the rim came
+    // out flat (scaled Jacobian about 1e-15, its tucked nodes almost in the plate's plane) until
+    // smoothing untangled flat hexes like inverted ones.
+    check(&as_stored(boss()), &Floor { name: "boss", min_sj: 0.15, mean_sj: 0.97, max_inverted: 0, max_poor: 10 });
+    check(&soup_of(boss()), &Floor { name: "boss (f64)", min_sj: 0.15, mean_sj: 0.97, max_inverted: 0, max_poor: 10 });
     let hole = hexsculpt::shapes::plate_with_circle(2.0, 0.8, 0.7, 48, None);
-    check(&as_stored(hole), &Floor { name: "hole", min_sj: 0.4, mean_sj: 0.98, max_inverted: 0 });
+    check(&as_stored(hole), &Floor { name: "hole", min_sj: 0.4, mean_sj: 0.98, max_inverted: 0, max_poor: 0 });
 }
 
 #[test]
 fn cad_parts_have_few_inverted_hexes() {
-    // featuretype: 10 inverted at min SJ -0.009 (120 at -0.244 before untangling); plate_holes: 4
-    // at -0.004 (36 at -0.256); the gear: 65 at -0.063. All short of the bar: these floors only
+    // Measured: featuretype 4 inverted at min SJ -0.001, 173 below 0.2 (120 at -0.244 before
+    // untangling; 10 at -0.009 and 213 below 0.2 before flat hexes were untangled and nodes let
+    // go of at hexes that stay inverted); plate_holes 1 at -0.000, 65 (36 at -0.256; 4 at -0.004,
+    // 67); the gear 3 at -0.011, 193 (65 at -0.063, 505). All short of the bar: these floors only
     // stop regressions.
-    check(&soup("featuretype.stl"), &Floor { name: "featuretype", min_sj: -0.1, mean_sj: 0.9, max_inverted: 15 });
-    check(&soup("plate_holes.stl"), &Floor { name: "plate_holes", min_sj: -0.05, mean_sj: 0.97, max_inverted: 8 });
+    let ft = Floor { name: "featuretype", min_sj: -0.05, mean_sj: 0.9, max_inverted: 6, max_poor: 230 };
+    check(&soup("featuretype.stl"), &ft);
+    let ph = Floor { name: "plate_holes", min_sj: -0.02, mean_sj: 0.97, max_inverted: 3, max_poor: 100 };
+    check(&soup("plate_holes.stl"), &ph);
     let gear = as_stored(hexsculpt::shapes::gear(24, 44.0, 50.0, 12.0, 15.0));
-    check(&gear, &Floor { name: "gear", min_sj: -0.15, mean_sj: 0.9, max_inverted: 80 });
+    check(&gear, &Floor { name: "gear", min_sj: -0.05, mean_sj: 0.9, max_inverted: 6, max_poor: 260 });
 }

@@ -14,12 +14,22 @@
 //!    never accepts a move that makes that minimum worse, so it untangles inverted hexes when it can
 //!    and never tangles valid ones.
 //!
+//! Before 3, untangling passes take the nodes of inverted or flat hexes (scaled Jacobian at most
+//! [`tolerance::FLAT_SJ`]) and of the hexes around them to the exact maximum of their smallest
+//! corner Jacobian. Where that is not enough, validity comes before fidelity, a step at a time and
+//! only at those hexes, each step followed by more untangling passes: a curve node at a straight or
+//! reflex turn of its chain leaves the curve for the patch beyond (see [`release_reflex_turns`]);
+//! the curve and patch nodes of hexes still inverted may go anywhere on the surface; the surface
+//! nodes of hexes inverted even then leave the surface. Each node let go of is tethered to where
+//! it was (curve nodes on the surface within the curve capture tolerance), so the cost in
+//! Hausdorff distance and curve capture is bounded.
+//!
 //! Sweeps 2 and 3 move nodes in colour classes: no two nodes of one class share a hex, so a class
 //! moves in parallel and the result is what a sequential sweep in class order would give, on any
 //! number of threads.
 //!
 //! Not guaranteed: that every hex ends with a positive scaled Jacobian (the quality stage counts
-//! what is left), nor any particular minimum.
+//! what is left and the run reports where), nor any particular minimum.
 use crate::cgal::CgalError;
 use crate::hex::fit::Fitted;
 use crate::hex::project::{CornerPoints, Projector, Role};
@@ -49,6 +59,23 @@ pub struct SmoothStats {
     pub optimisation_passes: usize,
     /// Curve nodes at reflex turns of their chain inside inverted hexes, moved to a patch.
     pub released_turn_nodes: usize,
+    /// Curve and patch nodes of hexes still inverted after that, let go anywhere on the surface.
+    pub released_to_surface: usize,
+    /// Surface nodes of hexes inverted even then, let go off the surface.
+    pub released_to_free: usize,
+}
+
+/// What a smoothing phase lets go of before its passes, so that the hexes still inverted get
+/// room: each step gives up a little fidelity for validity, and only at those hexes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Release {
+    Nothing,
+    /// Curve nodes at reflex turns of their chains (see [`release_reflex_turns`]).
+    ReflexTurns,
+    /// The curve and patch nodes of inverted hexes: anywhere on the surface.
+    ToSurface,
+    /// The surface nodes (not corners) of inverted hexes: off the surface.
+    ToFree,
 }
 
 struct Topology {
@@ -72,7 +99,8 @@ fn local_min(f: &Fitted, topo: &Topology, n: usize, p: DVec3) -> f64 {
     local_quality(f, topo, n, p).worst
 }
 
-/// The quality of the hexes around a node: how many are inverted (scaled Jacobian at most 0),
+/// The quality of the hexes around a node: how many are inverted or flat (scaled Jacobian at most
+/// [`tolerance::FLAT_SJ`]),
 /// the smallest scaled Jacobian, and the sum of `(1 - sj)^2`.
 #[derive(Debug, Clone, Copy)]
 struct Local {
@@ -94,7 +122,7 @@ fn local_quality(f: &Fitted, topo: &Topology, n: usize, p: DVec3) -> Local {
         let s = if on_top { DEGENERATE_VALUE } else { scaled_jacobian_or(&pts, DEGENERATE_VALUE) };
         worst = worst.min(s);
         sum += (1.0 - s) * (1.0 - s);
-        inverted += (s <= 0.0) as usize;
+        inverted += (s <= tolerance::FLAT_SJ) as usize;
     }
     Local { inverted, worst, sum }
 }
@@ -241,7 +269,26 @@ fn takes_untangling(free: bool, untangle: bool, best: Local, v: Local) -> bool {
 /// Best position for free node `n`, if better than where it is: the untangling position (the
 /// maximum of the smallest corner Jacobian, see `hex::untangle`) or a point towards it; outside
 /// the untangling passes, then a pattern search on the scaled Jacobians.
-fn optimise_free(f: &Fitted, topo: &Topology, n: usize, untangle: bool) -> Option<(DVec3, u32)> {
+/// A node let go off the surface stays within this of where it left it.
+#[derive(Debug, Clone, Copy)]
+struct Tether {
+    at: DVec3,
+    reach: f64,
+}
+
+impl Tether {
+    fn holds(t: Option<Tether>, q: DVec3) -> bool {
+        t.is_none_or(|t| (q - t.at).length() <= t.reach)
+    }
+}
+
+fn optimise_free(
+    f: &Fitted,
+    topo: &Topology,
+    n: usize,
+    untangle: bool,
+    tether: Option<Tether>,
+) -> Option<(DVec3, u32)> {
     let mut p = f.mesh.nodes[n];
     let mut best = local_quality(f, topo, n, p);
     let l = shortest_edge(f, topo, n);
@@ -251,6 +298,9 @@ fn optimise_free(f: &Fitted, topo: &Topology, n: usize, untangle: bool) -> Optio
     if let Some(d) = untangling_offset(f, topo, n, best.worst) {
         for s in UNTANGLE_FRACTIONS {
             let q = p + d * s;
+            if !Tether::holds(tether, q) {
+                continue;
+            }
             let v = local_quality(f, topo, n, q);
             if takes_untangling(true, untangle, best, v) {
                 best = v;
@@ -267,7 +317,7 @@ fn optimise_free(f: &Fitted, topo: &Topology, n: usize, untangle: bool) -> Optio
             let lap = centroid - p;
             let lap_try = (lap.length() > 0.0).then(|| p + lap * (s * 2.0).min(1.0));
             let mut pick = None;
-            for q in dirs.iter().map(|d| p + *d * step).chain(lap_try) {
+            for q in dirs.iter().map(|d| p + *d * step).chain(lap_try).filter(|&q| Tether::holds(tether, q)) {
                 let v = local_quality(f, topo, n, q);
                 if better(best, v) {
                     best = v;
@@ -293,7 +343,7 @@ fn optimise_free(f: &Fitted, topo: &Topology, n: usize, untangle: bool) -> Optio
 /// hex sound. `b` leaves the curve for the patch on the other side, where its other quads lie: the
 /// quad then folds along its diagonal `a`-`c`, which follows the curve. Returns how many nodes
 /// left their curve.
-fn release_reflex_turns(f: &mut Fitted) -> usize {
+fn release_reflex_turns(f: &mut Fitted, tethers: &mut [Option<Tether>]) -> usize {
     let sj = crate::quality::scaled_jacobians(&f.mesh);
     let flat = |s: f64| s <= tolerance::RELEASE_BELOW_SJ;
     if !sj.iter().any(|&s| flat(s)) {
@@ -338,8 +388,47 @@ fn release_reflex_turns(f: &mut Fitted) -> usize {
     released.dedup_by_key(|r| r.0);
     for &(b, other) in &released {
         f.roles[b as usize] = Role::Patch(other);
+        // Off the curve by less than the capture tolerance: its two edges still follow the curve.
+        let reach = tolerance::RELEASE_CURVE_REACH_REL_H * f.h;
+        tethers[b as usize] = Some(Tether { at: f.mesh.nodes[b as usize], reach });
     }
     released.len()
+}
+
+/// Lets the non-corner surface nodes of inverted hexes go to `to` (anywhere on the surface, or
+/// free, tethered where they leave it) when they are more bound than that. Returns how many
+/// were let go.
+fn release_inverted(f: &mut Fitted, to: Role, tethers: &mut [Option<Tether>]) -> usize {
+    let sj = crate::quality::scaled_jacobians(&f.mesh);
+    let mut nodes: Vec<u32> = sj
+        .iter()
+        .enumerate()
+        .filter(|(_, &s)| s <= tolerance::FLAT_SJ)
+        .flat_map(|(h, _)| f.mesh.hexes[h])
+        .filter(|&n| match (f.roles[n as usize], to) {
+            (Role::Patch(_) | Role::Curve(_), Role::Surface) => true,
+            (Role::Patch(_) | Role::Curve(_) | Role::Surface, Role::Free) => true,
+            _ => false,
+        })
+        .collect();
+    nodes.sort_unstable();
+    nodes.dedup();
+    for &n in &nodes {
+        if to.is_free() {
+            f.on_triangle[n as usize] = u32::MAX;
+        }
+        // From where it first let go: a curve node on the surface by less than the capture
+        // tolerance; off the surface, any node by as much as a patch node.
+        let reach = if matches!(f.roles[n as usize], Role::Curve(_)) && !to.is_free() {
+            tolerance::RELEASE_CURVE_REACH_REL_H
+        } else {
+            tolerance::RELEASE_REACH_REL_H
+        } * f.h;
+        let t = tethers[n as usize].get_or_insert(Tether { at: f.mesh.nodes[n as usize], reach });
+        t.reach = t.reach.max(reach);
+        f.roles[n as usize] = to;
+    }
+    nodes.len()
 }
 
 /// `progress` receives a line after each optimisation pass.
@@ -453,28 +542,48 @@ pub fn smooth(
     // 3. Untangling of the nodes of inverted hexes, then optimisation of the nodes of poor hexes.
     let mut optimised = vec![false; n_nodes];
     let mut done_phase = false;
-    // (untangle, release reflex turns first, passes, flag hexes below)
+    let mut tethers: Vec<Option<Tether>> = vec![None; n_nodes];
+    // (untangle, what to let go of first, passes, flag hexes below)
     let phases = [
-        (true, false, tolerance::UNTANGLE_PASSES, 0.0),
-        (true, true, tolerance::UNTANGLE_PASSES, 0.0),
-        (false, false, tolerance::OPTIMISE_PASSES, tolerance::OPTIMISE_BELOW_SJ),
+        (true, Release::ReflexTurns, tolerance::UNTANGLE_PASSES, tolerance::FLAT_SJ),
+        (true, Release::ToSurface, 2 * tolerance::UNTANGLE_PASSES, tolerance::FLAT_SJ),
+        (true, Release::ToFree, 2 * tolerance::UNTANGLE_PASSES, tolerance::FLAT_SJ),
+        (false, Release::Nothing, tolerance::OPTIMISE_PASSES, tolerance::OPTIMISE_BELOW_SJ),
     ];
     for (pass, untangle, release, below) in
         phases.into_iter().flat_map(|(u, r, k, b)| (0..k).map(move |i| (i, u, r, b)))
     {
         if pass == 0 {
             done_phase = false;
-            if release {
-                let released = release_reflex_turns(&mut f);
-                stats.released_turn_nodes += released;
-                done_phase = released == 0;
-            }
         }
         if done_phase {
             continue;
         }
-        stats.optimisation_passes += 1;
+        // Reflex turns are let go of once; the nodes of inverted hexes before every pass, since
+        // untangling may trade one inverted hex for another.
+        let released = match release {
+            Release::Nothing => None,
+            Release::ReflexTurns if pass == 0 => Some(release_reflex_turns(&mut f, &mut tethers)),
+            Release::ReflexTurns => None,
+            Release::ToSurface => Some(release_inverted(&mut f, Role::Surface, &mut tethers)),
+            Release::ToFree => Some(release_inverted(&mut f, Role::Free, &mut tethers)),
+        };
+        let count = released.unwrap_or(0);
+        match release {
+            Release::ReflexTurns => stats.released_turn_nodes += count,
+            Release::ToSurface => stats.released_to_surface += count,
+            Release::ToFree => stats.released_to_free += count,
+            Release::Nothing => {}
+        }
+        // With nothing more to let go of, a later phase would only repeat the one before.
+        if pass == 0 && released == Some(0) && release != Release::ReflexTurns {
+            done_phase = true;
+        }
+        if done_phase {
+            continue;
+        }
         let sj: Vec<f64> = crate::quality::scaled_jacobians(&f.mesh);
+        stats.optimisation_passes += 1;
         let mut flagged: Vec<usize> = sj
             .iter()
             .enumerate()
@@ -528,14 +637,18 @@ pub fn smooth(
             let untangling = per_node - UNTANGLE_FRACTIONS.len();
             for &(p, t) in &proj[i * per_node + untangling..(i + 1) * per_node] {
                 let v = local_quality(f, &topo, n, p);
-                if p != here && !on_corner(p) && takes_untangling(false, untangle, best, v) {
+                if p != here
+                    && !on_corner(p)
+                    && Tether::holds(tethers[n], p)
+                    && takes_untangling(false, untangle, best, v)
+                {
                     return Some((p, t));
                 }
             }
             let mut pick = None;
             for &(p, t) in &proj[i * per_node..i * per_node + untangling] {
                 let v = local_quality(f, &topo, n, p);
-                if !on_corner(p) && better(best, v) {
+                if !on_corner(p) && Tether::holds(tethers[n], p) && better(best, v) {
                     best = v;
                     pick = Some((p, t));
                 }
@@ -546,7 +659,7 @@ pub fn smooth(
         // Free nodes: pattern search in space.
         let free: Vec<usize> = flagged.iter().copied().filter(|&n| !f.is_surface(n)).collect();
         let classes = colour_classes(&free, &f, &topo);
-        moves += sweep_classes(&mut f, &classes, |f, n| optimise_free(f, &topo, n, untangle));
+        moves += sweep_classes(&mut f, &classes, |f, n| optimise_free(f, &topo, n, untangle, tethers[n]));
         free.iter().for_each(|&n| optimised[n] = true);
         stats.optimisation_moves += moves;
         progress(&format!(
