@@ -533,7 +533,23 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
     // Back to the input's coordinates.
     let back = rotation.transpose();
     fitted.mesh.nodes.iter_mut().for_each(|p| *p = back * *p);
-    clock.done("smooth", format!("{} nodes optimised", smoothing.optimised_nodes));
+    let let_go = smoothing.released_turn_nodes + smoothing.released_to_surface + smoothing.released_to_free;
+    clock.done(
+        "smooth",
+        if let_go == 0 {
+            format!("{} nodes optimised", smoothing.optimised_nodes)
+        } else {
+            format!(
+                "{} nodes optimised; at hexes that stayed inverted, {} turn nodes left their curve, {} nodes \
+                 their curve or patch for the surface, {} the surface (each by at most {} h)",
+                smoothing.optimised_nodes,
+                smoothing.released_turn_nodes,
+                smoothing.released_to_surface,
+                smoothing.released_to_free,
+                crate::tolerance::RELEASE_REACH_REL_H
+            )
+        },
+    );
 
     let scaled_jacobian = quality::scaled_jacobians(&fitted.mesh);
     let (region, mesh_regions) = fitted.mesh.regions();

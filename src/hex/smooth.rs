@@ -278,7 +278,7 @@ struct Tether {
 
 impl Tether {
     fn holds(t: Option<Tether>, q: DVec3) -> bool {
-        t.is_none_or(|t| (q - t.at).length() <= t.reach)
+        t.map_or(true, |t| (q - t.at).length() <= t.reach)
     }
 }
 
@@ -405,10 +405,12 @@ fn release_inverted(f: &mut Fitted, to: Role, tethers: &mut [Option<Tether>]) ->
         .enumerate()
         .filter(|(_, &s)| s <= tolerance::FLAT_SJ)
         .flat_map(|(h, _)| f.mesh.hexes[h])
-        .filter(|&n| match (f.roles[n as usize], to) {
-            (Role::Patch(_) | Role::Curve(_), Role::Surface) => true,
-            (Role::Patch(_) | Role::Curve(_) | Role::Surface, Role::Free) => true,
-            _ => false,
+        .filter(|&n| {
+            matches!(
+                (f.roles[n as usize], to),
+                (Role::Patch(_) | Role::Curve(_), Role::Surface)
+                    | (Role::Patch(_) | Role::Curve(_) | Role::Surface, Role::Free)
+            )
         })
         .collect();
     nodes.sort_unstable();
