@@ -50,15 +50,15 @@ fn plates_with_a_circular_rim_are_valid() {
 
 #[test]
 fn cad_parts_have_few_inverted_hexes() {
-    // Measured: featuretype 4 inverted at min SJ -0.001, 173 below 0.2 (120 at -0.244 before
+    // Measured: featuretype 4 inverted at min SJ -0.000, 172 below 0.2 (120 at -0.244 before
     // untangling; 10 at -0.009 and 213 below 0.2 before flat hexes were untangled and nodes let
-    // go of at hexes that stay inverted); plate_holes 1 at -0.000, 65 (36 at -0.256; 4 at -0.004,
-    // 67); the gear 3 at -0.011, 193 (65 at -0.063, 505). All short of the bar: these floors only
-    // stop regressions.
+    // go of at hexes that stay inverted); plate_holes none at 5e-6, 72 (36 at -0.256; 4 at
+    // -0.004, 67); the gear 1 at -0.021, 167 (65 at -0.063, 505). All short of the bar: these
+    // floors only stop regressions.
     let ft = Floor { name: "featuretype", min_sj: -0.05, mean_sj: 0.9, max_inverted: 6, max_poor: 230 };
     check(&soup("featuretype.stl"), &ft);
-    let ph = Floor { name: "plate_holes", min_sj: -0.02, mean_sj: 0.97, max_inverted: 3, max_poor: 100 };
+    let ph = Floor { name: "plate_holes", min_sj: -0.01, mean_sj: 0.97, max_inverted: 1, max_poor: 100 };
     check(&soup("plate_holes.stl"), &ph);
     let gear = as_stored(hexsculpt::shapes::gear(24, 44.0, 50.0, 12.0, 15.0));
-    check(&gear, &Floor { name: "gear", min_sj: -0.05, mean_sj: 0.9, max_inverted: 6, max_poor: 260 });
+    check(&gear, &Floor { name: "gear", min_sj: -0.05, mean_sj: 0.9, max_inverted: 4, max_poor: 230 });
 }

@@ -295,10 +295,21 @@ fn optimise_free(
     let nb = topo.neighbours(n);
     let centroid = nb.iter().map(|&m| f.mesh.nodes[m as usize]).sum::<DVec3>() / nb.len() as f64;
     let mut moved = false;
+    // The nearest node of the node's hexes, from `q`: untangling may not close an edge up (a
+    // tucked node slid onto its copy leaves a hex whose sign no single move can turn).
+    let nearest = |q: DVec3| {
+        topo.hexes(n)
+            .iter()
+            .flat_map(|&h| f.mesh.hexes[h as usize])
+            .filter(|&m| m as usize != n)
+            .map(|m| (f.mesh.nodes[m as usize] - q).length())
+            .fold(f64::INFINITY, f64::min)
+    };
+    let room = (tolerance::UNTANGLE_MIN_GAP_REL_EDGE * l).min(nearest(p));
     if let Some(d) = untangling_offset(f, topo, n, best.worst) {
         for s in UNTANGLE_FRACTIONS {
             let q = p + d * s;
-            if !Tether::holds(tether, q) {
+            if !Tether::holds(tether, q) || nearest(q) < room {
                 continue;
             }
             let v = local_quality(f, topo, n, q);
