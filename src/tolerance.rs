@@ -182,8 +182,15 @@ pub const BOUNDARY_RELAX_SWEEPS: usize = 10;
 pub const CHAIN_BACKWARD_WEIGHT: f64 = 20.0;
 
 /// Curve chains: path costs and node distances are compared in whole units of this fraction of
-/// `h`, so that round-off does not break near-ties differently for a moved part.
-pub const CHAIN_QUANTUM_REL_H: f64 = 1.0e-6;
+/// `h`, so that round-off does not break near-ties differently for a moved part. Coarse enough
+/// for single-precision files: with 1e-6 h, the costs of two symmetric paths differed by more
+/// than a unit in one pose of featuretype and not in another, and the chains with them.
+pub const CHAIN_QUANTUM_REL_H: f64 = 1.0e-3;
+/// Capture: corners, curves and a loop's first vertex are ordered by their position in the grid's
+/// frame in whole units of this fraction of `h`: coarse enough that positions equal on the part
+/// (curves starting on one plane, the two vertices of a circle at its leftmost) stay equal
+/// through a single-precision file of the part moved, so their ties break the same way.
+pub const ORDER_QUANTUM_REL_H: f64 = 1.0e-3;
 
 /// Curve chains: weight of the square of `1 - |cos|` of a chain edge's angle with the curve, so that
 /// a chain does not climb across its curve (small for the 45-degree steps of a zigzag).

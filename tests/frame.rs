@@ -100,3 +100,23 @@ fn sub_blocks_save_half_the_containment_queries_on_a_ring() {
     assert_eq!(c_off.containment_queries, c_off.containment_queries_one_box);
     assert!(on.fitted.mesh == off.fitted.mesh, "sub-blocks must not change the mesh");
 }
+
+/// A part moved and stored in single precision, as a user's STL file holds it, gets the same
+/// chains and the same hexes: the decisions that order corners and curves, cut loops into arcs and
+/// choose the chains compare positions and costs in units coarse enough for that round-off.
+#[test]
+fn featuretype_in_single_precision_meshes_the_same_at_any_rotation() {
+    let part = soup("featuretype.stl").triangles;
+    let stored = |tris: Vec<Tri>| -> Vec<Tri> { tris.into_iter().map(|t| t.map(|p| p.as_vec3().as_dvec3())).collect() };
+    let p = Params::default();
+    let base = mesh(part.clone(), &p);
+    for angles in [(0.3, 0.5, 0.7), (1.1, -0.4, 2.3), (-0.9, 0.2, 0.35)] {
+        let r = shapes::rotation(angles.0, angles.1, angles.2);
+        let moved = mesh(stored(shapes::transform(&part, r, DVec3::new(0.1, 0.2, 0.3))), &p);
+        let (a, b) = (&moved.report, &base.report);
+        assert_eq!(a.grid.sculpted_hexes, b.grid.sculpted_hexes, "{angles:?}");
+        let chained = |r: &hexsculpt::pipeline::RunReport| r.assignment.as_ref().map(|s| s.curves_chained);
+        assert_eq!(chained(a), chained(b), "{angles:?}");
+        assert_eq!(a.quality.hexes, b.quality.hexes, "{angles:?}");
+    }
+}

@@ -342,7 +342,7 @@ pub fn assign(
     };
     // Everything below goes in an order fixed by the part in the grid's frame (the frame is the
     // part's own), not by the input's numbering: a moved part gets the same chains.
-    let q = tolerance::CHAIN_QUANTUM_REL_H * h;
+    let q = tolerance::ORDER_QUANTUM_REL_H * h;
     let key = |p: DVec3| (p / q).round().to_array();
     let cmp =
         |a: &[f64; 3], b: &[f64; 3]| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])).then(a[2].total_cmp(&b[2]));
@@ -436,7 +436,14 @@ pub fn assign(
             for w in closed.windows(2) {
                 at.push(at.last().unwrap() + (w[1] - w[0]).length());
             }
-            let cut = |f: f64| at.iter().position(|&s| s >= f * curve.length).unwrap_or(0).min(pts.len() - 1);
+            // The vertex nearest each third, in whole units: on a regular polygon whose vertex
+            // count three divides, one lies exactly there, and a first vertex at or past it
+            // would flip with round-off.
+            let q = tolerance::ORDER_QUANTUM_REL_H * h;
+            let cut = |f: f64| {
+                let target = f * curve.length;
+                (0..pts.len()).min_by_key(|&i| (((at[i] - target).abs() / q).round() as u64, i)).unwrap_or(0)
+            };
             let (i1, i2) = (cut(1.0 / 3.0).max(1), cut(2.0 / 3.0));
             let i2 = i2.max(i1 + 1).min(pts.len() - 1);
             if i2 <= i1 {
