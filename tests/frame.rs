@@ -107,12 +107,11 @@ fn sub_blocks_save_half_the_containment_queries_on_a_ring() {
 #[test]
 fn featuretype_in_single_precision_meshes_the_same_at_any_rotation() {
     let part = soup("featuretype.stl").triangles;
-    let stored = |tris: Vec<Tri>| -> Vec<Tri> { tris.into_iter().map(|t| t.map(|p| p.as_vec3().as_dvec3())).collect() };
     let p = Params::default();
     let base = mesh(part.clone(), &p);
     for angles in [(0.3, 0.5, 0.7), (1.1, -0.4, 2.3), (-0.9, 0.2, 0.35)] {
         let r = shapes::rotation(angles.0, angles.1, angles.2);
-        let moved = mesh(stored(shapes::transform(&part, r, DVec3::new(0.1, 0.2, 0.3))), &p);
+        let moved = run(&as_stored(shapes::transform(&part, r, DVec3::new(0.1, 0.2, 0.3))), &p, &|_| {}).unwrap();
         let (a, b) = (&moved.report, &base.report);
         assert_eq!(a.grid.sculpted_hexes, b.grid.sculpted_hexes, "{angles:?}");
         let chained = |r: &hexsculpt::pipeline::RunReport| r.assignment.as_ref().map(|s| s.curves_chained);

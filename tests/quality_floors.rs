@@ -31,11 +31,6 @@ fn smooth_parts_stay_above_half() {
     }
 }
 
-/// Coordinates as an STL file holds them (single precision), as a user's file would give them.
-fn as_stored(tris: Vec<[glam::DVec3; 3]>) -> hexsculpt::io::stl::TriangleSoup {
-    soup_of(tris.into_iter().map(|t| t.map(|p| p.as_vec3().as_dvec3())).collect())
-}
-
 #[test]
 fn plates_with_a_circular_rim_are_valid() {
     let boss = || hexsculpt::shapes::plate_with_circle(2.0, 0.6, 0.7, 48, Some(1.0));

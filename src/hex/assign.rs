@@ -439,7 +439,6 @@ pub fn assign(
             // The vertex nearest each third, in whole units: on a regular polygon whose vertex
             // count three divides, one lies exactly there, and a first vertex at or past it
             // would flip with round-off.
-            let q = tolerance::ORDER_QUANTUM_REL_H * h;
             let cut = |f: f64| {
                 let target = f * curve.length;
                 (0..pts.len()).min_by_key(|&i| (((at[i] - target).abs() / q).round() as u64, i)).unwrap_or(0)

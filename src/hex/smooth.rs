@@ -266,10 +266,7 @@ fn takes_untangling(free: bool, untangle: bool, best: Local, v: Local) -> bool {
     }
 }
 
-/// Best position for free node `n`, if better than where it is: the untangling position (the
-/// maximum of the smallest corner Jacobian, see `hex::untangle`) or a point towards it; outside
-/// the untangling passes, then a pattern search on the scaled Jacobians.
-/// A node let go off the surface stays within this of where it left it.
+/// Where a node let go of its curve, patch or the surface was, and how far from there it may go.
 #[derive(Debug, Clone, Copy)]
 struct Tether {
     at: DVec3,
@@ -282,6 +279,9 @@ impl Tether {
     }
 }
 
+/// Best position for free node `n`, if better than where it is: the untangling position (the
+/// maximum of the smallest corner Jacobian, see `hex::untangle`) or a point towards it; outside
+/// the untangling passes, then a pattern search on the scaled Jacobians.
 fn optimise_free(
     f: &Fitted,
     topo: &Topology,
@@ -305,8 +305,8 @@ fn optimise_free(
             .map(|m| (f.mesh.nodes[m as usize] - q).length())
             .fold(f64::INFINITY, f64::min)
     };
-    let room = (tolerance::UNTANGLE_MIN_GAP_REL_EDGE * l).min(nearest(p));
     if let Some(d) = untangling_offset(f, topo, n, best.worst) {
+        let room = (tolerance::UNTANGLE_MIN_GAP_REL_EDGE * l).min(nearest(p));
         for s in UNTANGLE_FRACTIONS {
             let q = p + d * s;
             if !Tether::holds(tether, q) || nearest(q) < room {
@@ -354,8 +354,7 @@ fn optimise_free(
 /// hex sound. `b` leaves the curve for the patch on the other side, where its other quads lie: the
 /// quad then folds along its diagonal `a`-`c`, which follows the curve. Returns how many nodes
 /// left their curve.
-fn release_reflex_turns(f: &mut Fitted, tethers: &mut [Option<Tether>]) -> usize {
-    let sj = crate::quality::scaled_jacobians(&f.mesh);
+fn release_reflex_turns(f: &mut Fitted, sj: &[f64], tethers: &mut [Option<Tether>]) -> usize {
     let flat = |s: f64| s <= tolerance::RELEASE_BELOW_SJ;
     if !sj.iter().any(|&s| flat(s)) {
         return 0;
@@ -409,8 +408,7 @@ fn release_reflex_turns(f: &mut Fitted, tethers: &mut [Option<Tether>]) -> usize
 /// Lets the non-corner surface nodes of inverted hexes go to `to` (anywhere on the surface, or
 /// free, tethered where they leave it) when they are more bound than that. Returns how many
 /// were let go.
-fn release_inverted(f: &mut Fitted, to: Role, tethers: &mut [Option<Tether>]) -> usize {
-    let sj = crate::quality::scaled_jacobians(&f.mesh);
+fn release_inverted(f: &mut Fitted, sj: &[f64], to: Role, tethers: &mut [Option<Tether>]) -> usize {
     let mut nodes: Vec<u32> = sj
         .iter()
         .enumerate()
@@ -572,30 +570,33 @@ pub fn smooth(
         if done_phase {
             continue;
         }
+        let sj: Vec<f64> = crate::quality::scaled_jacobians(&f.mesh);
         // Reflex turns are let go of once; the nodes of inverted hexes before every pass, since
-        // untangling may trade one inverted hex for another.
+        // untangling may trade one inverted hex for another. Letting go moves no node: `sj` holds.
         let released = match release {
             Release::Nothing => None,
-            Release::ReflexTurns if pass == 0 => Some(release_reflex_turns(&mut f, &mut tethers)),
+            Release::ReflexTurns if pass == 0 => {
+                let k = release_reflex_turns(&mut f, &sj, &mut tethers);
+                stats.released_turn_nodes += k;
+                Some(k)
+            }
             Release::ReflexTurns => None,
-            Release::ToSurface => Some(release_inverted(&mut f, Role::Surface, &mut tethers)),
-            Release::ToFree => Some(release_inverted(&mut f, Role::Free, &mut tethers)),
+            Release::ToSurface => {
+                let k = release_inverted(&mut f, &sj, Role::Surface, &mut tethers);
+                stats.released_to_surface += k;
+                Some(k)
+            }
+            Release::ToFree => {
+                let k = release_inverted(&mut f, &sj, Role::Free, &mut tethers);
+                stats.released_to_free += k;
+                Some(k)
+            }
         };
-        let count = released.unwrap_or(0);
-        match release {
-            Release::ReflexTurns => stats.released_turn_nodes += count,
-            Release::ToSurface => stats.released_to_surface += count,
-            Release::ToFree => stats.released_to_free += count,
-            Release::Nothing => {}
-        }
         // With nothing more to let go of, a later phase would only repeat the one before.
         if pass == 0 && released == Some(0) && release != Release::ReflexTurns {
             done_phase = true;
-        }
-        if done_phase {
             continue;
         }
-        let sj: Vec<f64> = crate::quality::scaled_jacobians(&f.mesh);
         stats.optimisation_passes += 1;
         let mut flagged: Vec<usize> = sj
             .iter()

@@ -14,6 +14,11 @@ pub fn soup_of(tris: Vec<[glam::DVec3; 3]>) -> TriangleSoup {
     TriangleSoup { triangles: tris, lines: None, format: hexsculpt::io::stl::StlFormat::Binary }
 }
 
+/// Coordinates as an STL file holds them (single precision), as a user's file would give them.
+pub fn as_stored(tris: Vec<[glam::DVec3; 3]>) -> TriangleSoup {
+    soup_of(tris.into_iter().map(|t| t.map(|p| p.as_vec3().as_dvec3())).collect())
+}
+
 /// Run `f` on a rayon pool of `n` threads.
 pub fn with_threads<T: Send>(n: usize, f: impl FnOnce() -> T + Send) -> T {
     rayon::ThreadPoolBuilder::new().num_threads(n).build().unwrap().install(f)
