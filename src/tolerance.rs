@@ -178,6 +178,17 @@ pub const CHAIN_NORMAL_WEIGHT: f64 = 2.0;
 /// placed (see `hex::fit`).
 pub const BOUNDARY_RELAX_SWEEPS: usize = 10;
 
+/// Untangling of the pillowed boundary on the surface before the layer under it is placed (see
+/// `hex::fit`): the nodes of boundary quads whose worst corner (sine of its angle about the
+/// surface normal) is below `BOUNDARY_UNTANGLE_BELOW` move, for at most this many passes, each
+/// within `BOUNDARY_UNTANGLE_REACH_REL_H` of `h` of where it started.
+pub const BOUNDARY_UNTANGLE_PASSES: usize = 40;
+pub const BOUNDARY_UNTANGLE_BELOW: f64 = 0.3;
+pub const BOUNDARY_UNTANGLE_REACH_REL_H: f64 = 0.5;
+/// Smoothing: no move of a surface node brings a corner of its boundary quads below this sine
+/// (about 17 degrees from flat) unless it was lower already (see `hex::smooth`).
+pub const SKIN_FLOOR_SINE: f64 = 0.15;
+
 /// Curve chains: weight of a chain edge's component against the curve's direction.
 pub const CHAIN_BACKWARD_WEIGHT: f64 = 20.0;
 

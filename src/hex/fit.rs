@@ -14,6 +14,7 @@ use crate::hex::HexMesh;
 use crate::surface::Surface;
 use crate::tolerance;
 use glam::{DMat3, DVec3};
+use rayon::prelude::*;
 
 /// A mesh whose boundary nodes lie on the surface.
 pub struct Fitted {
@@ -138,6 +139,239 @@ fn relax_boundary(
     Ok(())
 }
 
+/// Sine of the angle of quad corner `c` between its edges to `a` (next) and `b` (previous), about
+/// the outward normal `n`: 1 for a right angle, negative where the quad folds over.
+pub fn corner_sine(c: DVec3, a: DVec3, b: DVec3, n: DVec3) -> f64 {
+    let (u, v) = (a - c, b - c);
+    let l = u.length() * v.length();
+    if l <= tolerance::DEGENERATE_LENGTH_SQ {
+        return -1.0;
+    }
+    u.cross(v).dot(n) / l
+}
+
+/// The worst corner of boundary quads, with their normals held fixed: how many corners fold
+/// over, and the smallest sine.
+#[derive(Clone, Copy, PartialEq)]
+struct QuadCorners {
+    folded: usize,
+    min: f64,
+}
+
+impl QuadCorners {
+    fn better_than(self, o: QuadCorners) -> bool {
+        self.folded < o.folded || (self.folded == o.folded && self.min > o.min + tolerance::OPTIMISE_MIN_GAIN)
+    }
+}
+
+/// Untangle the pillowed boundary on the surface before anything is placed under it. Projection
+/// and relaxation leave quads folded over where the staircase crosses a curve at a shallow angle
+/// or a wall thinner than a few cells: a pillow hex on such a quad is inverted before it is made,
+/// and no later move of its inner nodes can turn it back. Each pass takes the nodes of quads whose
+/// worst corner (sine about the surface normal) is below `BOUNDARY_UNTANGLE_BELOW` and moves each,
+/// on its patch or curve, to the candidate that folds the fewest corners and then makes the worst
+/// one best: towards the mean of its neighbours, or a step along the frame's axes. Nodes that
+/// share a quad move in different colour classes, in node order.
+pub fn untangle_boundary(
+    mesh: &mut HexMesh,
+    roles: &[Role],
+    on_triangle: &mut [u32],
+    quads: &[[u32; 4]],
+    projector: &Projector,
+    solid: &Surface,
+    h: f64,
+) -> Result<usize, CgalError> {
+    let mut at: Vec<(u32, u32, u8)> =
+        quads.iter().enumerate().flat_map(|(qi, q)| (0..4).map(move |i| (q[i], qi as u32, i as u8))).collect();
+    at.sort_unstable();
+    let n_nodes = mesh.nodes.len();
+    let mut off = vec![0usize; n_nodes + 1];
+    at.iter().for_each(|&(n, _, _)| off[n as usize + 1] += 1);
+    (0..n_nodes).for_each(|i| off[i + 1] += off[i]);
+    let quads_of = |n: usize| &at[off[n]..off[n + 1]];
+    let movable = |n: usize| matches!(roles[n], Role::Patch(_));
+    // Greedy colouring: no two nodes of one class share a quad.
+    let mut colour = vec![u8::MAX; n_nodes];
+    let corners = CornerPoints::of(roles, h);
+    let min_edge = tolerance::MIN_EDGE_REL_H * h;
+    let mut moved = 0;
+    // Each node stays within `BOUNDARY_UNTANGLE_REACH_REL_H` of where relaxation left it: over
+    // many passes the steps would otherwise carry it across a gap of the part (a tooth's), its
+    // quads spanning the gap.
+    let start = mesh.nodes.clone();
+    let reach = tolerance::BOUNDARY_UNTANGLE_REACH_REL_H * h;
+    for _ in 0..tolerance::BOUNDARY_UNTANGLE_PASSES {
+        let normals: Vec<DVec3> = quads
+            .par_iter()
+            .map(|q| {
+                let on_patch = |c: &&u32| matches!(roles[**c as usize], Role::Patch(_) | Role::Surface);
+                let sum = |it: &mut dyn Iterator<Item = &u32>| {
+                    it.filter(|c| on_triangle[**c as usize] != u32::MAX)
+                        .map(|&c| solid.normal(on_triangle[c as usize] as usize))
+                        .sum::<DVec3>()
+                        .normalize_or_zero()
+                };
+                let n = sum(&mut q.iter().filter(on_patch));
+                if n != DVec3::ZERO {
+                    return n;
+                }
+                let n = sum(&mut q.iter());
+                if n != DVec3::ZERO {
+                    return n;
+                }
+                let p = q.map(|c| mesh.nodes[c as usize]);
+                (p[2] - p[0]).cross(p[3] - p[1]).normalize_or_zero()
+            })
+            .collect();
+        let quad_min = |nodes: &[DVec3], qi: usize| {
+            let q = quads[qi];
+            (0..4)
+                .map(|i| {
+                    let p = |k: usize| nodes[q[(i + k) % 4] as usize];
+                    corner_sine(p(0), p(1), p(3), normals[qi])
+                })
+                .fold(f64::INFINITY, f64::min)
+        };
+        let mut flagged: Vec<usize> = (0..quads.len())
+            .into_par_iter()
+            .filter(|&qi| quad_min(&mesh.nodes, qi) < tolerance::BOUNDARY_UNTANGLE_BELOW)
+            .flat_map_iter(|qi| quads[qi].into_iter().map(|n| n as usize))
+            .filter(|&n| movable(n))
+            .collect();
+        flagged.sort_unstable();
+        flagged.dedup();
+        if flagged.is_empty() {
+            break;
+        }
+        // The corners that node `n` at `p` takes part in: its own and its two neighbours' in each
+        // of its quads.
+        let judge = |nodes: &[DVec3], n: usize, p: DVec3| {
+            let mut r = QuadCorners { folded: 0, min: f64::INFINITY };
+            for &(_, qi, i) in quads_of(n) {
+                let q = quads[qi as usize];
+                let pos = |k: usize| {
+                    let m = q[(i as usize + k) % 4] as usize;
+                    if m == n {
+                        p
+                    } else {
+                        nodes[m]
+                    }
+                };
+                for k in [3usize, 0, 1] {
+                    let s = corner_sine(pos(k), pos(k + 1), pos(k + 3), normals[qi as usize]);
+                    r.folded += usize::from(s <= 0.0);
+                    r.min = r.min.min(s);
+                }
+            }
+            r
+        };
+        let nodes = &mesh.nodes;
+        let per_node = 4 + SURFACE_AXES.len() * BOUNDARY_STEPS.len();
+        let cands: Vec<(Role, DVec3)> = flagged
+            .par_iter()
+            .flat_map_iter(|&n| {
+                let p = nodes[n];
+                let mut nb: Vec<u32> = quads_of(n)
+                    .iter()
+                    .flat_map(|&(_, qi, i)| {
+                        let q = quads[qi as usize];
+                        [q[(i as usize + 1) % 4], q[(i as usize + 3) % 4]]
+                    })
+                    .collect();
+                nb.sort_unstable();
+                nb.dedup();
+                let l =
+                    nb.iter().map(|&m| (nodes[m as usize] - p).length()).fold(f64::INFINITY, f64::min).max(min_edge);
+                let (sum, k) = nb
+                    .iter()
+                    .filter(|&&m| roles[n].follows(&roles[m as usize]))
+                    .fold((DVec3::ZERO, 0usize), |(s, k), &m| (s + nodes[m as usize], k + 1));
+                let mean = if k == 0 { p } else { sum / k as f64 };
+                // Where each quad would be a parallelogram, averaged: a + b - o for neighbours
+                // a, b and the opposite corner o.
+                let ideal = quads_of(n)
+                    .iter()
+                    .map(|&(_, qi, i)| {
+                        let q = quads[qi as usize];
+                        let at = |k: usize| nodes[q[(i as usize + k) % 4] as usize];
+                        at(1) + at(3) - at(2)
+                    })
+                    .sum::<DVec3>()
+                    / quads_of(n).len().max(1) as f64;
+                let role = roles[n];
+                [(role, mean), (role, p + (mean - p) * 0.5), (role, ideal), (role, p + (ideal - p) * 0.5)]
+                    .into_iter()
+                    .chain(
+                        BOUNDARY_STEPS
+                            .into_iter()
+                            .flat_map(move |s| SURFACE_AXES.iter().map(move |d| (role, p + *d * (s * l)))),
+                    )
+            })
+            .collect();
+        let proj = projector.project(&cands)?;
+        let mut slot = vec![u32::MAX; n_nodes];
+        flagged.iter().enumerate().for_each(|(i, &n)| slot[n] = i as u32);
+        // Colour the flagged nodes afresh.
+        flagged.iter().for_each(|&n| colour[n] = u8::MAX);
+        let mut classes: Vec<Vec<usize>> = Vec::new();
+        for &n in &flagged {
+            let mut used = 0u128;
+            for &(_, qi, _) in quads_of(n) {
+                for &m in &quads[qi as usize] {
+                    if m as usize != n && slot[m as usize] != u32::MAX && colour[m as usize] != u8::MAX {
+                        used |= 1 << colour[m as usize];
+                    }
+                }
+            }
+            let c = (!used).trailing_zeros() as usize;
+            colour[n] = c as u8;
+            if c == classes.len() {
+                classes.push(Vec::new());
+            }
+            classes[c].push(n);
+        }
+        let mut pass_moves = 0;
+        for class in &classes {
+            let nodes = &mesh.nodes;
+            let moves: Vec<(usize, (DVec3, u32))> = class
+                .par_iter()
+                .filter_map(|&n| {
+                    let i = slot[n] as usize;
+                    let mut best = judge(nodes, n, nodes[n]);
+                    let mut pick = None;
+                    for &(p, t) in &proj[i * per_node..(i + 1) * per_node] {
+                        if corners.near(p) || (p - start[n]).length() > reach {
+                            continue;
+                        }
+                        let v = judge(nodes, n, p);
+                        if v.better_than(best) {
+                            best = v;
+                            pick = Some((p, t));
+                        }
+                    }
+                    pick.map(|m| (n, m))
+                })
+                .collect();
+            pass_moves += moves.len();
+            for (n, (p, t)) in moves {
+                mesh.nodes[n] = p;
+                on_triangle[n] = t;
+            }
+        }
+        flagged.iter().for_each(|&n| colour[n] = u8::MAX);
+        moved += pass_moves;
+        if pass_moves == 0 {
+            break;
+        }
+    }
+    Ok(moved)
+}
+
+/// Directions of the boundary untangling's steps: the frame's axes (projected by role after).
+const SURFACE_AXES: [DVec3; 6] = [DVec3::X, DVec3::NEG_X, DVec3::Y, DVec3::NEG_Y, DVec3::Z, DVec3::NEG_Z];
+/// Lengths of the boundary untangling's steps, in units of the node's shortest quad edge.
+const BOUNDARY_STEPS: [f64; 2] = [0.3, 0.1];
+
 /// Least-squares offset direction `m` with `m . n_i` as close to 1 as possible for the unit
 /// normals whose sums are `(sum n n^T, sum n)`: the normal on a flat face, the sum of the two
 /// normals on an edge between perpendicular faces, about the mean normal on a curved surface.
@@ -182,6 +416,7 @@ pub fn fit_pillowed(
     let quads = mesh.boundary_quads();
     if relax {
         relax_boundary(&mut mesh, &roles, &mut on_triangle, &quads, projector)?;
+        untangle_boundary(&mut mesh, &roles, &mut on_triangle, &quads, projector, solid, h)?;
     }
     let mut sums = vec![(DMat3::ZERO, DVec3::ZERO); mesh.nodes.len()];
     for q in &quads {

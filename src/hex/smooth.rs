@@ -24,6 +24,10 @@
 //! it was (curve nodes on the surface within the curve capture tolerance), so the cost in
 //! Hausdorff distance and curve capture is bounded.
 //!
+//! In 2 and 3 no surface node may fold a boundary quad: bring a corner of its quads below a sine
+//! of [`tolerance::SKIN_FLOOR_SINE`] about the quad's outward direction, unless it was lower
+//! already and rises (see [`Skin`]).
+//!
 //! Sweeps 2 and 3 move nodes in colour classes: no two nodes of one class share a hex, so a class
 //! moves in parallel and the result is what a sequential sweep in class order would give, on any
 //! number of threads.
@@ -91,6 +95,95 @@ impl Topology {
     }
     fn neighbours(&self, n: usize) -> &[u32] {
         &self.nb_list[self.nb_off[n] as usize..self.nb_off[n + 1] as usize]
+    }
+}
+
+/// The boundary quads, for keeping the surface mesh from folding: a move of a surface node may
+/// not bring a corner of its boundary quads below [`tolerance::SKIN_FLOOR_SINE`] (sine of the
+/// corner's angle about the quad's outward direction), unless it was lower already and rises.
+/// Scaled Jacobians alone let a move fold a boundary quad when the hex under it shears along:
+/// the hex's worst corner gains while the quad turns into a triangle, and nothing later can make
+/// a sound pillow hex on it.
+struct Skin {
+    /// Outward boundary quads and, for each, the other four nodes of its hex.
+    quads: Vec<([u32; 4], [u32; 4])>,
+    /// (node, quad, position in the quad), by node; `off` indexes it.
+    at: Vec<(u32, u32, u8)>,
+    off: Vec<usize>,
+}
+
+impl Skin {
+    fn of(f: &Fitted) -> Skin {
+        let quads: Vec<([u32; 4], [u32; 4])> = f
+            .mesh
+            .boundary_faces()
+            .into_iter()
+            .map(|(h, face)| {
+                let q = f.mesh.face_nodes(h as usize, face as usize);
+                let hex = f.mesh.hexes[h as usize];
+                let mut inner = [0u32; 4];
+                let mut k = 0;
+                for m in hex {
+                    if !q.contains(&m) && k < 4 {
+                        inner[k] = m;
+                        k += 1;
+                    }
+                }
+                (q, inner)
+            })
+            // A quad with opposite corners on curves lies across a sharp edge, folded along the
+            // diagonal between them: its corners' sines say nothing of whether it folds over.
+            .filter(|(q, _)| {
+                let sharp = |k: usize| matches!(f.roles[q[k] as usize], Role::Curve(_) | Role::Corner(_));
+                !((sharp(0) && sharp(2) && !(sharp(1) && sharp(3)))
+                    || (sharp(1) && sharp(3) && !(sharp(0) && sharp(2))))
+            })
+            .collect();
+        let mut at: Vec<(u32, u32, u8)> =
+            quads.iter().enumerate().flat_map(|(qi, (q, _))| (0..4).map(move |i| (q[i], qi as u32, i as u8))).collect();
+        at.sort_unstable();
+        let mut off = vec![0usize; f.mesh.nodes.len() + 1];
+        at.iter().for_each(|&(n, _, _)| off[n as usize + 1] += 1);
+        (0..f.mesh.nodes.len()).for_each(|i| off[i + 1] += off[i]);
+        Skin { quads, at, off }
+    }
+
+    /// Smallest sine of the corners of node `n`'s boundary quads that its position changes (its
+    /// own and its two neighbours'), with `n` at `p`.
+    fn worst(&self, f: &Fitted, n: usize, p: DVec3) -> f64 {
+        let mut worst = f64::INFINITY;
+        for &(_, qi, i) in &self.at[self.off[n]..self.off[n + 1]] {
+            let (q, inner) = &self.quads[qi as usize];
+            let pos = |k: usize| {
+                let m = q[(i as usize + k) % 4] as usize;
+                if m == n {
+                    p
+                } else {
+                    f.mesh.nodes[m]
+                }
+            };
+            let centre = (0..4).map(pos).sum::<DVec3>() * 0.25;
+            let below = inner.iter().map(|&m| f.mesh.nodes[m as usize]).sum::<DVec3>() * 0.25;
+            let out = (centre - below).normalize_or_zero();
+            for k in [3usize, 0, 1] {
+                let (c, a, b) = (pos(k), pos(k + 1), pos(k + 3));
+                let (u, v) = (a - c, b - c);
+                let l = u.length() * v.length();
+                let s = if l > 0.0 { u.cross(v).dot(out) / l } else { -1.0 };
+                worst = worst.min(s);
+            }
+        }
+        worst
+    }
+
+    /// May node `n` move to `p`, its quads' worst corner being `now` where it is?
+    fn allows(&self, now: f64, f: &Fitted, n: usize, p: DVec3) -> bool {
+        self.worst(f, n, p) >= now.min(tolerance::SKIN_FLOOR_SINE)
+    }
+
+    /// May node `n` move from where it is to `p`?
+    fn holds(&self, f: &Fitted, n: usize, p: DVec3) -> bool {
+        self.allows(self.worst(f, n, f.mesh.nodes[n]), f, n, p)
     }
 }
 
@@ -508,6 +601,7 @@ pub fn smooth(
     let surface_nodes: Vec<usize> =
         (0..n_nodes).filter(|&n| f.is_surface(n) && !matches!(f.roles[n], Role::Corner(_))).collect();
     let surface_classes = colour_classes(&surface_nodes, &f, &topo);
+    let skin = Skin::of(&f);
     // A node on top of another node of its hexes (several nodes projected to one point of a sharp
     // edge, or clamped at a curve's end) makes a degenerate hex.
     let is_collapsed = |f: &Fitted, n: usize| {
@@ -545,7 +639,9 @@ pub fn smooth(
             let here = f.mesh.nodes[n];
             // A collapsed node moves whatever the quality says.
             (!on_corner(p)
-                && (is_collapsed(f, n) || no_worse(local_quality(f, &topo, n, here), local_quality(f, &topo, n, p))))
+                && (is_collapsed(f, n)
+                    || (no_worse(local_quality(f, &topo, n, here), local_quality(f, &topo, n, p))
+                        && skin.holds(f, n, p))))
             .then_some((p, t))
         });
     }
@@ -648,6 +744,7 @@ pub fn smooth(
             let i = slot[n] as usize;
             let here = f.mesh.nodes[n];
             let mut best = local_quality(f, &topo, n, here);
+            let skin_now = skin.worst(f, n, here);
             let untangling = per_node - UNTANGLE_FRACTIONS.len();
             for &(p, t) in &proj[i * per_node + untangling..(i + 1) * per_node] {
                 let v = local_quality(f, &topo, n, p);
@@ -655,6 +752,7 @@ pub fn smooth(
                     && !on_corner(p)
                     && Tether::holds(tethers[n], p)
                     && takes_untangling(false, untangle, best, v)
+                    && skin.allows(skin_now, f, n, p)
                 {
                     return Some((p, t));
                 }
@@ -662,7 +760,7 @@ pub fn smooth(
             let mut pick = None;
             for &(p, t) in &proj[i * per_node..i * per_node + untangling] {
                 let v = local_quality(f, &topo, n, p);
-                if !on_corner(p) && Tether::holds(tethers[n], p) && better(best, v) {
+                if !on_corner(p) && Tether::holds(tethers[n], p) && better(best, v) && skin.allows(skin_now, f, n, p) {
                     best = v;
                     pick = Some((p, t));
                 }
