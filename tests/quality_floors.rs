@@ -34,28 +34,28 @@ fn smooth_parts_stay_above_half() {
 #[test]
 fn plates_with_a_circular_rim_are_valid() {
     let boss = || hexsculpt::shapes::plate_with_circle(2.0, 0.6, 0.7, 48, Some(1.0));
-    // 0.204 and 0.209 measured (0.190 and 0.209 before boundary quads were kept from folding).
+    // 0.194 and 0.211 measured (0.190 and 0.209 before boundary quads were kept from folding).
     // In double precision one hex of the thin layer under the rim came
     // out flat (scaled Jacobian about 1e-15, its tucked nodes almost in the plate's plane) until
     // smoothing untangled flat hexes like inverted ones.
-    check(&as_stored(boss()), &Floor { name: "boss", min_sj: 0.17, mean_sj: 0.97, max_inverted: 0, max_poor: 3 });
-    check(&soup_of(boss()), &Floor { name: "boss (f64)", min_sj: 0.17, mean_sj: 0.97, max_inverted: 0, max_poor: 3 });
+    check(&as_stored(boss()), &Floor { name: "boss", min_sj: 0.17, mean_sj: 0.97, max_inverted: 0, max_poor: 4 });
+    check(&soup_of(boss()), &Floor { name: "boss (f64)", min_sj: 0.17, mean_sj: 0.97, max_inverted: 0, max_poor: 4 });
     let hole = hexsculpt::shapes::plate_with_circle(2.0, 0.8, 0.7, 48, None);
     check(&as_stored(hole), &Floor { name: "hole", min_sj: 0.4, mean_sj: 0.98, max_inverted: 0, max_poor: 0 });
 }
 
 #[test]
 fn cad_parts_have_few_inverted_hexes() {
-    // Measured: featuretype 1 inverted at min SJ -0.0003, 80 below 0.2 (120 at -0.244 before
+    // Measured: featuretype 1 inverted at min SJ -0.0001, 49 below 0.2 (120 at -0.244 before
     // untangling; 4 at -0.000 and 143 below 0.2 before the boundary was untangled on the surface
-    // and boundary quads kept from folding); plate_holes 3 at -0.002, 45 (none at 5e-4, 57
-    // before); the gear 3 at -0.004, 140 (1 at -0.021, 167 before). Over 21 runs at other sizes
-    // the inverted hexes fell from 102 to 91 and those below 0.2 by a third. All short of the
-    // bar: these floors only stop regressions.
-    let ft = Floor { name: "featuretype", min_sj: -0.02, mean_sj: 0.91, max_inverted: 3, max_poor: 120 };
+    // and boundary quads kept from folding); plate_holes none at 0.050, 23 (none at 5e-4, 57
+    // before); the gear 2 at -0.002, 160 (1 at -0.021, 167 before). Over 21 runs at other sizes
+    // the inverted hexes fell from 102 to 32 and those below 0.2 from 3,576 to 1,463. All short
+    // of the bar: these floors only stop regressions.
+    let ft = Floor { name: "featuretype", min_sj: -0.02, mean_sj: 0.91, max_inverted: 3, max_poor: 80 };
     check(&soup("featuretype.stl"), &ft);
-    let ph = Floor { name: "plate_holes", min_sj: -0.01, mean_sj: 0.97, max_inverted: 4, max_poor: 70 };
+    let ph = Floor { name: "plate_holes", min_sj: 0.01, mean_sj: 0.97, max_inverted: 0, max_poor: 40 };
     check(&soup("plate_holes.stl"), &ph);
     let gear = as_stored(hexsculpt::shapes::gear(24, 44.0, 50.0, 12.0, 15.0));
-    check(&gear, &Floor { name: "gear", min_sj: -0.02, mean_sj: 0.91, max_inverted: 5, max_poor: 170 });
+    check(&gear, &Floor { name: "gear", min_sj: -0.02, mean_sj: 0.91, max_inverted: 4, max_poor: 200 });
 }

@@ -72,6 +72,8 @@ pub struct Projector<'a> {
     /// Per pair of patches: the segments of the sharp edges between them, with a triangle beside
     /// each.
     curves: BTreeMap<[u32; 2], Vec<([DVec3; 2], u32)>>,
+    /// Unit normal of every surface triangle.
+    normals: Vec<DVec3>,
 }
 
 impl<'a> Projector<'a> {
@@ -106,7 +108,13 @@ impl<'a> Projector<'a> {
             let seg = [solid.vertices[e.v[0] as usize], solid.vertices[e.v[1] as usize]];
             curves.entry(e.patches).or_default().push((seg, beside[&(e.v[0].min(e.v[1]), e.v[0].max(e.v[1]))]));
         }
-        Ok(Projector { global, patches, curves })
+        let normals = (0..solid.triangles.len()).map(|t| solid.normal(t)).collect();
+        Ok(Projector { global, patches, curves, normals })
+    }
+
+    /// Unit normal of surface triangle `t` (as `project` returns them).
+    pub fn normal(&self, t: u32) -> DVec3 {
+        self.normals[t as usize]
     }
 
     /// The distance from each point to its patch (`(patch, point)` pairs; patches without their

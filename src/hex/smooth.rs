@@ -150,7 +150,7 @@ impl Skin {
 
     /// Smallest sine of the corners of node `n`'s boundary quads that its position changes (its
     /// own and its two neighbours'), with `n` at `p`.
-    fn worst(&self, f: &Fitted, n: usize, p: DVec3) -> f64 {
+    fn worst(&self, f: &Fitted, projector: &Projector, n: usize, p: DVec3) -> f64 {
         let mut worst = f64::INFINITY;
         for &(_, qi, i) in &self.at[self.off[n]..self.off[n + 1]] {
             let (q, inner) = &self.quads[qi as usize];
@@ -162,9 +162,21 @@ impl Skin {
                     f.mesh.nodes[m]
                 }
             };
-            let centre = (0..4).map(pos).sum::<DVec3>() * 0.25;
-            let below = inner.iter().map(|&m| f.mesh.nodes[m as usize]).sum::<DVec3>() * 0.25;
-            let out = (centre - below).normalize_or_zero();
+            // The surface's normal at the quad's patch nodes; the way out of its hex without any.
+            let out = q
+                .iter()
+                .filter(|&&m| matches!(f.roles[m as usize], Role::Patch(_) | Role::Surface))
+                .filter(|&&m| f.on_triangle[m as usize] != u32::MAX)
+                .map(|&m| projector.normal(f.on_triangle[m as usize]))
+                .sum::<DVec3>()
+                .normalize_or_zero();
+            let out = if out != DVec3::ZERO {
+                out
+            } else {
+                let centre = (0..4).map(pos).sum::<DVec3>() * 0.25;
+                let below = inner.iter().map(|&m| f.mesh.nodes[m as usize]).sum::<DVec3>() * 0.25;
+                (centre - below).normalize_or_zero()
+            };
             for k in [3usize, 0, 1] {
                 let (c, a, b) = (pos(k), pos(k + 1), pos(k + 3));
                 let (u, v) = (a - c, b - c);
@@ -177,13 +189,13 @@ impl Skin {
     }
 
     /// May node `n` move to `p`, its quads' worst corner being `now` where it is?
-    fn allows(&self, now: f64, f: &Fitted, n: usize, p: DVec3) -> bool {
-        self.worst(f, n, p) >= now.min(tolerance::SKIN_FLOOR_SINE)
+    fn allows(&self, now: f64, f: &Fitted, projector: &Projector, n: usize, p: DVec3) -> bool {
+        self.worst(f, projector, n, p) >= now.min(tolerance::SKIN_FLOOR_SINE)
     }
 
     /// May node `n` move from where it is to `p`?
-    fn holds(&self, f: &Fitted, n: usize, p: DVec3) -> bool {
-        self.allows(self.worst(f, n, f.mesh.nodes[n]), f, n, p)
+    fn holds(&self, f: &Fitted, projector: &Projector, n: usize, p: DVec3) -> bool {
+        self.allows(self.worst(f, projector, n, f.mesh.nodes[n]), f, projector, n, p)
     }
 }
 
@@ -641,7 +653,7 @@ pub fn smooth(
             (!on_corner(p)
                 && (is_collapsed(f, n)
                     || (no_worse(local_quality(f, &topo, n, here), local_quality(f, &topo, n, p))
-                        && skin.holds(f, n, p))))
+                        && skin.holds(f, projector, n, p))))
             .then_some((p, t))
         });
     }
@@ -744,7 +756,7 @@ pub fn smooth(
             let i = slot[n] as usize;
             let here = f.mesh.nodes[n];
             let mut best = local_quality(f, &topo, n, here);
-            let skin_now = skin.worst(f, n, here);
+            let skin_now = skin.worst(f, projector, n, here);
             let untangling = per_node - UNTANGLE_FRACTIONS.len();
             for &(p, t) in &proj[i * per_node + untangling..(i + 1) * per_node] {
                 let v = local_quality(f, &topo, n, p);
@@ -752,7 +764,7 @@ pub fn smooth(
                     && !on_corner(p)
                     && Tether::holds(tethers[n], p)
                     && takes_untangling(false, untangle, best, v)
-                    && skin.allows(skin_now, f, n, p)
+                    && skin.allows(skin_now, f, projector, n, p)
                 {
                     return Some((p, t));
                 }
@@ -760,7 +772,11 @@ pub fn smooth(
             let mut pick = None;
             for &(p, t) in &proj[i * per_node..i * per_node + untangling] {
                 let v = local_quality(f, &topo, n, p);
-                if !on_corner(p) && Tether::holds(tethers[n], p) && better(best, v) && skin.allows(skin_now, f, n, p) {
+                if !on_corner(p)
+                    && Tether::holds(tethers[n], p)
+                    && better(best, v)
+                    && skin.allows(skin_now, f, projector, n, p)
+                {
                     best = v;
                     pick = Some((p, t));
                 }
