@@ -186,7 +186,8 @@ pub const BOUNDARY_UNTANGLE_PASSES: usize = 40;
 pub const BOUNDARY_UNTANGLE_BELOW: f64 = 0.3;
 pub const BOUNDARY_UNTANGLE_REACH_REL_H: f64 = 0.5;
 /// Smoothing: no move of a surface node brings a corner of its boundary quads below this sine
-/// (about 17 degrees from flat) unless it was lower already (see `hex::smooth`).
+/// (a corner within about 9 degrees of flat or of folding back) unless it was lower already and
+/// rises (see `hex::smooth`).
 pub const SKIN_FLOOR_SINE: f64 = 0.15;
 
 /// Curve chains: weight of a chain edge's component against the curve's direction.

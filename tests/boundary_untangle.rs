@@ -59,7 +59,7 @@ fn folded_quads_on_a_patch_are_unfolded_on_it() {
     let projector = Projector::new(&solid, &features, &query, &roles).unwrap();
     let mut mesh = HexMesh { nodes, hexes: Vec::new() };
     // A cell size of 5 lets a node go back the 2.1 it was thrown (half a cell at most).
-    let moved = untangle_boundary(&mut mesh, &roles, &mut on_triangle, &quads, &projector, &solid, 5.0).unwrap();
+    let moved = untangle_boundary(&mut mesh, &roles, &mut on_triangle, &quads, &projector, 5.0).unwrap();
     assert!(moved > 0);
     let worst = worst_corner(&mesh.nodes, &quads);
     assert!(worst >= hexsculpt::tolerance::BOUNDARY_UNTANGLE_BELOW, "worst corner sine {worst} after untangling");

@@ -10,7 +10,7 @@ use crate::features::FeatureModel;
 use crate::grid::{CellClasses, NodeClass};
 use crate::hex::pillow::{Anchor, Pillowed};
 use crate::hex::project::{CornerPoints, Projector, Role};
-use crate::hex::HexMesh;
+use crate::hex::{HexMesh, AXIS_DIRECTIONS};
 use crate::surface::Surface;
 use crate::tolerance;
 use glam::{DMat3, DVec3};
@@ -150,9 +150,44 @@ pub fn corner_sine(c: DVec3, a: DVec3, b: DVec3, n: DVec3) -> f64 {
     u.cross(v).dot(n) / l
 }
 
+/// For each node, the boundary quads it is a corner of: `(node, quad, position in the quad)`
+/// entries sorted by node, indexed by `off`.
+pub struct QuadIncidence {
+    at: Vec<(u32, u32, u8)>,
+    off: Vec<usize>,
+}
+
+impl QuadIncidence {
+    pub fn of<'q>(quads: impl Iterator<Item = &'q [u32; 4]>, n_nodes: usize) -> Self {
+        let mut at: Vec<(u32, u32, u8)> =
+            quads.enumerate().flat_map(|(qi, q)| (0..4).map(move |i| (q[i], qi as u32, i as u8))).collect();
+        at.sort_unstable();
+        let mut off = vec![0usize; n_nodes + 1];
+        at.iter().for_each(|&(n, _, _)| off[n as usize + 1] += 1);
+        (0..n_nodes).for_each(|i| off[i + 1] += off[i]);
+        QuadIncidence { at, off }
+    }
+
+    /// The `(node, quad, position)` entries of node `n`.
+    pub fn of_node(&self, n: usize) -> &[(u32, u32, u8)] {
+        &self.at[self.off[n]..self.off[n + 1]]
+    }
+}
+
+/// The surface's normal under quad `q`: the sum of the normals of the triangles its patch (or
+/// whole-surface) nodes lie on, normalised; zero if it has none.
+pub fn patch_normal(q: &[u32; 4], roles: &[Role], on_triangle: &[u32], projector: &Projector) -> DVec3 {
+    q.iter()
+        .filter(|&&m| matches!(roles[m as usize], Role::Patch(_) | Role::Surface))
+        .filter(|&&m| on_triangle[m as usize] != u32::MAX)
+        .map(|&m| projector.normal(on_triangle[m as usize]))
+        .sum::<DVec3>()
+        .normalize_or_zero()
+}
+
 /// The worst corner of boundary quads, with their normals held fixed: how many corners fold
 /// over, and the smallest sine.
-#[derive(Clone, Copy, PartialEq)]
+#[derive(Clone, Copy)]
 struct QuadCorners {
     folded: usize,
     min: f64,
@@ -168,27 +203,23 @@ impl QuadCorners {
 /// and relaxation leave quads folded over where the staircase crosses a curve at a shallow angle
 /// or a wall thinner than a few cells: a pillow hex on such a quad is inverted before it is made,
 /// and no later move of its inner nodes can turn it back. Each pass takes the nodes of quads whose
-/// worst corner (sine about the surface normal) is below `BOUNDARY_UNTANGLE_BELOW` and moves each,
-/// on its patch or curve, to the candidate that folds the fewest corners and then makes the worst
-/// one best: towards the mean of its neighbours, or a step along the frame's axes. Nodes that
-/// share a quad move in different colour classes, in node order.
+/// worst corner (sine about the surface normal) is below `BOUNDARY_UNTANGLE_BELOW` and moves each
+/// of their patch nodes, on its patch and within `BOUNDARY_UNTANGLE_REACH_REL_H` of where it
+/// started, to the candidate that folds the fewest corners and then makes the worst one best:
+/// the mean of its neighbours, the mean of the points that would make its quads parallelograms,
+/// half-way to either, or a step along the frame's axes. Nodes that share a quad move in
+/// different colour classes, in node order. Returns how many moves were made.
 pub fn untangle_boundary(
     mesh: &mut HexMesh,
     roles: &[Role],
     on_triangle: &mut [u32],
     quads: &[[u32; 4]],
     projector: &Projector,
-    solid: &Surface,
     h: f64,
 ) -> Result<usize, CgalError> {
-    let mut at: Vec<(u32, u32, u8)> =
-        quads.iter().enumerate().flat_map(|(qi, q)| (0..4).map(move |i| (q[i], qi as u32, i as u8))).collect();
-    at.sort_unstable();
     let n_nodes = mesh.nodes.len();
-    let mut off = vec![0usize; n_nodes + 1];
-    at.iter().for_each(|&(n, _, _)| off[n as usize + 1] += 1);
-    (0..n_nodes).for_each(|i| off[i + 1] += off[i]);
-    let quads_of = |n: usize| &at[off[n]..off[n + 1]];
+    let incidence = QuadIncidence::of(quads.iter(), n_nodes);
+    let quads_of = |n: usize| incidence.of_node(n);
     let movable = |n: usize| matches!(roles[n], Role::Patch(_));
     // Greedy colouring: no two nodes of one class share a quad.
     let mut colour = vec![u8::MAX; n_nodes];
@@ -204,18 +235,17 @@ pub fn untangle_boundary(
         let normals: Vec<DVec3> = quads
             .par_iter()
             .map(|q| {
-                let on_patch = |c: &&u32| matches!(roles[**c as usize], Role::Patch(_) | Role::Surface);
-                let sum = |it: &mut dyn Iterator<Item = &u32>| {
-                    it.filter(|c| on_triangle[**c as usize] != u32::MAX)
-                        .map(|&c| solid.normal(on_triangle[c as usize] as usize))
-                        .sum::<DVec3>()
-                        .normalize_or_zero()
-                };
-                let n = sum(&mut q.iter().filter(on_patch));
+                let n = patch_normal(q, roles, on_triangle, projector);
                 if n != DVec3::ZERO {
                     return n;
                 }
-                let n = sum(&mut q.iter());
+                // All four on curves or corners: the triangles they lie on, whichever side.
+                let n = q
+                    .iter()
+                    .filter(|&&c| on_triangle[c as usize] != u32::MAX)
+                    .map(|&c| projector.normal(on_triangle[c as usize]))
+                    .sum::<DVec3>()
+                    .normalize_or_zero();
                 if n != DVec3::ZERO {
                     return n;
                 }
@@ -266,7 +296,7 @@ pub fn untangle_boundary(
             r
         };
         let nodes = &mesh.nodes;
-        let per_node = 4 + SURFACE_AXES.len() * BOUNDARY_STEPS.len();
+        let per_node = 4 + AXIS_DIRECTIONS.len() * BOUNDARY_STEPS.len();
         let cands: Vec<(Role, DVec3)> = flagged
             .par_iter()
             .flat_map_iter(|&n| {
@@ -304,21 +334,20 @@ pub fn untangle_boundary(
                     .chain(
                         BOUNDARY_STEPS
                             .into_iter()
-                            .flat_map(move |s| SURFACE_AXES.iter().map(move |d| (role, p + *d * (s * l)))),
+                            .flat_map(move |s| AXIS_DIRECTIONS.iter().map(move |d| (role, p + *d * (s * l)))),
                     )
             })
             .collect();
         let proj = projector.project(&cands)?;
         let mut slot = vec![u32::MAX; n_nodes];
         flagged.iter().enumerate().for_each(|(i, &n)| slot[n] = i as u32);
-        // Colour the flagged nodes afresh.
-        flagged.iter().for_each(|&n| colour[n] = u8::MAX);
+        // Only this pass's flagged nodes carry a colour: it is cleared after the pass.
         let mut classes: Vec<Vec<usize>> = Vec::new();
         for &n in &flagged {
             let mut used = 0u128;
             for &(_, qi, _) in quads_of(n) {
                 for &m in &quads[qi as usize] {
-                    if m as usize != n && slot[m as usize] != u32::MAX && colour[m as usize] != u8::MAX {
+                    if m as usize != n && colour[m as usize] != u8::MAX {
                         used |= 1 << colour[m as usize];
                     }
                 }
@@ -367,8 +396,6 @@ pub fn untangle_boundary(
     Ok(moved)
 }
 
-/// Directions of the boundary untangling's steps: the frame's axes (projected by role after).
-const SURFACE_AXES: [DVec3; 6] = [DVec3::X, DVec3::NEG_X, DVec3::Y, DVec3::NEG_Y, DVec3::Z, DVec3::NEG_Z];
 /// Lengths of the boundary untangling's steps, in units of the node's shortest quad edge.
 const BOUNDARY_STEPS: [f64; 2] = [0.3, 0.1];
 
@@ -416,7 +443,7 @@ pub fn fit_pillowed(
     let quads = mesh.boundary_quads();
     if relax {
         relax_boundary(&mut mesh, &roles, &mut on_triangle, &quads, projector)?;
-        untangle_boundary(&mut mesh, &roles, &mut on_triangle, &quads, projector, solid, h)?;
+        untangle_boundary(&mut mesh, &roles, &mut on_triangle, &quads, projector, h)?;
     }
     let mut sums = vec![(DMat3::ZERO, DVec3::ZERO); mesh.nodes.len()];
     for q in &quads {

@@ -25,8 +25,8 @@
 //! Hausdorff distance and curve capture is bounded.
 //!
 //! In 2 and 3 no surface node may fold a boundary quad: bring a corner of its quads below a sine
-//! of [`tolerance::SKIN_FLOOR_SINE`] about the quad's outward direction, unless it was lower
-//! already and rises (see [`Skin`]).
+//! of [`tolerance::SKIN_FLOOR_SINE`] about the surface normal, unless it was lower already and
+//! rises (see [`Skin`]).
 //!
 //! Sweeps 2 and 3 move nodes in colour classes: no two nodes of one class share a hex, so a class
 //! moves in parallel and the result is what a sequential sweep in class order would give, on any
@@ -35,9 +35,10 @@
 //! Not guaranteed: that every hex ends with a positive scaled Jacobian (the quality stage counts
 //! what is left and the run reports where), nor any particular minimum.
 use crate::cgal::CgalError;
-use crate::hex::fit::Fitted;
+use crate::hex::fit::{corner_sine, patch_normal, Fitted, QuadIncidence};
 use crate::hex::project::{CornerPoints, Projector, Role};
 use crate::hex::untangle::{maximise_min, Affine};
+use crate::hex::AXIS_DIRECTIONS;
 use crate::quality::{scaled_jacobian_or, HEX_CORNER_FRAMES};
 use crate::tolerance;
 use glam::DVec3;
@@ -49,9 +50,8 @@ const DEGENERATE_VALUE: f64 = -2.0;
 /// Hops from the surface within which free nodes are smoothed.
 const BAND_LAYERS: usize = 4;
 
-/// Directions tried per surface node and step (then projected onto the surface), and the steps
-/// (fractions of the node's shortest edge).
-const SURFACE_DIRS: [DVec3; 6] = [DVec3::X, DVec3::NEG_X, DVec3::Y, DVec3::NEG_Y, DVec3::Z, DVec3::NEG_Z];
+/// Steps tried per surface node along each of [`AXIS_DIRECTIONS`] (then projected onto the
+/// surface), as fractions of the node's shortest edge.
 const SURFACE_STEPS: [f64; 2] = [0.2, 0.05];
 
 #[derive(Debug, Clone, Default, serde::Serialize)]
@@ -100,16 +100,14 @@ impl Topology {
 
 /// The boundary quads, for keeping the surface mesh from folding: a move of a surface node may
 /// not bring a corner of its boundary quads below [`tolerance::SKIN_FLOOR_SINE`] (sine of the
-/// corner's angle about the quad's outward direction), unless it was lower already and rises.
+/// corner's angle about the surface normal under the quad), unless it was lower already and rises.
 /// Scaled Jacobians alone let a move fold a boundary quad when the hex under it shears along:
 /// the hex's worst corner gains while the quad turns into a triangle, and nothing later can make
 /// a sound pillow hex on it.
 struct Skin {
     /// Outward boundary quads and, for each, the other four nodes of its hex.
     quads: Vec<([u32; 4], [u32; 4])>,
-    /// (node, quad, position in the quad), by node; `off` indexes it.
-    at: Vec<(u32, u32, u8)>,
-    off: Vec<usize>,
+    incidence: QuadIncidence,
 }
 
 impl Skin {
@@ -139,20 +137,15 @@ impl Skin {
                     || (sharp(1) && sharp(3) && !(sharp(0) && sharp(2))))
             })
             .collect();
-        let mut at: Vec<(u32, u32, u8)> =
-            quads.iter().enumerate().flat_map(|(qi, (q, _))| (0..4).map(move |i| (q[i], qi as u32, i as u8))).collect();
-        at.sort_unstable();
-        let mut off = vec![0usize; f.mesh.nodes.len() + 1];
-        at.iter().for_each(|&(n, _, _)| off[n as usize + 1] += 1);
-        (0..f.mesh.nodes.len()).for_each(|i| off[i + 1] += off[i]);
-        Skin { quads, at, off }
+        let incidence = QuadIncidence::of(quads.iter().map(|(q, _)| q), f.mesh.nodes.len());
+        Skin { quads, incidence }
     }
 
     /// Smallest sine of the corners of node `n`'s boundary quads that its position changes (its
     /// own and its two neighbours'), with `n` at `p`.
     fn worst(&self, f: &Fitted, projector: &Projector, n: usize, p: DVec3) -> f64 {
         let mut worst = f64::INFINITY;
-        for &(_, qi, i) in &self.at[self.off[n]..self.off[n + 1]] {
+        for &(_, qi, i) in self.incidence.of_node(n) {
             let (q, inner) = &self.quads[qi as usize];
             let pos = |k: usize| {
                 let m = q[(i as usize + k) % 4] as usize;
@@ -163,13 +156,7 @@ impl Skin {
                 }
             };
             // The surface's normal at the quad's patch nodes; the way out of its hex without any.
-            let out = q
-                .iter()
-                .filter(|&&m| matches!(f.roles[m as usize], Role::Patch(_) | Role::Surface))
-                .filter(|&&m| f.on_triangle[m as usize] != u32::MAX)
-                .map(|&m| projector.normal(f.on_triangle[m as usize]))
-                .sum::<DVec3>()
-                .normalize_or_zero();
+            let out = patch_normal(q, &f.roles, &f.on_triangle, projector);
             let out = if out != DVec3::ZERO {
                 out
             } else {
@@ -178,11 +165,7 @@ impl Skin {
                 (centre - below).normalize_or_zero()
             };
             for k in [3usize, 0, 1] {
-                let (c, a, b) = (pos(k), pos(k + 1), pos(k + 3));
-                let (u, v) = (a - c, b - c);
-                let l = u.length() * v.length();
-                let s = if l > 0.0 { u.cross(v).dot(out) / l } else { -1.0 };
-                worst = worst.min(s);
+                worst = worst.min(corner_sine(pos(k), pos(k + 1), pos(k + 3), out));
             }
         }
         worst
@@ -429,11 +412,11 @@ fn optimise_free(
     for s in tolerance::OPTIMISE_STEPS {
         let step = s * l;
         for _ in 0..3 {
-            let dirs = [DVec3::X, -DVec3::X, DVec3::Y, -DVec3::Y, DVec3::Z, -DVec3::Z];
             let lap = centroid - p;
             let lap_try = (lap.length() > 0.0).then(|| p + lap * (s * 2.0).min(1.0));
             let mut pick = None;
-            for q in dirs.iter().map(|d| p + *d * step).chain(lap_try).filter(|&q| Tether::holds(tether, q)) {
+            for q in AXIS_DIRECTIONS.iter().map(|d| p + *d * step).chain(lap_try).filter(|&q| Tether::holds(tether, q))
+            {
                 let v = local_quality(f, topo, n, q);
                 if better(best, v) {
                     best = v;
@@ -731,7 +714,7 @@ pub fn smooth(
         // Surface nodes: candidates in the tangent plane, projected in one batch.
         let surf: Vec<usize> =
             flagged.iter().copied().filter(|&n| f.is_surface(n) && !matches!(f.roles[n], Role::Corner(_))).collect();
-        let per_node = SURFACE_DIRS.len() * SURFACE_STEPS.len() + UNTANGLE_FRACTIONS.len();
+        let per_node = AXIS_DIRECTIONS.len() * SURFACE_STEPS.len() + UNTANGLE_FRACTIONS.len();
         // Along the frame's axes, then projected by role: no dependence on which triangle a node
         // sits on (on an edge either of two does), so that equal geometry gives equal candidates.
         let cands: Vec<(Role, DVec3)> = surf
@@ -744,7 +727,7 @@ pub fn smooth(
                 let d = untangling_offset(&f, &topo, n, local_min(&f, &topo, n, p)).unwrap_or(DVec3::ZERO);
                 SURFACE_STEPS
                     .into_iter()
-                    .flat_map(move |s| SURFACE_DIRS.iter().map(move |d| (role, p + *d * (s * l))))
+                    .flat_map(move |s| AXIS_DIRECTIONS.iter().map(move |d| (role, p + *d * (s * l))))
                     .chain(UNTANGLE_FRACTIONS.into_iter().map(move |s| (role, p + d * s)))
             })
             .collect();
