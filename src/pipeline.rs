@@ -554,7 +554,7 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
     let scaled_jacobian = quality::scaled_jacobians(&fitted.mesh);
     let (region, mesh_regions) = fitted.mesh.regions();
     let bodies = world.shells.iter().filter(|s| s.kind == crate::surface::ShellKind::Outer).count();
-    let mut quality = quality::quality(&fitted.mesh, &scaled_jacobian);
+    let mut quality = quality::quality(&fitted.mesh, &scaled_jacobian, h);
     drop(projector);
     drop(query);
     let world_query = SurfaceQuery::new(&world.vertices, &world.triangles, false)?;
@@ -647,6 +647,7 @@ impl RunReport {
             "hexes {}  nodes {}  scaled Jacobian min {:.3} mean {:.3}  below 0.2: {}  inverted: {}\n",
             q.hexes, q.nodes, q.min_scaled_jacobian, q.mean_scaled_jacobian, q.below_0_2, q.inverted
         );
+        s += &format!("shortest edge {:.3} h  slivers (an edge under 0.01 h): {}\n", q.shortest_edge_rel_h, q.slivers);
         s += &format!(
             "volume {:.6} vs solid {:.6} ({:+.2} %)  Hausdorff {:.4} ({:.3} % of diagonal)  cell size {:.6}\n",
             q.mesh_volume,

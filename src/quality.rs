@@ -9,7 +9,7 @@
 //! corner, negative for an inverted one. As in Verdict, a frame with a squared length at or below
 //! [`tolerance::DEGENERATE_LENGTH_SQ`] makes the hex degenerate; hexsculpt then reports 0 (it
 //! counts as inverted), never the 1e30 that Verdict returns, which would read as perfect.
-use crate::hex::HexMesh;
+use crate::hex::{HexMesh, HEX_EDGES};
 use crate::tolerance;
 use glam::DVec3;
 use rayon::prelude::*;
@@ -58,6 +58,12 @@ fn frame_value(a: DVec3, b: DVec3, c: DVec3) -> f64 {
     a.dot(b.cross(c)) / (la * lb * lc).sqrt()
 }
 
+/// Length of the shortest of a hex's twelve edges.
+#[inline]
+pub fn shortest_hex_edge(p: &[DVec3; 8]) -> f64 {
+    HEX_EDGES.iter().map(|&[a, b]| (p[a] - p[b]).length_squared()).fold(f64::INFINITY, f64::min).sqrt()
+}
+
 pub fn hex_points(mesh: &HexMesh, h: usize) -> [DVec3; 8] {
     mesh.hexes[h].map(|n| mesh.nodes[n as usize])
 }
@@ -90,6 +96,10 @@ pub struct QualityReport {
     /// The worst few hexes, worst first.
     pub worst: Vec<WorstHex>,
     pub mesh_volume: f64,
+    /// The mesh's shortest edge, over the cell size `h`.
+    pub shortest_edge_rel_h: f64,
+    /// Hexes with an edge shorter than [`tolerance::SLIVER_EDGE_REL_H`] (0.01) of `h`.
+    pub slivers: usize,
     /// Pairs of distinct nodes at the same place (within 1e-9 of the mesh's diagonal): a mesh
     /// with any is not conformal for a solver, even where no hex is inverted.
     pub coincident_node_pairs: usize,
@@ -173,8 +183,11 @@ pub fn hanging_nodes(mesh: &HexMesh, quads: &[[u32; 4]]) -> usize {
     hanging.len()
 }
 
-/// The summary of `mesh`, whose scaled Jacobians are `sj` (from [`scaled_jacobians`]).
-pub fn quality(mesh: &HexMesh, sj: &[f64]) -> QualityReport {
+/// The summary of `mesh`, whose scaled Jacobians are `sj` (from [`scaled_jacobians`]) and cell
+/// size `h`.
+pub fn quality(mesh: &HexMesh, sj: &[f64], h: f64) -> QualityReport {
+    let shortest: Vec<f64> =
+        (0..mesh.hexes.len()).into_par_iter().map(|k| shortest_hex_edge(&hex_points(mesh, k))).collect();
     let n = sj.len().max(1) as f64;
     let mut histogram = [0usize; 10];
     for &s in sj {
@@ -204,6 +217,8 @@ pub fn quality(mesh: &HexMesh, sj: &[f64]) -> QualityReport {
         histogram,
         worst,
         mesh_volume: mesh.volume(),
+        shortest_edge_rel_h: shortest.iter().copied().fold(f64::INFINITY, f64::min) / h,
+        slivers: shortest.iter().filter(|&&l| l < tolerance::SLIVER_EDGE_REL_H * h).count(),
         coincident_node_pairs: coincident_node_pairs(mesh),
         hanging_nodes: 0,
     }
@@ -260,6 +275,21 @@ mod tests {
         // At an end it is a coincident node, not a hanging one.
         m.nodes[8] = m.nodes[1];
         assert_eq!(hanging_nodes(&m, &quads), 0);
+    }
+
+    #[test]
+    fn slivers_are_counted_whatever_their_scaled_jacobian() {
+        // A brick 0.005 thick, in a mesh of cell size 1: a perfect scaled Jacobian, and a sliver.
+        let mut nodes = cube().to_vec();
+        nodes[4..].iter_mut().for_each(|p| p.z = 0.005);
+        let m = HexMesh { nodes, hexes: vec![[0, 1, 2, 3, 4, 5, 6, 7]] };
+        assert!((shortest_hex_edge(&hex_points(&m, 0)) - 0.005).abs() < 1e-15);
+        let sj = scaled_jacobians(&m);
+        assert!((sj[0] - 1.0).abs() < 1e-12);
+        let q = quality(&m, &sj, 1.0);
+        assert_eq!(q.slivers, 1);
+        assert!((q.shortest_edge_rel_h - 0.005).abs() < 1e-12);
+        assert_eq!(quality(&m, &sj, 0.4).slivers, 0);
     }
 
     #[test]

@@ -48,6 +48,15 @@ pub const PILLOW_MAX_OFFSET: f64 = 2.0;
 /// the scaled Jacobian, which normalises edge lengths, would rate a hex with a 1e-7 h edge fine.
 pub const MIN_EDGE_REL_H: f64 = 1.0e-3;
 
+/// In the optimiser's objective a sound hex counts for no more than its shortest edge over this
+/// fraction of `h` (an edge of 0.01 h: 0.2). The scaled Jacobian normalises lengths away, so
+/// without this the smoothing squashes hexes into slivers whose corners turn on round-off.
+pub const THIN_EDGE_REL_H: f64 = 0.05;
+
+/// A hex with an edge shorter than this fraction of `h` is a sliver, counted in the quality
+/// report: sound by its scaled Jacobian, but a tiny stable time step and a stiff corner to a solver.
+pub const SLIVER_EDGE_REL_H: f64 = 0.01;
+
 /// A boundary node closer than this (relative to `h`) to its closest surface point is "on" the
 /// surface, and the surface normal of its triangle is used as its outward direction.
 pub const ON_SURFACE_REL_H: f64 = 1.0e-6;

@@ -66,7 +66,8 @@ fn through_hole_rims_are_captured_by_chains() {
     assert_eq!(a.regions_by_nearest_patch, 0, "{a:?}");
     assert!(out.report.features_captured.curve_capture >= 0.99);
     assert_eq!(out.report.features_captured.straddling_quads, 0);
-    assert!(out.report.fidelity.hausdorff_rel < 0.002, "{}", out.report.fidelity.hausdorff_rel);
+    // 0.209 % measured (0.188 % before slivers were kept out of the smoothing's optimum).
+    assert!(out.report.fidelity.hausdorff_rel < 0.0023, "{}", out.report.fidelity.hausdorff_rel);
 }
 
 #[test]

@@ -13,6 +13,8 @@ struct Floor {
     max_inverted: usize,
     /// Hexes below 0.2, which counts the flat ones (scaled Jacobian about zero) too.
     max_poor: usize,
+    /// Hexes with an edge shorter than 0.01 h, whatever their scaled Jacobian.
+    max_slivers: usize,
 }
 
 fn check(soup: &hexsculpt::io::stl::TriangleSoup, f: &Floor) {
@@ -22,40 +24,54 @@ fn check(soup: &hexsculpt::io::stl::TriangleSoup, f: &Floor) {
     assert!(q.min_scaled_jacobian >= f.min_sj, "{}: min SJ {}", f.name, q.min_scaled_jacobian);
     assert!(q.mean_scaled_jacobian >= f.mean_sj, "{}: mean SJ {}", f.name, q.mean_scaled_jacobian);
     assert!(q.below_0_2 <= f.max_poor, "{}: {} hexes below 0.2", f.name, q.below_0_2);
+    assert!(q.slivers <= f.max_slivers, "{}: {} slivers", f.name, q.slivers);
 }
 
 #[test]
 fn smooth_parts_stay_above_half() {
     for name in ["sphere.stl", "torus.stl", "cylinder.stl", "thin_ring.stl"] {
-        check(&soup(name), &Floor { name, min_sj: 0.55, mean_sj: 0.87, max_inverted: 0, max_poor: 0 });
+        check(&soup(name), &Floor { name, min_sj: 0.55, mean_sj: 0.87, max_inverted: 0, max_poor: 0, max_slivers: 0 });
     }
 }
 
 #[test]
 fn plates_with_a_circular_rim_are_valid() {
     let boss = || hexsculpt::shapes::plate_with_circle(2.0, 0.6, 0.7, 48, Some(1.0));
-    // 0.194 and 0.211 measured (0.190 and 0.209 before boundary quads were kept from folding).
+    // 0.210 and 0.231 measured (0.194 and 0.211 before slivers were kept out, 0.190 and 0.209
+    // before boundary quads were kept from folding).
     // In double precision one hex of the thin layer under the rim came
     // out flat (scaled Jacobian about 1e-15, its tucked nodes almost in the plate's plane) until
     // smoothing untangled flat hexes like inverted ones.
-    check(&as_stored(boss()), &Floor { name: "boss", min_sj: 0.17, mean_sj: 0.97, max_inverted: 0, max_poor: 4 });
-    check(&soup_of(boss()), &Floor { name: "boss (f64)", min_sj: 0.17, mean_sj: 0.97, max_inverted: 0, max_poor: 4 });
+    check(
+        &as_stored(boss()),
+        &Floor { name: "boss", min_sj: 0.17, mean_sj: 0.97, max_inverted: 0, max_poor: 4, max_slivers: 0 },
+    );
+    check(
+        &soup_of(boss()),
+        &Floor { name: "boss (f64)", min_sj: 0.17, mean_sj: 0.97, max_inverted: 0, max_poor: 4, max_slivers: 0 },
+    );
     let hole = hexsculpt::shapes::plate_with_circle(2.0, 0.8, 0.7, 48, None);
-    check(&as_stored(hole), &Floor { name: "hole", min_sj: 0.4, mean_sj: 0.98, max_inverted: 0, max_poor: 0 });
+    check(
+        &as_stored(hole),
+        &Floor { name: "hole", min_sj: 0.4, mean_sj: 0.98, max_inverted: 0, max_poor: 0, max_slivers: 0 },
+    );
 }
 
 #[test]
 fn cad_parts_have_few_inverted_hexes() {
-    // Measured: featuretype 1 inverted at min SJ -0.0001, 49 below 0.2 (120 at -0.244 before
-    // untangling; 4 at -0.000 and 143 below 0.2 before the boundary was untangled on the surface
-    // and boundary quads kept from folding); plate_holes none at 0.050, 23 (none at 5e-4, 57
-    // before); the gear 2 at -0.002, 160 (1 at -0.021, 167 before). Over 21 runs at other sizes
-    // the inverted hexes fell from 102 to 32 and those below 0.2 from 3,576 to 1,463. All short
-    // of the bar: these floors only stop regressions.
-    let ft = Floor { name: "featuretype", min_sj: -0.02, mean_sj: 0.91, max_inverted: 3, max_poor: 80 };
+    // Measured: featuretype none inverted at min SJ 0.054, 100 below 0.2, 46 slivers (1 at -0.0001,
+    // 49 and 1,139 before slivers were kept out; 120 inverted at -0.244 before untangling);
+    // plate_holes none at 0.026, 18, 2 slivers (none at 0.050, 23 and 46 before); the gear 1 at
+    // -0.0002, 152, 20 slivers (2 at -0.002, 160 and 839 before). All short of the bar: these
+    // floors only stop regressions.
+    let ft =
+        Floor { name: "featuretype", min_sj: -0.02, mean_sj: 0.91, max_inverted: 3, max_poor: 130, max_slivers: 100 };
     check(&soup("featuretype.stl"), &ft);
-    let ph = Floor { name: "plate_holes", min_sj: 0.01, mean_sj: 0.97, max_inverted: 0, max_poor: 40 };
+    let ph = Floor { name: "plate_holes", min_sj: 0.01, mean_sj: 0.97, max_inverted: 0, max_poor: 40, max_slivers: 10 };
     check(&soup("plate_holes.stl"), &ph);
     let gear = as_stored(hexsculpt::shapes::gear(24, 44.0, 50.0, 12.0, 15.0));
-    check(&gear, &Floor { name: "gear", min_sj: -0.02, mean_sj: 0.91, max_inverted: 4, max_poor: 200 });
+    check(
+        &gear,
+        &Floor { name: "gear", min_sj: -0.02, mean_sj: 0.91, max_inverted: 4, max_poor: 200, max_slivers: 60 },
+    );
 }

@@ -39,7 +39,7 @@ use crate::hex::fit::{corner_sine, patch_normal, Fitted, QuadIncidence};
 use crate::hex::project::{CornerPoints, Projector, Role};
 use crate::hex::untangle::{maximise_min, Affine};
 use crate::hex::AXIS_DIRECTIONS;
-use crate::quality::{scaled_jacobian_or, HEX_CORNER_FRAMES};
+use crate::quality::{scaled_jacobian_or, shortest_hex_edge, HEX_CORNER_FRAMES};
 use crate::tolerance;
 use glam::DVec3;
 use rayon::prelude::*;
@@ -188,8 +188,9 @@ fn local_min(f: &Fitted, topo: &Topology, n: usize, p: DVec3) -> f64 {
 }
 
 /// The quality of the hexes around a node: how many are inverted or flat (scaled Jacobian at most
-/// [`tolerance::FLAT_SJ`]),
-/// the smallest scaled Jacobian, and the sum of `(1 - sj)^2`.
+/// [`tolerance::FLAT_SJ`]), the smallest value, and the sum of `(1 - value)^2`, where a hex's
+/// value is its scaled Jacobian, capped for a sound hex by its shortest edge over
+/// [`tolerance::THIN_EDGE_REL_H`] `h`.
 #[derive(Debug, Clone, Copy)]
 struct Local {
     inverted: usize,
@@ -201,6 +202,7 @@ struct Local {
 fn local_quality(f: &Fitted, topo: &Topology, n: usize, p: DVec3) -> Local {
     let (mut worst, mut sum, mut inverted) = (f64::INFINITY, 0.0, 0);
     let tol2 = (tolerance::MIN_EDGE_REL_H * f.h).powi(2);
+    let thin = tolerance::THIN_EDGE_REL_H * f.h;
     for &h in topo.hexes(n) {
         let hex = &f.mesh.hexes[h as usize];
         let pts = hex.map(|m| if m as usize == n { p } else { f.mesh.nodes[m as usize] });
@@ -208,6 +210,8 @@ fn local_quality(f: &Fitted, topo: &Topology, n: usize, p: DVec3) -> Local {
         // normalises edge lengths away and does not see it; count it as degenerate.
         let on_top = hex.iter().any(|&m| m as usize != n && (f.mesh.nodes[m as usize] - p).length_squared() <= tol2);
         let s = if on_top { DEGENERATE_VALUE } else { scaled_jacobian_or(&pts, DEGENERATE_VALUE) };
+        // A sound hex is worth no more than its shortest edge allows (see THIN_EDGE_REL_H).
+        let s = if s > 0.0 { s.min(shortest_hex_edge(&pts) / thin) } else { s };
         worst = worst.min(s);
         sum += (1.0 - s) * (1.0 - s);
         inverted += (s <= tolerance::FLAT_SJ) as usize;
