@@ -66,8 +66,9 @@ fn through_hole_rims_are_captured_by_chains() {
     assert_eq!(a.regions_by_nearest_patch, 0, "{a:?}");
     assert!(out.report.features_captured.curve_capture >= 0.99);
     assert_eq!(out.report.features_captured.straddling_quads, 0);
-    // 0.209 % measured (0.188 % before slivers were kept out of the smoothing's optimum).
-    assert!(out.report.fidelity.hausdorff_rel < 0.0023, "{}", out.report.fidelity.hausdorff_rel);
+    // 0.230 % measured (0.188 % before slivers were kept out and untangling went by raw corner
+    // determinants): at 8,000 hexes it moves by a tenth with the placement of a few rim nodes.
+    assert!(out.report.fidelity.hausdorff_rel < 0.0026, "{}", out.report.fidelity.hausdorff_rel);
 }
 
 #[test]

@@ -37,8 +37,8 @@ fn smooth_parts_stay_above_half() {
 #[test]
 fn plates_with_a_circular_rim_are_valid() {
     let boss = || hexsculpt::shapes::plate_with_circle(2.0, 0.6, 0.7, 48, Some(1.0));
-    // 0.210 and 0.231 measured (0.194 and 0.211 before slivers were kept out, 0.190 and 0.209
-    // before boundary quads were kept from folding).
+    // 0.205 and 0.230 measured (0.194 and 0.211 before slivers were kept out and untangling went
+    // by raw corner determinants, 0.190 and 0.209 before boundary quads were kept from folding).
     // In double precision one hex of the thin layer under the rim came
     // out flat (scaled Jacobian about 1e-15, its tucked nodes almost in the plate's plane) until
     // smoothing untangled flat hexes like inverted ones.
@@ -58,20 +58,17 @@ fn plates_with_a_circular_rim_are_valid() {
 }
 
 #[test]
-fn cad_parts_have_few_inverted_hexes() {
-    // Measured: featuretype none inverted at min SJ 0.054, 100 below 0.2, 46 slivers (1 at -0.0001,
-    // 49 and 1,139 before slivers were kept out; 120 inverted at -0.244 before untangling);
-    // plate_holes none at 0.026, 18, 2 slivers (none at 0.050, 23 and 46 before); the gear 1 at
-    // -0.0002, 152, 20 slivers (2 at -0.002, 160 and 839 before). All short of the bar: these
-    // floors only stop regressions.
+fn cad_parts_have_no_inverted_hexes() {
+    // Measured: no inverted hex on any of the three. featuretype at min SJ 0.072, 119 below 0.2,
+    // 53 slivers (1 inverted at -0.0001, 49 below 0.2 and 1,139 slivers before slivers were kept
+    // out and untangling went by raw corner determinants; 120 inverted at -0.244 before any
+    // untangling); plate_holes at 0.026, 20, 8 slivers (0.050, 23 and 46 before); the gear at
+    // 0.0017, 133, 10 slivers (2 inverted at -0.002, 160 and 839 before). Still short of the bar.
     let ft =
-        Floor { name: "featuretype", min_sj: -0.02, mean_sj: 0.91, max_inverted: 3, max_poor: 130, max_slivers: 100 };
+        Floor { name: "featuretype", min_sj: 0.03, mean_sj: 0.91, max_inverted: 0, max_poor: 150, max_slivers: 100 };
     check(&soup("featuretype.stl"), &ft);
-    let ph = Floor { name: "plate_holes", min_sj: 0.01, mean_sj: 0.97, max_inverted: 0, max_poor: 40, max_slivers: 10 };
+    let ph = Floor { name: "plate_holes", min_sj: 0.01, mean_sj: 0.97, max_inverted: 0, max_poor: 40, max_slivers: 20 };
     check(&soup("plate_holes.stl"), &ph);
     let gear = as_stored(hexsculpt::shapes::gear(24, 44.0, 50.0, 12.0, 15.0));
-    check(
-        &gear,
-        &Floor { name: "gear", min_sj: -0.02, mean_sj: 0.91, max_inverted: 4, max_poor: 200, max_slivers: 60 },
-    );
+    check(&gear, &Floor { name: "gear", min_sj: 0.0, mean_sj: 0.91, max_inverted: 0, max_poor: 180, max_slivers: 40 });
 }

@@ -292,11 +292,15 @@ where
 }
 
 /// The corner Jacobians of the hexes around node `n` that depend on its position, as affine
-/// functions of its offset from where it is, each scaled by its edge lengths there (so that the
-/// values are the corners' scaled Jacobians at the present position).
+/// functions of its offset from where it is, in units of `l` cubed (`l` the node's mean edge).
+///
+/// Raw determinants, not scaled Jacobians: the scaled Jacobian normalises edge lengths away, so
+/// a corner whose edge to `n` shrinks loses nothing by it, and untangling by scaled Jacobians
+/// slid nodes onto their neighbours pass by pass (a tenth of the shortest edge nearer each time)
+/// until the hexes between them were flat. A corner's determinant falls with its edges.
 fn corner_constraints(f: &Fitted, topo: &Topology, n: usize, l: f64) -> Vec<Affine> {
     let p0 = f.mesh.nodes[n];
-    let floor = (tolerance::MIN_EDGE_REL_H * l).powi(3);
+    let scale = 1.0 / (l * l * l);
     let mut out = Vec::with_capacity(4 * topo.hexes(n).len());
     for &h in topo.hexes(n) {
         let hex = &f.mesh.hexes[h as usize];
@@ -309,15 +313,6 @@ fn corner_constraints(f: &Fitted, topo: &Topology, n: usize, l: f64) -> Vec<Affi
                 let o = at(fr[3]);
                 (at(fr[0]) - o).dot((at(fr[1]) - o).cross(at(fr[2]) - o))
             };
-            let o = f.mesh.nodes[hex[fr[3]] as usize];
-            let lengths: f64 = fr[..3]
-                .iter()
-                .map(|&c| {
-                    let q = if hex[c] as usize == n { p0 } else { f.mesh.nodes[hex[c] as usize] };
-                    (q - if hex[fr[3]] as usize == n { p0 } else { o }).length()
-                })
-                .product();
-            let scale = 1.0 / lengths.max(floor);
             let a0 = det(p0);
             let g = [DVec3::X, DVec3::Y, DVec3::Z].map(|e| (det(p0 + e * l) - a0) / l * scale);
             out.push(Affine { gradient: g, value: a0 * scale });
