@@ -85,6 +85,11 @@ fn mesh_writes_vtu_report_and_summary() {
     let page = std::fs::read_to_string(report.with_extension("html")).unwrap();
     assert!(page.contains("valid mesh") && page.contains("<svg") && page.contains("Worst hexes"));
     assert!(page.contains(&format!("{} hexes", mesh.hexes.len())));
+    // Slivers (sound by their scaled Jacobian, but with an edge under 0.01 h) in all three.
+    let slivers = json["quality"]["slivers"].as_u64().unwrap();
+    assert!(json["quality"]["shortest_edge_rel_h"].as_f64().unwrap() > 0.0);
+    let line = format!("slivers (an edge under 0.01 h): {slivers}");
+    assert!(stdout.contains(&line) && page.contains(&line), "{stdout}");
     // --quiet prints nothing on success.
     let (code, stdout, stderr) = hexsculpt(&[
         "mesh",
