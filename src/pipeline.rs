@@ -647,7 +647,12 @@ impl RunReport {
             "hexes {}  nodes {}  scaled Jacobian min {:.3} mean {:.3}  below 0.2: {}  inverted: {}\n",
             q.hexes, q.nodes, q.min_scaled_jacobian, q.mean_scaled_jacobian, q.below_0_2, q.inverted
         );
-        s += &format!("shortest edge {:.3} h  slivers (an edge under 0.01 h): {}\n", q.shortest_edge_rel_h, q.slivers);
+        s += &format!(
+            "shortest edge {:.3} h  slivers (an edge under {} h): {}\n",
+            q.shortest_edge_rel_h,
+            tolerance::SLIVER_EDGE_REL_H,
+            q.slivers
+        );
         s += &format!(
             "volume {:.6} vs solid {:.6} ({:+.2} %)  Hausdorff {:.4} ({:.3} % of diagonal)  cell size {:.6}\n",
             q.mesh_volume,

@@ -10,7 +10,7 @@ use crate::features::FeatureModel;
 use crate::grid::{CellClasses, NodeClass};
 use crate::hex::pillow::{Anchor, Pillowed};
 use crate::hex::project::{CornerPoints, Projector, Role};
-use crate::hex::{HexMesh, AXIS_DIRECTIONS};
+use crate::hex::{colour_classes, HexMesh, AXIS_DIRECTIONS};
 use crate::surface::Surface;
 use crate::tolerance;
 use glam::{DMat3, DVec3};
@@ -174,15 +174,38 @@ impl QuadIncidence {
     }
 }
 
-/// The surface's normal under quad `q`: the sum of the normals of the triangles its patch (or
-/// whole-surface) nodes lie on, normalised; zero if it has none.
-pub fn patch_normal(q: &[u32; 4], roles: &[Role], on_triangle: &[u32], projector: &Projector) -> DVec3 {
+/// The positions of quad `q`'s corners, from its corner `i` (node `n`, standing at `p`) round.
+pub fn quad_from(q: &[u32; 4], i: u8, n: usize, p: DVec3, nodes: &[DVec3]) -> [DVec3; 4] {
+    std::array::from_fn(|k| {
+        let m = q[(i as usize + k) % 4] as usize;
+        if m == n {
+            p
+        } else {
+            nodes[m]
+        }
+    })
+}
+
+/// Sines about `normal` of the three corners of a quad (positions from [`quad_from`]) that its
+/// first node's position changes: its own and its two neighbours'.
+pub fn sines_moved_by_first(pts: &[DVec3; 4], normal: DVec3) -> [f64; 3] {
+    [3usize, 0, 1].map(|k| corner_sine(pts[k], pts[(k + 1) % 4], pts[(k + 3) % 4], normal))
+}
+
+/// The sum of the normals of the triangles under quad `q`'s nodes that `keep` takes (and that
+/// lie on a triangle), normalised; zero if there are none.
+fn normal_under(q: &[u32; 4], on_triangle: &[u32], projector: &Projector, keep: impl Fn(u32) -> bool) -> DVec3 {
     q.iter()
-        .filter(|&&m| matches!(roles[m as usize], Role::Patch(_) | Role::Surface))
-        .filter(|&&m| on_triangle[m as usize] != u32::MAX)
+        .filter(|&&m| keep(m) && on_triangle[m as usize] != u32::MAX)
         .map(|&m| projector.normal(on_triangle[m as usize]))
         .sum::<DVec3>()
         .normalize_or_zero()
+}
+
+/// The surface's normal under quad `q`: the sum of the normals of the triangles its patch (or
+/// whole-surface) nodes lie on, normalised; zero if it has none.
+pub fn patch_normal(q: &[u32; 4], roles: &[Role], on_triangle: &[u32], projector: &Projector) -> DVec3 {
+    normal_under(q, on_triangle, projector, |m| matches!(roles[m as usize], Role::Patch(_) | Role::Surface))
 }
 
 /// The worst corner of boundary quads, with their normals held fixed: how many corners fold
@@ -221,8 +244,6 @@ pub fn untangle_boundary(
     let incidence = QuadIncidence::of(quads.iter(), n_nodes);
     let quads_of = |n: usize| incidence.of_node(n);
     let movable = |n: usize| matches!(roles[n], Role::Patch(_));
-    // Greedy colouring: no two nodes of one class share a quad.
-    let mut colour = vec![u8::MAX; n_nodes];
     let corners = CornerPoints::of(roles, h);
     let min_edge = tolerance::MIN_EDGE_REL_H * h;
     let mut moved = 0;
@@ -240,12 +261,7 @@ pub fn untangle_boundary(
                     return n;
                 }
                 // All four on curves or corners: the triangles they lie on, whichever side.
-                let n = q
-                    .iter()
-                    .filter(|&&c| on_triangle[c as usize] != u32::MAX)
-                    .map(|&c| projector.normal(on_triangle[c as usize]))
-                    .sum::<DVec3>()
-                    .normalize_or_zero();
+                let n = normal_under(q, on_triangle, projector, |_| true);
                 if n != DVec3::ZERO {
                     return n;
                 }
@@ -278,17 +294,8 @@ pub fn untangle_boundary(
         let judge = |nodes: &[DVec3], n: usize, p: DVec3| {
             let mut r = QuadCorners { folded: 0, min: f64::INFINITY };
             for &(_, qi, i) in quads_of(n) {
-                let q = quads[qi as usize];
-                let pos = |k: usize| {
-                    let m = q[(i as usize + k) % 4] as usize;
-                    if m == n {
-                        p
-                    } else {
-                        nodes[m]
-                    }
-                };
-                for k in [3usize, 0, 1] {
-                    let s = corner_sine(pos(k), pos(k + 1), pos(k + 3), normals[qi as usize]);
+                let pts = quad_from(&quads[qi as usize], i, n, p, nodes);
+                for s in sines_moved_by_first(&pts, normals[qi as usize]) {
                     r.folded += usize::from(s <= 0.0);
                     r.min = r.min.min(s);
                 }
@@ -341,24 +348,9 @@ pub fn untangle_boundary(
         let proj = projector.project(&cands)?;
         let mut slot = vec![u32::MAX; n_nodes];
         flagged.iter().enumerate().for_each(|(i, &n)| slot[n] = i as u32);
-        // Only this pass's flagged nodes carry a colour: it is cleared after the pass.
-        let mut classes: Vec<Vec<usize>> = Vec::new();
-        for &n in &flagged {
-            let mut used = 0u128;
-            for &(_, qi, _) in quads_of(n) {
-                for &m in &quads[qi as usize] {
-                    if m as usize != n && colour[m as usize] != u8::MAX {
-                        used |= 1 << colour[m as usize];
-                    }
-                }
-            }
-            let c = (!used).trailing_zeros() as usize;
-            colour[n] = c as u8;
-            if c == classes.len() {
-                classes.push(Vec::new());
-            }
-            classes[c].push(n);
-        }
+        // Nodes that share a quad move in different classes.
+        let classes =
+            colour_classes(&flagged, n_nodes, |n| quads_of(n).iter().flat_map(|&(_, qi, _)| quads[qi as usize]));
         let mut pass_moves = 0;
         for class in &classes {
             let nodes = &mesh.nodes;
@@ -387,7 +379,6 @@ pub fn untangle_boundary(
                 on_triangle[n] = t;
             }
         }
-        flagged.iter().for_each(|&n| colour[n] = u8::MAX);
         moved += pass_moves;
         if pass_moves == 0 {
             break;

@@ -15,3 +15,31 @@ pub use mesh::{meet_properly, HexMesh, MeshDefect, CELL_CORNERS, HEX_EDGES, HEX_
 /// steps are projected back by role after).
 pub const AXIS_DIRECTIONS: [glam::DVec3; 6] =
     [glam::DVec3::X, glam::DVec3::NEG_X, glam::DVec3::Y, glam::DVec3::NEG_Y, glam::DVec3::Z, glam::DVec3::NEG_Z];
+
+/// Split `nodes` (sorted) into classes of which no two members are related by `sharing` (the nodes
+/// each shares an element with): greedy, in order, so the classes depend on nothing but the order.
+pub fn colour_classes<I: IntoIterator<Item = u32>>(
+    nodes: &[usize],
+    n_nodes: usize,
+    sharing: impl Fn(usize) -> I,
+) -> Vec<Vec<usize>> {
+    let mut colour = vec![u8::MAX; n_nodes];
+    let mut classes: Vec<Vec<usize>> = Vec::new();
+    for &n in nodes {
+        let mut used = 0u128;
+        for m in sharing(n) {
+            let c = colour[m as usize];
+            if c != u8::MAX {
+                used |= 1 << c;
+            }
+        }
+        let c = (!used).trailing_zeros() as usize;
+        assert!(c < 128, "a node shares elements with nodes of 128 colours");
+        colour[n] = c as u8;
+        if c == classes.len() {
+            classes.push(Vec::new());
+        }
+        classes[c].push(n);
+    }
+    classes
+}

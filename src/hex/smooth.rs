@@ -35,7 +35,7 @@
 //! Not guaranteed: that every hex ends with a positive scaled Jacobian (the quality stage counts
 //! what is left and the run reports where), nor any particular minimum.
 use crate::cgal::CgalError;
-use crate::hex::fit::{corner_sine, patch_normal, Fitted, QuadIncidence};
+use crate::hex::fit::{patch_normal, quad_from, sines_moved_by_first, Fitted, QuadIncidence};
 use crate::hex::project::{CornerPoints, Projector, Role};
 use crate::hex::untangle::{maximise_min, Affine};
 use crate::hex::AXIS_DIRECTIONS;
@@ -147,26 +147,17 @@ impl Skin {
         let mut worst = f64::INFINITY;
         for &(_, qi, i) in self.incidence.of_node(n) {
             let (q, inner) = &self.quads[qi as usize];
-            let pos = |k: usize| {
-                let m = q[(i as usize + k) % 4] as usize;
-                if m == n {
-                    p
-                } else {
-                    f.mesh.nodes[m]
-                }
-            };
+            let pts = quad_from(q, i, n, p, &f.mesh.nodes);
             // The surface's normal at the quad's patch nodes; the way out of its hex without any.
             let out = patch_normal(q, &f.roles, &f.on_triangle, projector);
             let out = if out != DVec3::ZERO {
                 out
             } else {
-                let centre = (0..4).map(pos).sum::<DVec3>() * 0.25;
+                let centre = pts.iter().sum::<DVec3>() * 0.25;
                 let below = inner.iter().map(|&m| f.mesh.nodes[m as usize]).sum::<DVec3>() * 0.25;
                 (centre - below).normalize_or_zero()
             };
-            for k in [3usize, 0, 1] {
-                worst = worst.min(corner_sine(pos(k), pos(k + 1), pos(k + 3), out));
-            }
+            worst = sines_moved_by_first(&pts, out).into_iter().fold(worst, f64::min);
         }
         worst
     }
@@ -247,27 +238,9 @@ fn shortest_edge(f: &Fitted, topo: &Topology, n: usize) -> f64 {
 
 /// Split `nodes` (sorted) into classes of which no two members share a hex: greedy, in order.
 fn colour_classes(nodes: &[usize], f: &Fitted, topo: &Topology) -> Vec<Vec<usize>> {
-    let mut colour = vec![u8::MAX; f.mesh.nodes.len()];
-    let mut classes: Vec<Vec<usize>> = Vec::new();
-    for &n in nodes {
-        let mut used = 0u128;
-        for &h in topo.hexes(n) {
-            for &m in &f.mesh.hexes[h as usize] {
-                let c = colour[m as usize];
-                if c != u8::MAX {
-                    used |= 1 << c;
-                }
-            }
-        }
-        let c = (!used).trailing_zeros() as usize;
-        assert!(c < 128, "a node shares hexes with nodes of 128 colours");
-        colour[n] = c as u8;
-        if c == classes.len() {
-            classes.push(Vec::new());
-        }
-        classes[c].push(n);
-    }
-    classes
+    crate::hex::colour_classes(nodes, f.mesh.nodes.len(), |n| {
+        topo.hexes(n).iter().flat_map(|&h| f.mesh.hexes[h as usize])
+    })
 }
 
 /// Move each node of each class (in parallel within a class) to what `propose` says, if anything.

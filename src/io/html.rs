@@ -166,7 +166,7 @@ pub fn write_html(path: &Path, report: &RunReport, mesh: &HexMesh, sj: &[f64]) -
 <style>body{{font-family:sans-serif;margin:2em}} td{{padding:2px 10px}} .v{{padding:8px;color:white;background:{vc}}}</style></head><body>
 <h1>hexsculpt {ver}: quality report</h1>
 <p class="v">{vt}</p>
-<p>{hexes} hexes, {nodes} nodes; scaled Jacobian min {min:.3}, mean {mean:.3}; below 0.2: {b2}; below 0.3: {b3}; inverted: {inv}; coincident node pairs: {coin}; hanging nodes: {hang}; shortest edge {se:.3} h; slivers (an edge under 0.01 h): {sl}.<br>
+<p>{hexes} hexes, {nodes} nodes; scaled Jacobian min {min:.3}, mean {mean:.3}; below 0.2: {b2}; below 0.3: {b3}; inverted: {inv}; coincident node pairs: {coin}; hanging nodes: {hang}; shortest edge {se:.3} h; slivers (an edge under {slh} h): {sl}.<br>
 Volume {vol:.6} vs solid {svol:.6}; Hausdorff distance {hd:.4} ({hdr:.3} % of the diagonal); cell size {h:.6}; {total:.2} s.</p>
 <h2>Scaled Jacobian (log scale; dashed: 0.2, 0.3, 0.5)</h2>{hist}
 <h2>Boundary, coloured by the quality of its hex (the 5 worst circled)</h2>{view}
@@ -188,6 +188,7 @@ Volume {vol:.6} vs solid {svol:.6}; Hausdorff distance {hd:.4} ({hdr:.3} % of th
         hang = q.hanging_nodes,
         se = q.shortest_edge_rel_h,
         sl = q.slivers,
+        slh = crate::tolerance::SLIVER_EDGE_REL_H,
         vol = q.mesh_volume,
         svol = report.surface.volume,
         hd = report.fidelity.hausdorff,
