@@ -46,6 +46,40 @@ pub fn scaled_jacobian_or(p: &[DVec3; 8], degenerate: f64) -> f64 {
     }
 }
 
+/// The value of frame `i` of the nine the scaled Jacobian is the minimum of: `0..8` the corners
+/// ([`HEX_CORNER_FRAMES`]), 8 the centre; NaN for a degenerate frame.
+#[inline(always)]
+pub fn hex_frame_value(p: &[DVec3; 8], i: usize) -> f64 {
+    if i == 8 {
+        let e1 = p[1] + p[2] + p[5] + p[6] - p[0] - p[3] - p[4] - p[7];
+        let e2 = p[2] + p[3] + p[6] + p[7] - p[0] - p[1] - p[4] - p[5];
+        let e3 = p[4] + p[5] + p[6] + p[7] - p[0] - p[1] - p[2] - p[3];
+        return frame_value(e1, e2, e3);
+    }
+    let f = HEX_CORNER_FRAMES[i];
+    let o = p[f[3]];
+    frame_value(p[f[0]] - o, p[f[1]] - o, p[f[2]] - o)
+}
+
+/// The corners (a bit each) frame `i` of [`hex_frame_value`] is made of.
+pub fn hex_frame_corners(i: usize) -> u8 {
+    if i == 8 {
+        return u8::MAX;
+    }
+    HEX_CORNER_FRAMES[i].iter().fold(0u8, |m, &c| m | 1 << c)
+}
+
+/// The smaller of two frame values, NaN if either is: the minimum [`scaled_jacobian_or`] takes,
+/// in which a degenerate frame makes the hex degenerate whatever the order.
+#[inline]
+pub fn frame_min(best: f64, v: f64) -> f64 {
+    if v < best || v.is_nan() {
+        v
+    } else {
+        best
+    }
+}
+
 #[inline]
 fn frame_value(a: DVec3, b: DVec3, c: DVec3) -> f64 {
     let (la, lb, lc) = (a.length_squared(), b.length_squared(), c.length_squared());

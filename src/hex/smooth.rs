@@ -39,7 +39,8 @@ use crate::hex::fit::{patch_normal, quad_from, sines_moved_by_first, Fitted, Qua
 use crate::hex::project::{CornerPoints, Projector, Role};
 use crate::hex::untangle::{maximise_min, Affine};
 use crate::hex::AXIS_DIRECTIONS;
-use crate::quality::{scaled_jacobian_or, shortest_hex_edge, HEX_CORNER_FRAMES};
+use crate::hex::HEX_EDGES;
+use crate::quality::{frame_min, hex_frame_corners, hex_frame_value, HEX_CORNER_FRAMES};
 use crate::tolerance;
 use glam::DVec3;
 use rayon::prelude::*;
@@ -187,27 +188,156 @@ struct Local {
     inverted: usize,
     worst: f64,
     sum: f64,
+    /// Which of the node's hexes (an index into them) has the smallest value.
+    worst_at: usize,
 }
 
 /// [`Local`] quality of the hexes around node `n` if it stood at `p`.
 fn local_quality(f: &Fitted, topo: &Topology, n: usize, p: DVec3) -> Local {
-    let (mut worst, mut sum, mut inverted) = (f64::INFINITY, 0.0, 0);
-    let tol2 = (tolerance::MIN_EDGE_REL_H * f.h).powi(2);
-    let thin = tolerance::THIN_EDGE_REL_H * f.h;
-    for &h in topo.hexes(n) {
-        let hex = &f.mesh.hexes[h as usize];
-        let pts = hex.map(|m| if m as usize == n { p } else { f.mesh.nodes[m as usize] });
+    Star::of(f, topo, n).quality(p)
+}
+
+/// One hex of a [`Star`]: its corners, which of them are the node, and the smallest frame value
+/// and squared edge length of the frames and edges that do not touch the node.
+struct StarHex {
+    pts: [DVec3; 8],
+    /// The corners that are the node (one, unless the hex is degenerate), a bit each.
+    node: u8,
+    fixed_frames: f64,
+    fixed_edge_sq: f64,
+}
+
+/// The hexes around one node, with what does not depend on the node's position worked out once:
+/// an optimiser's candidates for the node differ only in the frames and edges at it (five of the
+/// nine frames of the scaled Jacobian and three of the twelve edges), so that a candidate costs
+/// about half a full evaluation. The values are exactly those of the hexes evaluated whole.
+struct Star {
+    hexes: Vec<StarHex>,
+    tol2: f64,
+    thin: f64,
+}
+
+impl Star {
+    fn of(f: &Fitted, topo: &Topology, n: usize) -> Star {
+        let hexes = topo
+            .hexes(n)
+            .iter()
+            .map(|&h| {
+                let hex = &f.mesh.hexes[h as usize];
+                let node = (0..8).filter(|&k| hex[k] as usize == n).fold(0u8, |m, k| m | 1 << k);
+                let pts = hex.map(|m| f.mesh.nodes[m as usize]);
+                let fixed_frames = (0..9)
+                    .filter(|&i| hex_frame_corners(i) & node == 0)
+                    .fold(f64::INFINITY, |b, i| frame_min(b, hex_frame_value(&pts, i)));
+                let fixed_edge_sq = HEX_EDGES
+                    .iter()
+                    .filter(|&&[a, b]| node & (1 << a | 1 << b) == 0)
+                    .map(|&[a, b]| (pts[a] - pts[b]).length_squared())
+                    .fold(f64::INFINITY, f64::min);
+                StarHex { pts, node, fixed_frames, fixed_edge_sq }
+            })
+            .collect();
+        Star { hexes, tol2: (tolerance::MIN_EDGE_REL_H * f.h).powi(2), thin: tolerance::THIN_EDGE_REL_H * f.h }
+    }
+
+    /// The value of hex `i` (see [`Local`]) with the node at `p`.
+    #[inline]
+    fn value(&self, i: usize, p: DVec3) -> f64 {
+        let sh = &self.hexes[i];
+        if sh.node.count_ones() != 1 {
+            return self.value_degenerate(sh, p);
+        }
+        // The node's corner, its frame, its three neighbours' frames and the centre's.
+        let k = sh.node.trailing_zeros() as usize;
+        let mut pts = sh.pts;
+        pts[k] = p;
         // (Nearly) on top of another corner of the hex, even a diagonal one: the scaled Jacobian
         // normalises edge lengths away and does not see it; count it as degenerate.
-        let on_top = hex.iter().any(|&m| m as usize != n && (f.mesh.nodes[m as usize] - p).length_squared() <= tol2);
-        let s = if on_top { DEGENERATE_VALUE } else { scaled_jacobian_or(&pts, DEGENERATE_VALUE) };
+        if (0..8).any(|m| m != k && (pts[m] - p).length_squared() <= self.tol2) {
+            return DEGENERATE_VALUE;
+        }
+        let [a, b, c, _] = HEX_CORNER_FRAMES[k];
+        let sj = [k, a, b, c, 8].into_iter().fold(sh.fixed_frames, |m, j| frame_min(m, hex_frame_value(&pts, j)));
+        if sj.is_nan() {
+            return DEGENERATE_VALUE;
+        }
         // A sound hex is worth no more than its shortest edge allows (see THIN_EDGE_REL_H).
-        let s = if s > 0.0 { s.min(shortest_hex_edge(&pts) / thin) } else { s };
-        worst = worst.min(s);
-        sum += (1.0 - s) * (1.0 - s);
-        inverted += (s <= tolerance::FLAT_SJ) as usize;
+        if sj > 0.0 {
+            let edge_sq = [a, b, c].into_iter().map(|m| (pts[m] - p).length_squared()).fold(sh.fixed_edge_sq, f64::min);
+            sj.min(edge_sq.sqrt() / self.thin)
+        } else {
+            sj
+        }
     }
-    Local { inverted, worst, sum }
+
+    /// [`Star::value`] of a hex in which the node is more than one corner.
+    fn value_degenerate(&self, sh: &StarHex, p: DVec3) -> f64 {
+        let mut pts = sh.pts;
+        (0..8).filter(|&k| sh.node & (1 << k) != 0).for_each(|k| pts[k] = p);
+        if (0..8).any(|k| sh.node & (1 << k) == 0 && (pts[k] - p).length_squared() <= self.tol2) {
+            return DEGENERATE_VALUE;
+        }
+        let sj = (0..9)
+            .filter(|&j| hex_frame_corners(j) & sh.node != 0)
+            .fold(sh.fixed_frames, |b, j| frame_min(b, hex_frame_value(&pts, j)));
+        if sj.is_nan() {
+            return DEGENERATE_VALUE;
+        }
+        if sj > 0.0 {
+            let edge_sq = HEX_EDGES
+                .iter()
+                .filter(|&&[a, b]| sh.node & (1 << a | 1 << b) != 0)
+                .map(|&[a, b]| (pts[a] - pts[b]).length_squared())
+                .fold(sh.fixed_edge_sq, f64::min);
+            sj.min(edge_sq.sqrt() / self.thin)
+        } else {
+            sj
+        }
+    }
+
+    fn quality(&self, p: DVec3) -> Local {
+        self.quality_above(p, f64::NEG_INFINITY, 0).expect("no floor")
+    }
+
+    /// [`Star::quality`], or `None` as soon as one hex's value is below `floor`: a candidate that
+    /// [`better`] would refuse whatever its other hexes are (see [`refusal_floor`]). Hex `first`
+    /// (where the minimum was) is looked at first.
+    fn quality_above(&self, p: DVec3, floor: f64, first: usize) -> Option<Local> {
+        let first = first.min(self.hexes.len().saturating_sub(1));
+        let at_first = (!self.hexes.is_empty()).then(|| self.value(first, p));
+        if at_first.is_some_and(|s| s < floor) {
+            return None;
+        }
+        let (mut worst, mut sum, mut inverted, mut worst_at) = (f64::INFINITY, 0.0, 0, 0);
+        for i in 0..self.hexes.len() {
+            let s = if i == first { at_first.unwrap_or_default() } else { self.value(i, p) };
+            if s < floor {
+                return None;
+            }
+            if s < worst {
+                worst_at = i;
+            }
+            worst = worst.min(s);
+            sum += (1.0 - s) * (1.0 - s);
+            inverted += (s <= tolerance::FLAT_SJ) as usize;
+        }
+        Some(Local { inverted, worst, sum, worst_at })
+    }
+
+    /// Is candidate `p` [`better`] than `best`, and if so its quality.
+    fn better(&self, p: DVec3, best: Local) -> Option<Local> {
+        self.quality_above(p, refusal_floor(best), best.worst_at).filter(|&v| better(best, v))
+    }
+}
+
+/// Below this value of any one hex, [`better`] refuses a candidate against `best`: with no
+/// inverted hex to lose, a lower minimum is never better.
+fn refusal_floor(best: Local) -> f64 {
+    if best.inverted == 0 {
+        best.worst
+    } else {
+        f64::NEG_INFINITY
+    }
 }
 
 /// Is quality `b` no worse than `a`: no more inverted hexes and no lower minimum?
@@ -350,7 +480,8 @@ fn optimise_free(
     tether: Option<Tether>,
 ) -> Option<(DVec3, u32)> {
     let mut p = f.mesh.nodes[n];
-    let mut best = local_quality(f, topo, n, p);
+    let star = Star::of(f, topo, n);
+    let mut best = star.quality(p);
     let l = shortest_edge(f, topo, n);
     let nb = topo.neighbours(n);
     let centroid = nb.iter().map(|&m| f.mesh.nodes[m as usize]).sum::<DVec3>() / nb.len() as f64;
@@ -372,7 +503,7 @@ fn optimise_free(
             if !Tether::holds(tether, q) || nearest(q) < room {
                 continue;
             }
-            let v = local_quality(f, topo, n, q);
+            let v = star.quality(q);
             if takes_untangling(true, untangle, best, v) {
                 best = v;
                 p = q;
@@ -389,8 +520,7 @@ fn optimise_free(
             let mut pick = None;
             for q in AXIS_DIRECTIONS.iter().map(|d| p + *d * step).chain(lap_try).filter(|&q| Tether::holds(tether, q))
             {
-                let v = local_quality(f, topo, n, q);
-                if better(best, v) {
+                if let Some(v) = star.better(q, best) {
                     best = v;
                     pick = Some(q);
                 }
@@ -500,6 +630,23 @@ fn release_inverted(f: &mut Fitted, sj: &[f64], to: Role, tethers: &mut [Option<
         f.roles[n as usize] = to;
     }
     nodes.len()
+}
+
+/// `sj` (the scaled Jacobian of every hex with the nodes at `before`) with the hexes of the nodes
+/// that have moved since evaluated again.
+fn refreshed(mut sj: Vec<f64>, f: &Fitted, topo: &Topology, before: &[DVec3]) -> Vec<f64> {
+    let mut stale: Vec<u32> = (0..before.len())
+        .filter(|&n| f.mesh.nodes[n] != before[n])
+        .flat_map(|n| topo.hexes(n).iter().copied())
+        .collect();
+    stale.sort_unstable();
+    stale.dedup();
+    let fresh: Vec<f64> = stale
+        .par_iter()
+        .map(|&h| crate::quality::scaled_jacobian(&crate::quality::hex_points(&f.mesh, h as usize)))
+        .collect();
+    stale.iter().zip(fresh).for_each(|(&h, s)| sj[h as usize] = s);
+    sj
 }
 
 /// `progress` receives a line after each optimisation pass.
@@ -624,6 +771,9 @@ pub fn smooth(
         (true, Release::ToFree, 2 * tolerance::UNTANGLE_PASSES, tolerance::FLAT_SJ),
         (false, Release::Nothing, tolerance::OPTIMISE_PASSES, tolerance::OPTIMISE_BELOW_SJ),
     ];
+    // The scaled Jacobians of the hexes as they stand, brought up to date after each pass at the
+    // hexes of the nodes it moved.
+    let mut sj: Vec<f64> = crate::quality::scaled_jacobians(&f.mesh);
     for (pass, untangle, release, below) in
         phases.into_iter().flat_map(|(u, r, k, b)| (0..k).map(move |i| (i, u, r, b)))
     {
@@ -633,7 +783,8 @@ pub fn smooth(
         if done_phase {
             continue;
         }
-        let sj: Vec<f64> = crate::quality::scaled_jacobians(&f.mesh);
+
+        let before = f.mesh.nodes.clone();
         // Reflex turns are let go of once; the nodes of inverted hexes before every pass, since
         // untangling may trade one inverted hex for another. Letting go moves no node: `sj` holds.
         let released = match release {
@@ -710,11 +861,12 @@ pub fn smooth(
         let mut moves = sweep_classes(&mut f, &classes, |f, n| {
             let i = slot[n] as usize;
             let here = f.mesh.nodes[n];
-            let mut best = local_quality(f, &topo, n, here);
+            let star = Star::of(f, &topo, n);
+            let mut best = star.quality(here);
             let skin_now = skin.worst(f, projector, n, here);
             let untangling = per_node - UNTANGLE_FRACTIONS.len();
             for &(p, t) in &proj[i * per_node + untangling..(i + 1) * per_node] {
-                let v = local_quality(f, &topo, n, p);
+                let v = star.quality(p);
                 if p != here
                     && !on_corner(p)
                     && Tether::holds(tethers[n], p)
@@ -726,14 +878,14 @@ pub fn smooth(
             }
             let mut pick = None;
             for &(p, t) in &proj[i * per_node..i * per_node + untangling] {
-                let v = local_quality(f, &topo, n, p);
-                if !on_corner(p)
-                    && Tether::holds(tethers[n], p)
-                    && better(best, v)
-                    && skin.allows(skin_now, f, projector, n, p)
-                {
-                    best = v;
-                    pick = Some((p, t));
+                if on_corner(p) || !Tether::holds(tethers[n], p) {
+                    continue;
+                }
+                if let Some(v) = star.better(p, best) {
+                    if skin.allows(skin_now, f, projector, n, p) {
+                        best = v;
+                        pick = Some((p, t));
+                    }
                 }
             }
             pick
@@ -745,6 +897,7 @@ pub fn smooth(
         moves += sweep_classes(&mut f, &classes, |f, n| optimise_free(f, &topo, n, untangle, tethers[n]));
         free.iter().for_each(|&n| optimised[n] = true);
         stats.optimisation_moves += moves;
+        sj = refreshed(sj, &f, &topo, &before);
         progress(&format!(
             "            {} pass {}: {} nodes of {} hexes, {moves} moved",
             if untangle { "untangling" } else { "optimisation" },
