@@ -17,7 +17,7 @@ struct Floor {
     max_slivers: usize,
 }
 
-fn check(soup: &hexsculpt::io::stl::TriangleSoup, f: &Floor) {
+fn check(soup: &hexsculpt::io::stl::TriangleSoup, f: &Floor) -> hexsculpt::pipeline::RunReport {
     let out = run(soup, &Params::default(), &|_| {}).unwrap_or_else(|e| panic!("{}: {e}", f.name));
     let q = &out.report.quality;
     assert!(q.inverted <= f.max_inverted, "{}: {} inverted hexes", f.name, q.inverted);
@@ -25,6 +25,7 @@ fn check(soup: &hexsculpt::io::stl::TriangleSoup, f: &Floor) {
     assert!(q.mean_scaled_jacobian >= f.mean_sj, "{}: mean SJ {}", f.name, q.mean_scaled_jacobian);
     assert!(q.below_0_2 <= f.max_poor, "{}: {} hexes below 0.2", f.name, q.below_0_2);
     assert!(q.slivers <= f.max_slivers, "{}: {} slivers", f.name, q.slivers);
+    out.report
 }
 
 #[test]
@@ -59,16 +60,32 @@ fn plates_with_a_circular_rim_are_valid() {
 
 #[test]
 fn cad_parts_have_no_inverted_hexes() {
-    // Measured: no inverted hex on any of the three. featuretype at min SJ 0.072, 119 below 0.2,
-    // 53 slivers (1 inverted at -0.0001, 49 below 0.2 and 1,139 slivers before slivers were kept
-    // out and untangling went by raw corner determinants; 120 inverted at -0.244 before any
-    // untangling); plate_holes at 0.026, 20, 8 slivers (0.050, 23 and 46 before); the gear at
-    // 0.0017, 133, 10 slivers (2 inverted at -0.002, 160 and 839 before). Still short of the bar.
+    // Measured: no inverted hex on any of the three. featuretype at min SJ 0.079, 105 below 0.2,
+    // 30 slivers, every curve chained (0.072, 119, 53 and five curves left out with open curves
+    // chained first and loops cut once; 1 inverted at -0.0001, 49 below 0.2 and 1,139 slivers
+    // before slivers were kept out and untangling went by raw corner determinants; 120 inverted
+    // at -0.244 before any untangling); plate_holes at 0.026, 20, 8 slivers (0.050, 23 and 46
+    // before); the gear at 0.094, 117, 12 slivers, every curve chained, 99.5 % of curve samples
+    // captured, Hausdorff 0.186 % of the diagonal (0.0017, 133, 10, 94.3 % and 0.754 % with
+    // seven curves left out when open curves went first; 2 inverted at -0.002, 160 and 839
+    // slivers before that). Still short of the bar.
     let ft =
-        Floor { name: "featuretype", min_sj: 0.03, mean_sj: 0.91, max_inverted: 0, max_poor: 150, max_slivers: 100 };
-    check(&soup("featuretype.stl"), &ft);
+        Floor { name: "featuretype", min_sj: 0.04, mean_sj: 0.91, max_inverted: 0, max_poor: 130, max_slivers: 60 };
+    let report = check(&soup("featuretype.stl"), &ft);
+    assert!(report.assignment.as_ref().is_some_and(|a| a.curves_left_out.is_empty()), "featuretype: curves left out");
+    assert!(
+        report.features_captured.curve_capture >= 0.93,
+        "featuretype: curves {}",
+        report.features_captured.curve_capture
+    );
     let ph = Floor { name: "plate_holes", min_sj: 0.01, mean_sj: 0.97, max_inverted: 0, max_poor: 40, max_slivers: 20 };
     check(&soup("plate_holes.stl"), &ph);
     let gear = as_stored(hexsculpt::shapes::gear(24, 44.0, 50.0, 12.0, 15.0));
-    check(&gear, &Floor { name: "gear", min_sj: 0.0, mean_sj: 0.91, max_inverted: 0, max_poor: 180, max_slivers: 40 });
+    let report = check(
+        &gear,
+        &Floor { name: "gear", min_sj: 0.05, mean_sj: 0.91, max_inverted: 0, max_poor: 150, max_slivers: 40 },
+    );
+    assert!(report.assignment.as_ref().is_some_and(|a| a.curves_left_out.is_empty()), "gear: curves left out");
+    assert!(report.features_captured.curve_capture >= 0.98, "gear: curves {}", report.features_captured.curve_capture);
+    assert!(report.fidelity.hausdorff_rel <= 0.003, "gear: Hausdorff {}", report.fidelity.hausdorff_rel);
 }

@@ -362,7 +362,11 @@ pub fn assign(
     }
     stats.corners_placed = corner_node.len();
 
-    // 2. Curves: open ones first (their ends are fixed), then loops; each in the frame's order.
+    // 2. Curves, longest first (ties in the frame's order). A long curve has the most nodes to
+    //    thread between other chains and few ways to do it; a short one between two corners finds
+    //    a path among what is left. Over 21 runs of featuretype, plate_holes, the gear and the
+    //    cylinder on a plate (34,000-68,000 hexes), open curves first then loops, each in the
+    //    frame's order, left out 146 curves and this 90.
     let mut directed: HashMap<(u32, u32), u32> = HashMap::with_capacity(solid.triangles.len() * 3);
     for (t, tri) in solid.triangles.iter().enumerate() {
         for i in 0..3 {
@@ -397,11 +401,9 @@ pub fn assign(
     let mut order: Vec<usize> = (0..features.curves.len()).collect();
     order.sort_by(|&a, &b| {
         let (ka, kb) = (&canonical[a], &canonical[b]);
-        features.curves[a]
-            .closed
-            .cmp(&features.curves[b].closed)
-            .then(cmp(&vkey(ka[0]), &vkey(kb[0])))
-            .then(cmp(&vkey(ka[1]), &vkey(kb[1])))
+        // Longest first, in whole units of the order quantum.
+        let length = |c: usize| (features.curves[c].length / q).round();
+        length(b).total_cmp(&length(a)).then(cmp(&vkey(ka[0]), &vkey(kb[0]))).then(cmp(&vkey(ka[1]), &vkey(kb[1])))
     });
     for c in order {
         let curve = &features.curves[c];
@@ -411,8 +413,9 @@ pub fn assign(
         stats.curves += 1;
         let verts = &canonical[c];
         let pts: Vec<DVec3> = verts.iter().map(|&v| solid.vertices[v as usize]).collect();
-        // Pieces: (start node, end node, the curve's vertices between them).
-        let mut pieces: Vec<(u32, u32, Vec<u32>)> = Vec::new();
+        // Ways to cut the curve into pieces, tried in turn: (start node, end node, the curve's
+        // vertices between them).
+        let mut attempts: Vec<Vec<(u32, u32, Vec<u32>)>> = Vec::new();
         if !curve.closed {
             let (Some(&s), Some(&t)) = (node_of_vertex.get(&verts[0]), node_of_vertex.get(verts.last().unwrap()))
             else {
@@ -423,7 +426,7 @@ pub fn assign(
                 stats.curves_left_out.push((c as u32, "both corners on one node"));
                 continue;
             }
-            pieces.push((s, t, verts.clone()));
+            attempts.push(vec![(s, t, verts.clone())]);
         } else {
             if curve.length < tolerance::MIN_LOOP_REL_H * h {
                 stats.curves_left_out.push((c as u32, "loop shorter than the cells around it"));
@@ -443,57 +446,68 @@ pub fn assign(
                 let target = f * curve.length;
                 (0..pts.len()).min_by_key(|&i| (((at[i] - target).abs() / q).round() as u64, i)).unwrap_or(0)
             };
-            let (i1, i2) = (cut(1.0 / 3.0).max(1), cut(2.0 / 3.0));
-            let i2 = i2.max(i1 + 1).min(pts.len() - 1);
-            if i2 <= i1 {
-                stats.curves_left_out.push((c as u32, "loop with too few vertices"));
-                continue;
-            }
-            let mut ends = Vec::new();
-            for &i in &[0, i1, i2] {
-                match graph.nearest(pts[i], reach, |n| !used.contains(&n) && !ends.contains(&n)) {
-                    Some(n) => ends.push(n),
-                    None => break,
-                }
-            }
-            if ends.len() < 3 {
-                stats.curves_left_out.push((c as u32, "no free node near the loop"));
-                continue;
-            }
             let mut ids = verts.clone();
             ids.push(ids[0]);
-            pieces.push((ends[0], ends[1], ids[..=i1].to_vec()));
-            pieces.push((ends[1], ends[2], ids[i1..=i2].to_vec()));
-            pieces.push((ends[2], ends[0], ids[i2..].to_vec()));
-        }
-        // Nodes this curve may use: not on another chain or corner (its own ends excepted).
-        let ends: HashSet<u32> = pieces.iter().flat_map(|p| [p.0, p.1]).collect();
-        let mut mine: HashSet<u32> = ends.clone();
-        let mut path_all: Vec<u32> = Vec::new();
-        let mut ok = true;
-        for (s, t, line) in &pieces {
-            let line = Polyline::new(solid, &directed, line, h);
-            let path = graph.chain(*s, *t, &line, |n| !used.contains(&n) && (!mine.contains(&n) || ends.contains(&n)));
-            let Some(path) = path else {
-                ok = false;
-                break;
-            };
-            // An end may be passed through only where it is this piece's own end.
-            if path[1..path.len() - 1].iter().any(|n| ends.contains(n)) {
-                ok = false;
-                break;
+            let mut reason = "loop with too few vertices";
+            // Cut at the loop's first vertex, then a sixth of the way round: where the node
+            // nearest a cut lies across a wall thinner than a cell (on the other side of it), no
+            // path inside the band joins it to the next, and cuts elsewhere avoid it.
+            for shift in [0.0, 1.0 / 6.0] {
+                let i0 = cut(shift);
+                let i1 = cut(shift + 1.0 / 3.0).max(i0 + 1);
+                let i2 = cut(shift + 2.0 / 3.0).max(i1 + 1).min(pts.len() - 1);
+                if i2 <= i1 {
+                    continue;
+                }
+                let mut ends = Vec::new();
+                for &i in &[i0, i1, i2] {
+                    match graph.nearest(pts[i], reach, |n| !used.contains(&n) && !ends.contains(&n)) {
+                        Some(n) => ends.push(n),
+                        None => break,
+                    }
+                }
+                if ends.len() < 3 {
+                    reason = "no free node near the loop";
+                    continue;
+                }
+                let mut last = ids[i2..].to_vec();
+                last.extend_from_slice(&ids[1..=i0]);
+                attempts.push(vec![
+                    (ends[0], ends[1], ids[i0..=i1].to_vec()),
+                    (ends[1], ends[2], ids[i1..=i2].to_vec()),
+                    (ends[2], ends[0], last),
+                ]);
             }
-            mine.extend(path.iter().copied());
-            if path_all.last() == Some(&path[0]) {
-                path_all.extend_from_slice(&path[1..]);
-            } else {
-                path_all.extend_from_slice(&path);
+            if attempts.is_empty() {
+                stats.curves_left_out.push((c as u32, reason));
+                continue;
             }
         }
-        if !ok {
+        let Some(path_all) = attempts.iter().find_map(|pieces| {
+            // Nodes this curve may use: not on another chain or corner (its own ends excepted).
+            let ends: HashSet<u32> = pieces.iter().flat_map(|p| [p.0, p.1]).collect();
+            let mut mine: HashSet<u32> = ends.clone();
+            let mut path_all: Vec<u32> = Vec::new();
+            for (s, t, line) in pieces {
+                let line = Polyline::new(solid, &directed, line, h);
+                let path =
+                    graph.chain(*s, *t, &line, |n| !used.contains(&n) && (!mine.contains(&n) || ends.contains(&n)))?;
+                // An end may be passed through only where it is this piece's own end.
+                if path[1..path.len() - 1].iter().any(|n| ends.contains(n)) {
+                    return None;
+                }
+                mine.extend(path.iter().copied());
+                if path_all.last() == Some(&path[0]) {
+                    path_all.extend_from_slice(&path[1..]);
+                } else {
+                    path_all.extend_from_slice(&path);
+                }
+            }
+            Some(path_all)
+        }) else {
             stats.curves_left_out.push((c as u32, "no chain of boundary edges near the curve"));
             continue;
-        }
+        };
         let lr = sides(features, &directed, verts);
         for w in path_all.windows(2) {
             let (a, b) = (w[0], w[1]);
