@@ -28,17 +28,7 @@ pub fn scaled_jacobian(p: &[DVec3; 8]) -> f64 {
 /// below -1 so that pulling collapsed nodes apart always counts as progress).
 #[inline]
 pub fn scaled_jacobian_or(p: &[DVec3; 8], degenerate: f64) -> f64 {
-    let e1 = p[1] + p[2] + p[5] + p[6] - p[0] - p[3] - p[4] - p[7];
-    let e2 = p[2] + p[3] + p[6] + p[7] - p[0] - p[1] - p[4] - p[5];
-    let e3 = p[4] + p[5] + p[6] + p[7] - p[0] - p[1] - p[2] - p[3];
-    let mut best = frame_value(e1, e2, e3);
-    for f in HEX_CORNER_FRAMES {
-        let o = p[f[3]];
-        let v = frame_value(p[f[0]] - o, p[f[1]] - o, p[f[2]] - o);
-        if v < best || v.is_nan() {
-            best = v;
-        }
-    }
+    let best = (0..9).fold(f64::INFINITY, |b, i| frame_min(b, hex_frame_value(p, i)));
     if best.is_nan() {
         degenerate
     } else {
