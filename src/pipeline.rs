@@ -377,12 +377,18 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
     let query = SurfaceQuery::new(&solid.vertices, &solid.triangles, true)?;
     clock.done(
         "frame",
-        if frame_report.planar_area > 0.0 {
+        if frame_report.planar_area > 0.0 || frame_report.flat_parts > 0 {
             format!(
-                "{} frame aligns {:.1} % of the planar area; planes through faces {:?}, {} merged, largest snap {:.2e}",
+                "{} frame aligns {:.1} % of the planar area; planes through faces {:?} (flat parts of \
+                 curved faces: {}), {} merged, largest snap {:.2e}",
                 frame_report.kind,
-                100.0 * frame_report.aligned_area / frame_report.planar_area,
+                if frame_report.planar_area > 0.0 {
+                    100.0 * frame_report.aligned_area / frame_report.planar_area
+                } else {
+                    0.0
+                },
                 frame_report.planes,
+                frame_report.flat_parts,
                 frame_report.merged_offsets,
                 frame_report.max_snap
             )

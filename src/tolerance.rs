@@ -121,6 +121,20 @@ pub const ALIGN_ANGLE_DEG: f64 = 1.0;
 /// are merged (the larger face keeps its plane), so that no cell is thinner than this.
 pub const MIN_CELL_REL_H: f64 = 0.4;
 
+/// A flat part of a curved patch (a face blended into its neighbours by tangent fillets, which
+/// the feature graph joins into one smooth patch with them) gets a grid plane when it spans at
+/// least this many cells in both directions of its plane (see `grid::orient`).
+pub const FLAT_PART_MIN_EXTENT_REL_H: f64 = 1.0;
+
+/// ... and covers at least this many cells (`h` squared). Measured: the filleted bottom and sides
+/// of `plate_holes.stl` (95 to 5,400 cells) on grid planes lift its minimum scaled Jacobian from
+/// 0.026 to 0.281 at the default size and leave no inverted hex at any of six sizes (five
+/// before); planes through featuretype's filleted boss and pocket walls too (10 to 40 cells)
+/// lowered its minimum at five of six sizes, to 0.006 at the default, and left two hexes
+/// inverted. Facet strips of a tessellated cylinder along the frame's axes can pass (the
+/// cylinder fixture's: 1.1 by 90 cells); on it the minimum stays at 0.60.
+pub const FLAT_PART_MIN_AREA_REL_H2: f64 = 50.0;
+
 /// Candidate grid frames are built from pairs among this many largest planar patches.
 pub const FRAME_CANDIDATE_PATCHES: usize = 16;
 

@@ -86,6 +86,26 @@ fn featuretype_faces_lie_on_grid_planes_at_any_rotation_and_scale() {
 }
 
 #[test]
+fn flat_parts_of_filleted_faces_lie_on_grid_planes_at_any_rotation() {
+    // plate_holes.stl's bottom and sides are blended into their neighbours by tangent fillets:
+    // one smooth patch with them, not planar faces, so only their flat parts give them planes.
+    // (A flat part needs 50 cells; at coarser sizes the sides have too few.)
+    let part = soup("plate_holes.stl").triangles;
+    let base = mesh(part.clone(), &params(20000));
+    assert!(base.report.frame.flat_parts >= 3, "{} flat parts", base.report.frame.flat_parts);
+    // The bottom's plane as well as the top's and the pockets' floor: three along the thickness.
+    assert_eq!(base.report.frame.planes[2], 3, "{:?}", base.report.frame.planes);
+    let flat = base.report.frame.planes;
+    for angles in [(0.3, 1.1, -0.7), (2.0, -0.4, 0.9)] {
+        let r = shapes::rotation(angles.0, angles.1, angles.2);
+        let moved = mesh(shapes::transform(&part, r, DVec3::new(10.0, -3.0, 2.0)), &params(20000));
+        assert_eq!(moved.report.frame.planes, flat, "{angles:?}");
+        assert_eq!(moved.report.frame.flat_parts, base.report.frame.flat_parts, "{angles:?}");
+        assert_eq!(moved.report.quality.hexes, base.report.quality.hexes, "{angles:?}");
+    }
+}
+
+#[test]
 fn sub_blocks_save_half_the_containment_queries_on_a_ring() {
     let ring = soup("thin_ring.stl").triangles;
     let on = mesh(ring.clone(), &params(20000));

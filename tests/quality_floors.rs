@@ -64,8 +64,9 @@ fn cad_parts_have_no_inverted_hexes() {
     // 30 slivers, every curve chained (0.072, 119, 53 and five curves left out with open curves
     // chained first and loops cut once; 1 inverted at -0.0001, 49 below 0.2 and 1,139 slivers
     // before slivers were kept out and untangling went by raw corner determinants; 120 inverted
-    // at -0.244 before any untangling); plate_holes at 0.026, 20, 8 slivers (0.050, 23 and 46
-    // before); the gear at 0.094, 117, 12 slivers, every curve chained, 99.5 % of curve samples
+    // at -0.244 before any untangling); plate_holes at 0.281, none below 0.2, no sliver, with
+    // planes through its filleted bottom and sides (0.026, 20 and 8 without; 0.050, 23 and 46
+    // before that); the gear at 0.094, 117, 12 slivers, every curve chained, 99.5 % of curve samples
     // captured, Hausdorff 0.186 % of the diagonal (0.0017, 133, 10, 94.3 % and 0.754 % with
     // seven curves left out when open curves went first; 2 inverted at -0.002, 160 and 839
     // slivers before that). Still short of the bar.
@@ -78,7 +79,7 @@ fn cad_parts_have_no_inverted_hexes() {
         "featuretype: curves {}",
         report.features_captured.curve_capture
     );
-    let ph = Floor { name: "plate_holes", min_sj: 0.01, mean_sj: 0.97, max_inverted: 0, max_poor: 40, max_slivers: 20 };
+    let ph = Floor { name: "plate_holes", min_sj: 0.2, mean_sj: 0.98, max_inverted: 0, max_poor: 2, max_slivers: 2 };
     check(&soup("plate_holes.stl"), &ph);
     let gear = as_stored(hexsculpt::shapes::gear(24, 44.0, 50.0, 12.0, 15.0));
     let report = check(

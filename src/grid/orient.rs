@@ -40,8 +40,10 @@ pub struct FrameReport {
     pub planar_area: f64,
     /// Planar area whose normal is along a frame axis.
     pub aligned_area: f64,
-    /// Grid planes placed through planar faces, per axis.
+    /// Grid planes placed through planar faces (and flat parts of curved patches), per axis.
     pub planes: [usize; 3],
+    /// Flat parts of curved patches offered a plane (see `FLAT_PART_MIN_AREA_REL_H2`).
+    pub flat_parts: usize,
     /// Face offsets merged into a neighbouring plane because they were closer than the minimum
     /// cell thickness.
     pub merged_offsets: usize,
@@ -177,11 +179,57 @@ pub fn choose(s: &Surface, features: &FeatureModel, choice: FrameChoice) -> Resu
         planar_area,
         aligned_area: aligned_area(features, &axes),
         planes: [0; 3],
+        flat_parts: 0,
         merged_offsets: 0,
         snapped_vertices: 0,
         max_snap: 0.0,
     };
     Ok((rotation, report))
+}
+
+/// The flat parts of curved patches that are aligned with an axis of the frame: (axis, area,
+/// offset, vertices). A wall that runs tangentially into a fillet is one smooth patch with it,
+/// not a planar face, but its flat part needs a grid plane as much as a planar face does: a CAD
+/// edge along it between grid planes is captured by a chain of nodes pulled across the cells.
+/// Aligned triangles of one patch within the planarity tolerance of one offset make a part; it
+/// counts when it spans at least [`tolerance::FLAT_PART_MIN_EXTENT_REL_H`] cells in both
+/// directions of its plane and covers [`tolerance::FLAT_PART_MIN_AREA_REL_H2`] cells.
+fn flat_parts(out: &Surface, features: &FeatureModel, c: f64, h: f64) -> Vec<(usize, f64, f64, Vec<u32>)> {
+    let tol = tolerance::PLANAR_REL_DIAG * out.bbox.diagonal();
+    // (patch, axis, offset, area, triangle) of every aligned triangle of a curved patch.
+    let mut aligned: Vec<(u32, usize, f64, f64, usize)> = Vec::new();
+    for (t, tri) in out.triangles.iter().enumerate() {
+        let p = features.triangle_patch[t];
+        if features.patches[p as usize].planar {
+            continue;
+        }
+        let [x, y, z] = tri.map(|v| out.vertices[v as usize]);
+        let cross = (y - x).cross(z - x);
+        let n = cross.normalize_or_zero();
+        let Some(a) = (0..3).find(|&a| n[a].abs() >= c) else { continue };
+        aligned.push((p, a, (x[a] + y[a] + z[a]) / 3.0, cross.length() * 0.5, t));
+    }
+    aligned.sort_by(|u, v| u.0.cmp(&v.0).then(u.1.cmp(&v.1)).then(u.2.total_cmp(&v.2)).then(u.4.cmp(&v.4)));
+    let mut parts = Vec::new();
+    for run in aligned.chunk_by(|u, v| u.0 == v.0 && u.1 == v.1 && v.2 - u.2 <= tol) {
+        let a = run[0].1;
+        let mut verts: Vec<u32> = run.iter().flat_map(|u| out.triangles[u.4]).collect();
+        verts.sort_unstable();
+        verts.dedup();
+        let pts: Vec<DVec3> = verts.iter().map(|&v| out.vertices[v as usize]).collect();
+        let mean = pts.iter().map(|q| q[a]).sum::<f64>() / pts.len() as f64;
+        if pts.iter().any(|q| (q[a] - mean).abs() > tol) {
+            continue;
+        }
+        let b = Aabb::of(pts.iter().copied());
+        let extent = b.max - b.min;
+        let spans = (0..3).filter(|&k| k != a).all(|k| extent[k] >= tolerance::FLAT_PART_MIN_EXTENT_REL_H * h);
+        let area: f64 = run.iter().map(|u| u.3).sum();
+        if spans && area >= tolerance::FLAT_PART_MIN_AREA_REL_H2 * h * h {
+            parts.push((a, area, mean, verts));
+        }
+    }
+    parts
 }
 
 /// The surface in frame coordinates with aligned planar faces snapped onto their grid planes,
@@ -197,9 +245,11 @@ pub fn to_frame(
     for v in out.vertices.iter_mut() {
         *v = rotation * *v;
     }
-    // Offsets of aligned planar patches, per axis: (area, offset, patch).
+    // Offsets of aligned flat faces, per axis: (area, offset, face), a face being a list of
+    // vertices to snap.
     let c = tolerance::ALIGN_ANGLE_DEG.to_radians().cos();
     let mut offsets: [Vec<(f64, f64, usize)>; 3] = Default::default();
+    let mut faces: Vec<Vec<u32>> = Vec::new();
     let mut patch_verts: Vec<Vec<u32>> = vec![Vec::new(); features.patches.len()];
     for (t, tri) in out.triangles.iter().enumerate() {
         patch_verts[features.triangle_patch[t] as usize].extend(tri);
@@ -214,7 +264,13 @@ pub fn to_frame(
         verts.sort_unstable();
         verts.dedup();
         let mean = verts.iter().map(|&v| out.vertices[v as usize][a]).sum::<f64>() / verts.len() as f64;
-        offsets[a].push((patch.area, mean, p));
+        offsets[a].push((patch.area, mean, faces.len()));
+        faces.push(std::mem::take(verts));
+    }
+    for (a, area, mean, verts) in flat_parts(&out, features, c, h) {
+        report.flat_parts += 1;
+        offsets[a].push((area, mean, faces.len()));
+        faces.push(verts);
     }
     let min_gap = tolerance::MIN_CELL_REL_H * h;
     let mut planes: [Vec<f64>; 3] = Default::default();
@@ -239,7 +295,7 @@ pub fn to_frame(
         }
         for (off, ps) in &kept {
             for &p in ps {
-                for &v in &patch_verts[p] {
+                for &v in &faces[p] {
                     let x = &mut out.vertices[v as usize][a];
                     if *x != *off {
                         report.max_snap = report.max_snap.max((*x - off).abs());
