@@ -101,7 +101,8 @@ struct MeshArgs {
     /// Aim for about this many hexes instead of giving a cell size.
     #[arg(long)]
     cells: Option<usize>,
-    /// Orientation of the grid. Planar faces along its axes also get grid planes through them.
+    /// Orientation of the grid. Planar faces along its axes also get grid planes through them, and so
+    /// do the flat parts of faces blended into their neighbours by fillets.
     #[arg(long, value_enum, default_value = "auto")]
     frame: FrameArg,
     /// Classify the grid in sub-blocks that skip the space away from the surface (`off`: one box).
