@@ -187,6 +187,16 @@ pub fn choose(s: &Surface, features: &FeatureModel, choice: FrameChoice) -> Resu
     Ok((rotation, report))
 }
 
+/// The frame axis unit normal `n` lies along (cosine at least `c`), if any.
+fn aligned_axis(n: DVec3, c: f64) -> Option<usize> {
+    (0..3).find(|&a| n[a].abs() >= c)
+}
+
+/// The mean coordinate along axis `a` of vertices `verts` of `s`.
+fn mean_along(s: &Surface, verts: &[u32], a: usize) -> f64 {
+    verts.iter().map(|&v| s.vertices[v as usize][a]).sum::<f64>() / verts.len() as f64
+}
+
 /// The flat parts of curved patches that are aligned with an axis of the frame: (axis, area,
 /// offset, vertices). A wall that runs tangentially into a fillet is one smooth patch with it,
 /// not a planar face, but its flat part needs a grid plane as much as a planar face does: a CAD
@@ -205,8 +215,7 @@ fn flat_parts(out: &Surface, features: &FeatureModel, c: f64, h: f64) -> Vec<(us
         }
         let [x, y, z] = tri.map(|v| out.vertices[v as usize]);
         let cross = (y - x).cross(z - x);
-        let n = cross.normalize_or_zero();
-        let Some(a) = (0..3).find(|&a| n[a].abs() >= c) else { continue };
+        let Some(a) = aligned_axis(cross.normalize_or_zero(), c) else { continue };
         aligned.push((p, a, (x[a] + y[a] + z[a]) / 3.0, cross.length() * 0.5, t));
     }
     aligned.sort_by(|u, v| u.0.cmp(&v.0).then(u.1.cmp(&v.1)).then(u.2.total_cmp(&v.2)).then(u.4.cmp(&v.4)));
@@ -217,7 +226,7 @@ fn flat_parts(out: &Surface, features: &FeatureModel, c: f64, h: f64) -> Vec<(us
         verts.sort_unstable();
         verts.dedup();
         let pts: Vec<DVec3> = verts.iter().map(|&v| out.vertices[v as usize]).collect();
-        let mean = pts.iter().map(|q| q[a]).sum::<f64>() / pts.len() as f64;
+        let mean = mean_along(out, &verts, a);
         if pts.iter().any(|q| (q[a] - mean).abs() > tol) {
             continue;
         }
@@ -258,12 +267,11 @@ pub fn to_frame(
         if !patch.planar {
             continue;
         }
-        let n = rotation * DVec3::from_array(patch.normal);
-        let Some(a) = (0..3).find(|&a| n[a].abs() >= c) else { continue };
+        let Some(a) = aligned_axis(rotation * DVec3::from_array(patch.normal), c) else { continue };
         let verts = &mut patch_verts[p];
         verts.sort_unstable();
         verts.dedup();
-        let mean = verts.iter().map(|&v| out.vertices[v as usize][a]).sum::<f64>() / verts.len() as f64;
+        let mean = mean_along(&out, verts, a);
         offsets[a].push((patch.area, mean, faces.len()));
         faces.push(std::mem::take(verts));
     }

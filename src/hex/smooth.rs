@@ -258,13 +258,20 @@ impl Star {
         }
         let [a, b, c, _] = HEX_CORNER_FRAMES[k];
         let sj = [k, a, b, c, 8].into_iter().fold(sh.fixed_frames, |m, j| frame_min(m, hex_frame_value(&pts, j)));
+        self.capped(sj, || {
+            [a, b, c].into_iter().map(|m| (pts[m] - p).length_squared()).fold(sh.fixed_edge_sq, f64::min)
+        })
+    }
+
+    /// A hex's value from the minimum `sj` of its frames (NaN: degenerate) and its shortest
+    /// squared edge: a sound hex is worth no more than its shortest edge allows (see
+    /// THIN_EDGE_REL_H).
+    #[inline]
+    fn capped(&self, sj: f64, edge_sq: impl FnOnce() -> f64) -> f64 {
         if sj.is_nan() {
-            return DEGENERATE_VALUE;
-        }
-        // A sound hex is worth no more than its shortest edge allows (see THIN_EDGE_REL_H).
-        if sj > 0.0 {
-            let edge_sq = [a, b, c].into_iter().map(|m| (pts[m] - p).length_squared()).fold(sh.fixed_edge_sq, f64::min);
-            sj.min(edge_sq.sqrt() / self.thin)
+            DEGENERATE_VALUE
+        } else if sj > 0.0 {
+            sj.min(edge_sq().sqrt() / self.thin)
         } else {
             sj
         }
@@ -280,19 +287,13 @@ impl Star {
         let sj = (0..9)
             .filter(|&j| hex_frame_corners(j) & sh.node != 0)
             .fold(sh.fixed_frames, |b, j| frame_min(b, hex_frame_value(&pts, j)));
-        if sj.is_nan() {
-            return DEGENERATE_VALUE;
-        }
-        if sj > 0.0 {
-            let edge_sq = HEX_EDGES
+        self.capped(sj, || {
+            HEX_EDGES
                 .iter()
                 .filter(|&&[a, b]| sh.node & (1 << a | 1 << b) != 0)
                 .map(|&[a, b]| (pts[a] - pts[b]).length_squared())
-                .fold(sh.fixed_edge_sq, f64::min);
-            sj.min(edge_sq.sqrt() / self.thin)
-        } else {
-            sj
-        }
+                .fold(sh.fixed_edge_sq, f64::min)
+        })
     }
 
     fn quality(&self, p: DVec3) -> Local {
@@ -783,7 +784,6 @@ pub fn smooth(
         if done_phase {
             continue;
         }
-
         let before = f.mesh.nodes.clone();
         // Reflex turns are let go of once; the nodes of inverted hexes before every pass, since
         // untangling may trade one inverted hex for another. Letting go moves no node: `sj` holds.
