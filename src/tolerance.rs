@@ -75,8 +75,19 @@ pub const SURFACE_SWEEPS: usize = 4;
 /// Quality optimisation: nodes of hexes with a scaled Jacobian below this are optimised.
 pub const OPTIMISE_BELOW_SJ: f64 = 0.6;
 
-/// Quality optimisation passes over the flagged nodes.
-pub const OPTIMISE_PASSES: usize = 24;
+/// Quality optimisation: outside the untangling passes, a move that keeps a node's worst hex may
+/// still be taken for a lower sum over its hexes of `(1 - sj)^2 + OPTIMISE_SHORTFALL_WEIGHT *
+/// (OPTIMISE_TARGET_SJ - sj)^4` (shortfall counted above zero only). The squares alone favour the
+/// node's good hexes and leave plateaus of poor ones that no single node can lift; the shortfall
+/// term spends the moves on the poor ones, so that nodes make room for their neighbours.
+pub const OPTIMISE_TARGET_SJ: f64 = 0.6;
+pub const OPTIMISE_SHORTFALL_WEIGHT: f64 = 100.0;
+
+/// Quality optimisation passes over the flagged nodes. Measured over featuretype, plate_holes and
+/// the gear at six sizes and the boss at three: 24 passes leave 3,131 hexes below 0.3 and a mean
+/// minimum of 0.142, 36 passes 2,701 and 0.160 in 7 % more time, 48 passes 2,559 and 0.168 in
+/// 19 % more.
+pub const OPTIMISE_PASSES: usize = 36;
 
 /// Quality optimisation: pattern-search step lengths, as fractions of the node's shortest
 /// incident edge (coarse to fine).
@@ -90,7 +101,8 @@ pub const POOR_SJ: f64 = 0.2;
 pub const BAR_SJ: f64 = 0.3;
 
 /// A CAD curve point or corner is captured when a mesh edge or node is within this fraction of
-/// `h` (the bar's measure); curves are sampled at the same spacing.
+/// `h` (the bar's measure); curves are sampled at the same spacing. The optimiser keeps a curve
+/// node's chords this close to their curve at their midpoints (or no farther than they were).
 pub const CAPTURE_REL_H: f64 = 0.1;
 
 /// Default feature angle, degrees: an edge is sharp when its two triangles' normals differ by

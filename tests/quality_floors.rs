@@ -38,18 +38,19 @@ fn smooth_parts_stay_above_half() {
 #[test]
 fn plates_with_a_circular_rim_are_valid() {
     let boss = || hexsculpt::shapes::plate_with_circle(2.0, 0.6, 0.7, 48, Some(1.0));
-    // 0.205 and 0.230 measured (0.194 and 0.211 before slivers were kept out and untangling went
-    // by raw corner determinants, 0.190 and 0.209 before boundary quads were kept from folding).
+    // 0.213 and 0.236 measured (0.205 and 0.230 before the optimiser weighed poor hexes'
+    // shortfall; 0.194 and 0.211 before slivers were kept out and untangling went by raw corner
+    // determinants, 0.190 and 0.209 before boundary quads were kept from folding).
     // In double precision one hex of the thin layer under the rim came
     // out flat (scaled Jacobian about 1e-15, its tucked nodes almost in the plate's plane) until
     // smoothing untangled flat hexes like inverted ones.
     check(
         &as_stored(boss()),
-        &Floor { name: "boss", min_sj: 0.17, mean_sj: 0.97, max_inverted: 0, max_poor: 4, max_slivers: 0 },
+        &Floor { name: "boss", min_sj: 0.18, mean_sj: 0.97, max_inverted: 0, max_poor: 4, max_slivers: 0 },
     );
     check(
         &soup_of(boss()),
-        &Floor { name: "boss (f64)", min_sj: 0.17, mean_sj: 0.97, max_inverted: 0, max_poor: 4, max_slivers: 0 },
+        &Floor { name: "boss (f64)", min_sj: 0.2, mean_sj: 0.97, max_inverted: 0, max_poor: 4, max_slivers: 0 },
     );
     let hole = hexsculpt::shapes::plate_with_circle(2.0, 0.8, 0.7, 48, None);
     check(
@@ -60,31 +61,30 @@ fn plates_with_a_circular_rim_are_valid() {
 
 #[test]
 fn cad_parts_have_no_inverted_hexes() {
-    // Measured: no inverted hex on any of the three. featuretype at min SJ 0.079, 105 below 0.2,
-    // 30 slivers, every curve chained (0.072, 119, 53 and five curves left out with open curves
-    // chained first and loops cut once; 1 inverted at -0.0001, 49 below 0.2 and 1,139 slivers
-    // before slivers were kept out and untangling went by raw corner determinants; 120 inverted
-    // at -0.244 before any untangling); plate_holes at 0.281, none below 0.2, no sliver, with
-    // planes through its filleted bottom and sides (0.026, 20 and 8 without; 0.050, 23 and 46
-    // before that); the gear at 0.094, 117, 12 slivers, every curve chained, 99.5 % of curve samples
-    // captured, Hausdorff 0.186 % of the diagonal (0.0017, 133, 10, 94.3 % and 0.754 % with
-    // seven curves left out when open curves went first; 2 inverted at -0.002, 160 and 839
-    // slivers before that). Still short of the bar.
-    let ft =
-        Floor { name: "featuretype", min_sj: 0.04, mean_sj: 0.91, max_inverted: 0, max_poor: 130, max_slivers: 60 };
+    // Measured: no inverted hex on any of the three. featuretype at min SJ 0.123, 27 below 0.2,
+    // no sliver, every curve chained, 96.5 % of curve samples captured (0.079, 105, 30 and 94.5 %
+    // before the optimiser weighed poor hexes' shortfall and kept curve chords on their curve;
+    // 1 inverted at -0.0001 and 1,139 slivers before slivers were kept out and untangling went by
+    // raw corner determinants; 120 inverted at -0.244 before any untangling); plate_holes at
+    // 0.462, none below 0.2, no sliver (0.281 before; 0.026 and 20 below 0.2 without planes
+    // through its filleted bottom and sides); the gear at 0.098, 103, 4 slivers, every curve
+    // chained, 99.5 % of curve samples captured, Hausdorff 0.190 % of the diagonal (0.094, 117,
+    // 12; 0.0017, 133 and 0.754 % with seven curves left out when open curves went first).
+    // Still short of the bar.
+    let ft = Floor { name: "featuretype", min_sj: 0.08, mean_sj: 0.91, max_inverted: 0, max_poor: 45, max_slivers: 10 };
     let report = check(&soup("featuretype.stl"), &ft);
     assert!(report.assignment.as_ref().is_some_and(|a| a.curves_left_out.is_empty()), "featuretype: curves left out");
     assert!(
-        report.features_captured.curve_capture >= 0.93,
+        report.features_captured.curve_capture >= 0.95,
         "featuretype: curves {}",
         report.features_captured.curve_capture
     );
-    let ph = Floor { name: "plate_holes", min_sj: 0.2, mean_sj: 0.98, max_inverted: 0, max_poor: 2, max_slivers: 2 };
+    let ph = Floor { name: "plate_holes", min_sj: 0.35, mean_sj: 0.98, max_inverted: 0, max_poor: 0, max_slivers: 2 };
     check(&soup("plate_holes.stl"), &ph);
     let gear = as_stored(hexsculpt::shapes::gear(24, 44.0, 50.0, 12.0, 15.0));
     let report = check(
         &gear,
-        &Floor { name: "gear", min_sj: 0.05, mean_sj: 0.91, max_inverted: 0, max_poor: 150, max_slivers: 40 },
+        &Floor { name: "gear", min_sj: 0.07, mean_sj: 0.91, max_inverted: 0, max_poor: 125, max_slivers: 12 },
     );
     assert!(report.assignment.as_ref().is_some_and(|a| a.curves_left_out.is_empty()), "gear: curves left out");
     assert!(report.features_captured.curve_capture >= 0.98, "gear: curves {}", report.features_captured.curve_capture);

@@ -129,6 +129,12 @@ impl<'a> Projector<'a> {
         self.curves.contains_key(&pair)
     }
 
+    /// The distance from `p` to the curve between the patches `pair` (0 for a curve it does not
+    /// know).
+    pub fn off_curve(&self, pair: [u32; 2], p: DVec3) -> f64 {
+        self.curves.get(&pair).map_or(0.0, |segs| (closest_on_segments(segs, p).0 - p).length())
+    }
+
     /// Project each point by its role; returns the position and a triangle it lies on (or next
     /// to). Free nodes are returned as they are.
     pub fn project(&self, items: &[(Role, DVec3)]) -> Result<Vec<(DVec3, u32)>, CgalError> {

@@ -10,9 +10,12 @@
 //!    of its hexes always moves).
 //! 3. Optimisation of the nodes of poor hexes: a pattern search (axis directions and the
 //!    Laplacian direction for free nodes, tangent directions projected onto the surface for surface
-//!    nodes, shrinking steps) that maximises the smallest scaled Jacobian of the node's hexes; it
-//!    never accepts a move that makes that minimum worse, so it untangles inverted hexes when it can
-//!    and never tangles valid ones.
+//!    nodes, shrinking steps) that maximises the smallest scaled Jacobian of the node's hexes and,
+//!    at an equal minimum, lowers a sum that weighs the hexes' shortfall below a target heavily, so
+//!    that a node whose worst hex cannot rise still moves to make room for its neighbours' poor
+//!    ones (a max-min alone stalls on plateaus of equal poor hexes); it never accepts a move that
+//!    makes the minimum worse, so it untangles inverted hexes when it can and never tangles valid
+//!    ones.
 //!
 //! Before 3, untangling passes take the nodes of inverted or flat hexes (scaled Jacobian at most
 //! [`tolerance::FLAT_SJ`]) and of the hexes around them to the exact maximum of their smallest
@@ -23,6 +26,11 @@
 //! nodes of hexes inverted even then leave the surface. Each node let go of is tethered to where
 //! it was (curve nodes on the surface within the curve capture tolerance), so the cost in
 //! Hausdorff distance and curve capture is bounded.
+//!
+//! In 3, outside the untangling passes, a curve node's move may not take the midpoints of its
+//! chords (the mesh edges to its neighbours on its curve) farther from the curve than the capture
+//! tolerance [`tolerance::CAPTURE_REL_H`], unless they were already: the max-min alone spaces
+//! curve nodes unevenly and the long chords of small arcs leave the curve.
 //!
 //! In 2 and 3 no surface node may fold a boundary quad: bring a corner of its quads below a sine
 //! of [`tolerance::SKIN_FLOOR_SINE`] about the surface normal, unless it was lower already and
@@ -180,8 +188,9 @@ fn local_min(f: &Fitted, topo: &Topology, n: usize, p: DVec3) -> f64 {
 }
 
 /// The quality of the hexes around a node: how many are inverted or flat (scaled Jacobian at most
-/// [`tolerance::FLAT_SJ`]), the smallest value, and the sum of `(1 - value)^2`, where a hex's
-/// value is its scaled Jacobian, capped for a sound hex by its shortest edge over
+/// [`tolerance::FLAT_SJ`]), the smallest value, and the sum of `(1 - value)^2` (in the
+/// optimisation passes plus the weighted shortfall, see [`tolerance::OPTIMISE_TARGET_SJ`]), where
+/// a hex's value is its scaled Jacobian, capped for a sound hex by its shortest edge over
 /// [`tolerance::THIN_EDGE_REL_H`] `h`.
 #[derive(Debug, Clone, Copy)]
 struct Local {
@@ -215,6 +224,8 @@ struct Star {
     hexes: Vec<StarHex>,
     tol2: f64,
     thin: f64,
+    /// Weight of the hexes' shortfall below [`tolerance::OPTIMISE_TARGET_SJ`] in [`Local::sum`].
+    weight: f64,
 }
 
 impl Star {
@@ -237,7 +248,19 @@ impl Star {
                 StarHex { pts, node, fixed_frames, fixed_edge_sq }
             })
             .collect();
-        Star { hexes, tol2: (tolerance::MIN_EDGE_REL_H * f.h).powi(2), thin: tolerance::THIN_EDGE_REL_H * f.h }
+        Star {
+            hexes,
+            tol2: (tolerance::MIN_EDGE_REL_H * f.h).powi(2),
+            thin: tolerance::THIN_EDGE_REL_H * f.h,
+            weight: 0.0,
+        }
+    }
+
+    /// The star of node `n` as the optimisation passes see it: with the hexes' shortfall in its
+    /// sum, or not while untangling.
+    fn for_pass(f: &Fitted, topo: &Topology, n: usize, untangle: bool) -> Star {
+        let weight = if untangle { 0.0 } else { tolerance::OPTIMISE_SHORTFALL_WEIGHT };
+        Star { weight, ..Star::of(f, topo, n) }
     }
 
     /// The value of hex `i` (see [`Local`]) with the node at `p`.
@@ -319,7 +342,8 @@ impl Star {
                 worst_at = i;
             }
             worst = worst.min(s);
-            sum += (1.0 - s) * (1.0 - s);
+            let d = (tolerance::OPTIMISE_TARGET_SJ - s).max(0.0);
+            sum += (1.0 - s) * (1.0 - s) + self.weight * (d * d) * (d * d);
             inverted += (s <= tolerance::FLAT_SJ) as usize;
         }
         Some(Local { inverted, worst, sum, worst_at })
@@ -481,7 +505,7 @@ fn optimise_free(
     tether: Option<Tether>,
 ) -> Option<(DVec3, u32)> {
     let mut p = f.mesh.nodes[n];
-    let star = Star::of(f, topo, n);
+    let star = Star::for_pass(f, topo, n, untangle);
     let mut best = star.quality(p);
     let l = shortest_edge(f, topo, n);
     let nb = topo.neighbours(n);
@@ -858,10 +882,22 @@ pub fn smooth(
         let mut slot = vec![u32::MAX; n_nodes];
         surf.iter().enumerate().for_each(|(i, &n)| slot[n] = i as u32);
         let classes = colour_classes(&surf, &f, &topo);
+        let sag_tol = tolerance::CAPTURE_REL_H * f.h;
+        // How far the chords from curve node `n` at `p` to its neighbours on its curve stray from
+        // it, at their midpoints (0 for other nodes).
+        let chord_sag = |f: &Fitted, n: usize, p: DVec3| match f.roles[n] {
+            Role::Curve(pair) => topo
+                .neighbours(n)
+                .iter()
+                .filter(|&&m| f.roles[n].follows(&f.roles[m as usize]))
+                .map(|&m| projector.off_curve(pair, (p + f.mesh.nodes[m as usize]) * 0.5))
+                .fold(0.0, f64::max),
+            _ => 0.0,
+        };
         let mut moves = sweep_classes(&mut f, &classes, |f, n| {
             let i = slot[n] as usize;
             let here = f.mesh.nodes[n];
-            let star = Star::of(f, &topo, n);
+            let star = Star::for_pass(f, &topo, n, untangle);
             let mut best = star.quality(here);
             let skin_now = skin.worst(f, projector, n, here);
             let untangling = per_node - UNTANGLE_FRACTIONS.len();
@@ -877,8 +913,14 @@ pub fn smooth(
                 }
             }
             let mut pick = None;
+            // Outside untangling, a curve node keeps its chords within the capture tolerance of
+            // the curve (or no farther than they are).
+            let sag_allowed = (!untangle).then(|| chord_sag(f, n, here).max(sag_tol));
             for &(p, t) in &proj[i * per_node..i * per_node + untangling] {
                 if on_corner(p) || !Tether::holds(tethers[n], p) {
+                    continue;
+                }
+                if sag_allowed.is_some_and(|a| chord_sag(f, n, p) > a) {
                     continue;
                 }
                 if let Some(v) = star.better(p, best) {
