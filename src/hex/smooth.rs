@@ -741,6 +741,15 @@ pub fn smooth(
         (0..n_nodes).filter(|&n| f.is_surface(n) && !matches!(f.roles[n], Role::Corner(_))).collect();
     let surface_classes = colour_classes(&surface_nodes, &f, &topo);
     let skin = Skin::of(&f);
+    // How far the chords from curve node `n` at `p` to its neighbours on its curve (pair) stray
+    // from it, at their midpoints.
+    let chord_sag = |f: &Fitted, n: usize, pair: [u32; 2], p: DVec3| {
+        topo.neighbours(n)
+            .iter()
+            .filter(|&&m| f.roles[n].follows(&f.roles[m as usize]))
+            .map(|&m| projector.off_curve(pair, (p + f.mesh.nodes[m as usize]) * 0.5))
+            .fold(0.0, f64::max)
+    };
     // A node on top of another node of its hexes (several nodes projected to one point of a sharp
     // edge, or clamped at a curve's end) makes a degenerate hex.
     let is_collapsed = |f: &Fitted, n: usize| {
@@ -882,18 +891,6 @@ pub fn smooth(
         let mut slot = vec![u32::MAX; n_nodes];
         surf.iter().enumerate().for_each(|(i, &n)| slot[n] = i as u32);
         let classes = colour_classes(&surf, &f, &topo);
-        let sag_tol = tolerance::CAPTURE_REL_H * f.h;
-        // How far the chords from curve node `n` at `p` to its neighbours on its curve stray from
-        // it, at their midpoints (0 for other nodes).
-        let chord_sag = |f: &Fitted, n: usize, p: DVec3| match f.roles[n] {
-            Role::Curve(pair) => topo
-                .neighbours(n)
-                .iter()
-                .filter(|&&m| f.roles[n].follows(&f.roles[m as usize]))
-                .map(|&m| projector.off_curve(pair, (p + f.mesh.nodes[m as usize]) * 0.5))
-                .fold(0.0, f64::max),
-            _ => 0.0,
-        };
         let mut moves = sweep_classes(&mut f, &classes, |f, n| {
             let i = slot[n] as usize;
             let here = f.mesh.nodes[n];
@@ -915,16 +912,21 @@ pub fn smooth(
             let mut pick = None;
             // Outside untangling, a curve node keeps its chords within the capture tolerance of
             // the curve (or no farther than they are).
-            let sag_allowed = (!untangle).then(|| chord_sag(f, n, here).max(sag_tol));
+            let keeps_chords = match f.roles[n] {
+                Role::Curve(pair) if !untangle => {
+                    let allowed = chord_sag(f, n, pair, here).max(tolerance::CAPTURE_REL_H * f.h);
+                    Some((pair, allowed))
+                }
+                _ => None,
+            };
             for &(p, t) in &proj[i * per_node..i * per_node + untangling] {
                 if on_corner(p) || !Tether::holds(tethers[n], p) {
                     continue;
                 }
-                if sag_allowed.is_some_and(|a| chord_sag(f, n, p) > a) {
-                    continue;
-                }
                 if let Some(v) = star.better(p, best) {
-                    if skin.allows(skin_now, f, projector, n, p) {
+                    if keeps_chords.is_none_or(|(pair, allowed)| chord_sag(f, n, pair, p) <= allowed)
+                        && skin.allows(skin_now, f, projector, n, p)
+                    {
                         best = v;
                         pick = Some((p, t));
                     }
