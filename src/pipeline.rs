@@ -229,6 +229,10 @@ pub struct RunReport {
     /// bodies means bodies closer than a cell were fused.
     pub bodies: usize,
     pub mesh_regions: usize,
+    /// Euler characteristic of the solid's surface (2 - 2 genus per shell) and of the mesh's
+    /// boundary. They differ when holes or gaps narrower than the cells were closed.
+    pub solid_euler: i64,
+    pub mesh_euler: i64,
     pub stages: Vec<StageTime>,
     pub total_seconds: f64,
 }
@@ -380,7 +384,7 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
         if frame_report.planar_area > 0.0 || frame_report.flat_parts > 0 {
             format!(
                 "{} frame aligns {:.1} % of the planar area; planes through faces {:?} (flat parts of \
-                 curved faces: {}), {} merged, largest snap {:.2e}",
+                 curved faces: {}, columns through small circles: {} planes), {} merged, largest snap {:.2e}",
                 frame_report.kind,
                 if frame_report.planar_area > 0.0 {
                     100.0 * frame_report.aligned_area / frame_report.planar_area
@@ -389,6 +393,7 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
                 },
                 frame_report.planes,
                 frame_report.flat_parts,
+                frame_report.column_planes,
                 frame_report.merged_offsets,
                 frame_report.max_snap
             )
@@ -612,6 +617,8 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
         volume_ratio: quality.mesh_volume / world.volume,
         bodies,
         mesh_regions,
+        solid_euler: world.shells.iter().map(|s| 2 - 2 * s.genus).sum(),
+        mesh_euler: quality::euler_characteristic(&quads),
         surface: surface_summary,
         features: feature_summary,
         frame: frame_report,
@@ -698,6 +705,12 @@ impl RunReport {
             s += &format!(
                 "\nWARNING: the solid has {} bodies but the mesh {} regions: bodies closer than the cell size were fused; use a smaller --size.",
                 self.bodies, self.mesh_regions
+            );
+        }
+        if self.mesh_regions == self.bodies && self.mesh_euler != self.solid_euler {
+            s += &format!(
+                "\nWARNING: the mesh's boundary has Euler characteristic {} where the solid's surface has {}: holes or gaps narrower than about two cells were closed (or walls that thin opened); use a smaller --size.",
+                self.mesh_euler, self.solid_euler
             );
         }
         if q.coincident_node_pairs > 0 {

@@ -152,6 +152,20 @@ pub fn coincident_node_pairs(mesh: &HexMesh) -> usize {
         .sum()
 }
 
+/// Euler characteristic `V - E + F` of the closed quad surface `quads`: 2 for a sphere, 2 - 2 g
+/// for a surface of genus g, summed over its components. The mesh keeps the part's topology when
+/// this equals the input surface's.
+pub fn euler_characteristic(quads: &[[u32; 4]]) -> i64 {
+    let mut edges: Vec<(u32, u32)> =
+        quads.iter().flat_map(|q| (0..4).map(move |i| (q[i].min(q[(i + 1) % 4]), q[i].max(q[(i + 1) % 4])))).collect();
+    edges.sort_unstable();
+    edges.dedup();
+    let mut nodes: Vec<u32> = quads.iter().flatten().copied().collect();
+    nodes.sort_unstable();
+    nodes.dedup();
+    nodes.len() as i64 - edges.len() as i64 + quads.len() as i64
+}
+
 /// Nodes of `mesh` that lie inside one of the boundary edges of `quads` (within
 /// [`tolerance::HANGING_REL_EDGE`] of its length, strictly between its ends) without being one of
 /// its ends: the boundary folds onto itself there, as with a node hanging on an edge.

@@ -133,6 +133,27 @@ pub const ALIGN_ANGLE_DEG: f64 = 1.0;
 /// are merged (the larger face keeps its plane), so that no cell is thinner than this.
 pub const MIN_CELL_REL_H: f64 = 0.4;
 
+/// A closed CAD curve is a circle for the grid's columns (`grid::orient`) if its vertices lie
+/// within this fraction of its radius of a circle across a frame axis.
+pub const CIRCLE_ROUND_REL_R: f64 = 0.02;
+
+/// Circles of radius up to this many cells get a column of cells through them. A grid of cells no
+/// wider than about one cell always has one inside a circle of radius sqrt(2) cells.
+pub const CIRCLE_COLUMN_MAX_REL_H: f64 = 1.5;
+
+/// Half the width of that column, as a fraction of the circle's radius: its cells' corners lie at
+/// 0.85 of the radius from the centre, inside the circle.
+pub const CIRCLE_COLUMN_HALF_REL_R: f64 = 0.6;
+
+/// A column's cells are at least this many cells wide: across smaller holes (radius under 0.83
+/// cells) the pillow and the chains have too little room and left hexes inverted; such a hole
+/// is closed and the run says so.
+pub const CIRCLE_COLUMN_MIN_CELL_REL_H: f64 = 0.5;
+
+/// A circle round a column's axis, larger than the column's circle, gets its own planes up to
+/// this many cells of radius.
+pub const CIRCLE_RING_MAX_REL_H: f64 = 2.5;
+
 /// A flat part of a curved patch (a face blended into its neighbours by tangent fillets, which
 /// the feature graph joins into one smooth patch with them) gets a grid plane when it spans at
 /// least this many cells in both directions of its plane (see `grid::orient`).
@@ -195,8 +216,9 @@ pub const CHAIN_DIST_REL_H: f64 = 0.3;
 pub const CHAIN_BAND_REL_H: f64 = 2.0;
 
 /// A closed curve shorter than this many cells is not chained: its loop would run around a
-/// single node or quad.
-pub const MIN_LOOP_REL_H: f64 = 8.0;
+/// single node or quad. (A hole of radius one cell, six round, has a column of cells through it
+/// with eight nodes round its rims: see `CIRCLE_COLUMN_MAX_REL_H`.)
+pub const MIN_LOOP_REL_H: f64 = 6.0;
 
 /// A region that its chains name as one patch keeps that patch only if at least this share of its
 /// quads lie nearest that patch (otherwise a patch inside it lost its curves).

@@ -106,6 +106,31 @@ fn flat_parts_of_filleted_faces_lie_on_grid_planes_at_any_rotation() {
 }
 
 #[test]
+fn small_holes_stay_open_through_a_column_of_cells() {
+    // plate_holes.stl has five through holes of radius 3.4 (a counterbore and four countersinks
+    // above them): about one cell at these sizes (0.95 and 1.06), where a grid that does not pass a column of
+    // cells through each keeps a cell touching the solid across it and the hole is filled.
+    let part = soup("plate_holes.stl").triangles;
+    for cells in [35000, 50000] {
+        let out = mesh(part.clone(), &params(cells));
+        let r = &out.report;
+        assert_eq!(r.solid_euler, -8, "genus 5");
+        assert_eq!(r.mesh_euler, r.solid_euler, "at {cells} cells the holes were closed");
+        assert!(r.frame.column_planes >= 10, "{} column planes", r.frame.column_planes);
+        assert!(r.fidelity.hausdorff_rel <= 0.005, "at {cells} cells Hausdorff {}", r.fidelity.hausdorff_rel);
+        assert!(!r.summary().contains("Euler"), "{}", r.summary());
+    }
+    // Coarser, with the holes under 0.8 cells of radius, they are closed: the summary says so.
+    let coarse = mesh(part, &params(20000));
+    assert_ne!(coarse.report.mesh_euler, coarse.report.solid_euler);
+    assert!(
+        coarse.report.summary().contains("WARNING: the mesh's boundary has Euler characteristic 2"),
+        "{}",
+        coarse.report.summary()
+    );
+}
+
+#[test]
 fn sub_blocks_save_half_the_containment_queries_on_a_ring() {
     let ring = soup("thin_ring.stl").triangles;
     let on = mesh(ring.clone(), &params(20000));

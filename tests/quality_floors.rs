@@ -66,7 +66,9 @@ fn cad_parts_have_no_inverted_hexes() {
     // before the optimiser weighed poor hexes' shortfall and kept curve chords on their curve;
     // 1 inverted at -0.0001 and 1,139 slivers before slivers were kept out and untangling went by
     // raw corner determinants; 120 inverted at -0.244 before any untangling); plate_holes at
-    // 0.462, none below 0.2, no sliver (0.281 before; 0.026 and 20 below 0.2 without planes
+    // 0.357, none below 0.3, no sliver, its five holes open, 99.9 % of curve samples captured and
+    // Hausdorff 0.11 % of the diagonal with columns of cells through its holes (0.462 with the
+    // holes filled, 1.25 % and 82 %; 0.281 before; 0.026 and 20 below 0.2 without planes
     // through its filleted bottom and sides); the gear at 0.098, 103, 4 slivers, every curve
     // chained, 99.5 % of curve samples captured, Hausdorff 0.190 % of the diagonal (0.094, 117,
     // 12; 0.0017, 133 and 0.754 % with seven curves left out when open curves went first).
@@ -79,8 +81,15 @@ fn cad_parts_have_no_inverted_hexes() {
         "featuretype: curves {}",
         report.features_captured.curve_capture
     );
-    let ph = Floor { name: "plate_holes", min_sj: 0.35, mean_sj: 0.98, max_inverted: 0, max_poor: 0, max_slivers: 2 };
-    check(&soup("plate_holes.stl"), &ph);
+    let ph = Floor { name: "plate_holes", min_sj: 0.3, mean_sj: 0.98, max_inverted: 0, max_poor: 0, max_slivers: 2 };
+    let report = check(&soup("plate_holes.stl"), &ph);
+    assert_eq!(report.mesh_euler, report.solid_euler, "plate_holes: holes closed");
+    assert!(
+        report.features_captured.curve_capture >= 0.99,
+        "plate_holes: curves {}",
+        report.features_captured.curve_capture
+    );
+    assert!(report.fidelity.hausdorff_rel <= 0.002, "plate_holes: Hausdorff {}", report.fidelity.hausdorff_rel);
     let gear = as_stored(hexsculpt::shapes::gear(24, 44.0, 50.0, 12.0, 15.0));
     let report = check(
         &gear,

@@ -50,6 +50,8 @@ pub struct FrameReport {
     /// Vertices moved onto their face's grid plane, and the largest move.
     pub snapped_vertices: usize,
     pub max_snap: f64,
+    /// Grid planes placed to pass a column of cells through a small circle (see `circle_columns`).
+    pub column_planes: usize,
 }
 
 /// Rotation `world -> frame` (rows are the frame axes).
@@ -181,6 +183,7 @@ pub fn choose(s: &Surface, features: &FeatureModel, choice: FrameChoice) -> Resu
         planes: [0; 3],
         flat_parts: 0,
         merged_offsets: 0,
+        column_planes: 0,
         snapped_vertices: 0,
         max_snap: 0.0,
     };
@@ -241,6 +244,71 @@ fn flat_parts(out: &Surface, features: &FeatureModel, c: f64, h: f64) -> Vec<(us
     parts
 }
 
+/// Grid-plane offsets `(axis, offset)` that pass a column of two by two cells through every small
+/// circular CAD loop lying across a frame axis: three planes along each axis of the circle's
+/// plane, through its centre and at plus and minus [`tolerance::CIRCLE_COLUMN_HALF_REL_R`] of its
+/// radius. Across a hole narrower than about three cells an arbitrary grid may have no cell that
+/// misses the solid, and the "keep every cell that touches it" rule fills the hole; the column
+/// keeps it open, with eight boundary nodes round it for its curves' chains. Circles of radius up
+/// to [`tolerance::CIRCLE_COLUMN_MAX_REL_H`] cells are taken, and none whose cells would be
+/// thinner than the thinnest cell. A larger circle round the same axis (a counterbore or a
+/// countersink above the hole), up to [`tolerance::CIRCLE_RING_MAX_REL_H`] cells, gets two
+/// planes more, the thinnest cell outside the column's but inside its own circle, so that the
+/// cells between them open up to it as well.
+fn circle_columns(out: &Surface, features: &FeatureModel, h: f64) -> Vec<(usize, f64)> {
+    let min_gap = tolerance::MIN_CELL_REL_H * h;
+    // (axis, centre, radius) of every round loop, smallest first.
+    let mut circles: Vec<(usize, DVec3, f64)> = Vec::new();
+    for curve in features.curves.iter().filter(|c| c.closed && c.vertices.len() >= 6) {
+        let pts: Vec<DVec3> = curve.vertices.iter().map(|&v| out.vertices[v as usize]).collect();
+        let centre = pts.iter().copied().sum::<DVec3>() / pts.len() as f64;
+        let b = Aabb::of(pts.iter().copied());
+        let e = b.max - b.min;
+        // The axis the circle lies across: its thinnest extent.
+        let a = (0..3).min_by(|&i, &j| e[i].total_cmp(&e[j])).unwrap();
+        let in_plane = |q: DVec3| {
+            let mut d = q - centre;
+            d[a] = 0.0;
+            d.length()
+        };
+        let r = pts.iter().map(|&q| in_plane(q)).sum::<f64>() / pts.len() as f64;
+        let tol = tolerance::CIRCLE_ROUND_REL_R * r;
+        if pts.iter().all(|&q| (in_plane(q) - r).abs() <= tol && (q[a] - centre[a]).abs() <= tol) {
+            circles.push((a, centre, r));
+        }
+    }
+    circles.sort_by(|x, y| x.2.total_cmp(&y.2).then(x.0.cmp(&y.0)));
+    let mut cols = Vec::new();
+    // Columns placed: (axis, centre, half width).
+    let mut placed: Vec<(usize, DVec3, f64)> = Vec::new();
+    for &(a, centre, r) in &circles {
+        let half = tolerance::CIRCLE_COLUMN_HALF_REL_R * r;
+        let around = placed.iter().find(|&&(pa, pc, _)| {
+            let mut d = pc - centre;
+            d[a] = 0.0;
+            pa == a && d.length() <= tolerance::CIRCLE_ROUND_REL_R * r
+        });
+        let offsets: Vec<f64> =
+            if r <= tolerance::CIRCLE_COLUMN_MAX_REL_H * h && half >= tolerance::CIRCLE_COLUMN_MIN_CELL_REL_H * h {
+                vec![-half, 0.0, half]
+            } else if let Some(&(_, _, inner)) = around.filter(|_| r <= tolerance::CIRCLE_RING_MAX_REL_H * h) {
+                // Its cells' outer corners, at half * sqrt(2), must lie inside the circle.
+                let half = half.max(inner + min_gap * (1.0 + tolerance::ROUND_OFF_REL.sqrt()));
+                if half * std::f64::consts::SQRT_2 >= r * (1.0 - tolerance::CIRCLE_ROUND_REL_R) {
+                    continue;
+                }
+                vec![-half, half]
+            } else {
+                continue;
+            };
+        placed.push((a, centre, half));
+        for k in (0..3).filter(|&k| k != a) {
+            cols.extend(offsets.iter().map(|&d| (k, centre[k] + d)));
+        }
+    }
+    cols
+}
+
 /// The surface in frame coordinates with aligned planar faces snapped onto their grid planes,
 /// and the plane offsets per axis (sorted). `h` decides which offsets are merged.
 pub fn to_frame(
@@ -280,6 +348,12 @@ pub fn to_frame(
         offsets[a].push((area, mean, faces.len()));
         faces.push(verts);
     }
+    // Columns through small circles come last (area 0): a plane through a face wins any conflict.
+    let column_face = faces.len();
+    faces.push(Vec::new());
+    for (a, off) in circle_columns(&out, features, h) {
+        offsets[a].push((0.0, off, column_face));
+    }
     let min_gap = tolerance::MIN_CELL_REL_H * h;
     let mut planes: [Vec<f64>; 3] = Default::default();
     for a in 0..3 {
@@ -297,7 +371,8 @@ pub fn to_frame(
         for &(_, off, p) in list.iter() {
             match kept.iter_mut().find(|(k, _)| (k - off).abs() < min_gap) {
                 Some((k, ps)) if (*k - off).abs() <= tolerance::PLANAR_REL_DIAG * s.bbox.diagonal() => ps.push(p),
-                Some(_) => report.merged_offsets += 1,
+                Some(_) if p != column_face => report.merged_offsets += 1,
+                Some(_) => {}
                 None => kept.push((off, vec![p])),
             }
         }
@@ -313,9 +388,11 @@ pub fn to_frame(
                 }
             }
         }
+        let columns = kept.iter().filter(|k| k.1.iter().all(|&p| p == column_face)).count();
+        report.column_planes += columns;
         planes[a] = kept.iter().map(|k| k.0).collect();
         planes[a].sort_by(f64::total_cmp);
-        report.planes[a] = planes[a].len();
+        report.planes[a] = planes[a].len() - columns;
     }
     out.bbox = Aabb::of(out.vertices.iter().copied());
     (out, planes)
