@@ -90,6 +90,22 @@ fn cad_parts_have_no_inverted_hexes() {
         report.features_captured.curve_capture
     );
     assert!(report.fidelity.hausdorff_rel <= 0.002, "plate_holes: Hausdorff {}", report.fidelity.hausdorff_rel);
+    // The L-bracket with five holes (one counterbored) and a filleted inner corner, tessellated
+    // from an OpenCASCADE solid (scripts/make_bracket.py): 0.227, none below 0.2, 8 below 0.3,
+    // 99.9 % of curve samples captured; at six sizes from 30,000 to 53,000 hexes 0.08-0.23.
+    let bracket = Floor { name: "bracket", min_sj: 0.18, mean_sj: 0.96, max_inverted: 0, max_poor: 2, max_slivers: 2 };
+    let report = check(&soup("bracket_holes_fillet.stl"), &bracket);
+    assert_eq!(report.mesh_euler, report.solid_euler, "bracket: holes closed");
+    assert!(
+        report.features_captured.curve_capture >= 0.99,
+        "bracket: curves {}",
+        report.features_captured.curve_capture
+    );
+    assert!(
+        report.features_captured.corner_capture >= 1.0,
+        "bracket: corners {}",
+        report.features_captured.corner_capture
+    );
     let gear = as_stored(hexsculpt::shapes::gear(24, 44.0, 50.0, 12.0, 15.0));
     let report = check(
         &gear,
