@@ -96,6 +96,8 @@ struct MeshArgs {
     #[arg(short, long)]
     output: PathBuf,
     /// Cell edge length, in the input's length unit. Default: the size that gives about 50,000 hexes.
+    /// Holes down to about 1.7 cells across stay open (the grid passes a column of cells through
+    /// small round holes); the summary warns if a narrower hole or gap was closed.
     #[arg(long, conflicts_with = "cells")]
     size: Option<f64>,
     /// Aim for about this many hexes instead of giving a cell size.
