@@ -301,11 +301,20 @@ pub struct Fidelity {
     pub hausdorff_rel: f64,
     pub mesh_to_surface: f64,
     pub surface_to_mesh: f64,
+    /// The sample (on the mesh's boundary or on the input surface) farthest from the other.
+    pub farthest: [f64; 3],
     pub samples: usize,
 }
 
-fn max_distance(query: &SurfaceQuery, pts: &[DVec3]) -> Result<f64, CgalError> {
-    Ok(query.closest_points(pts)?.iter().zip(pts).map(|((c, _), p)| (*c - *p).length()).fold(0.0, f64::max))
+/// The largest distance from `pts` to the surface of `query`, and the point it is measured from
+/// (the first of equals).
+fn max_distance(query: &SurfaceQuery, pts: &[DVec3]) -> Result<(f64, DVec3), CgalError> {
+    Ok(query
+        .closest_points(pts)?
+        .iter()
+        .zip(pts)
+        .map(|((c, _), p)| ((*c - *p).length(), *p))
+        .fold((0.0, DVec3::ZERO), |a, b| if b.0 > a.0 { b } else { a }))
 }
 
 /// `quads`: the mesh's outward boundary quads.
@@ -330,20 +339,22 @@ pub fn fidelity(
             tris.push([q[i], q[(i + 1) % 4], ci]);
         }
     }
-    let mesh_to_surface = max_distance(query, &mesh_pts)?;
+    let (mesh_to_surface, far_mesh) = max_distance(query, &mesh_pts)?;
     let boundary = SurfaceQuery::new(&verts, &tris, false)?;
     let mut surf_pts = surface.vertices.clone();
     for t in 0..surface.triangles.len() {
         let [a, b, c] = surface.triangle(t);
         surf_pts.extend([(a + b + c) / 3.0, (a + b) * 0.5, (b + c) * 0.5, (c + a) * 0.5]);
     }
-    let surface_to_mesh = max_distance(&boundary, &surf_pts)?;
+    let (surface_to_mesh, far_surface) = max_distance(&boundary, &surf_pts)?;
     let hausdorff = mesh_to_surface.max(surface_to_mesh);
+    let farthest = if surface_to_mesh >= mesh_to_surface { far_surface } else { far_mesh };
     Ok(Fidelity {
         hausdorff,
         hausdorff_rel: hausdorff / surface.bbox.diagonal(),
         mesh_to_surface,
         surface_to_mesh,
+        farthest: farthest.to_array(),
         samples: mesh_pts.len() + surf_pts.len(),
     })
 }

@@ -707,6 +707,16 @@ impl RunReport {
                 self.bodies, self.mesh_regions
             );
         }
+        if self.fidelity.hausdorff > tolerance::FIDELITY_WARN_REL_H * self.grid.cell_size {
+            let p = self.fidelity.farthest;
+            s += &format!(
+                "\nWARNING: the mesh's boundary and the surface are {:.2} cells apart near ({:.4}, {:.4}, {:.4}): a feature there is thinner than the cells and is not resolved (a smaller --size resolves more of it).",
+                self.fidelity.hausdorff / self.grid.cell_size,
+                p[0],
+                p[1],
+                p[2]
+            );
+        }
         if self.mesh_regions == self.bodies && self.mesh_euler != self.solid_euler {
             s += &format!(
                 "\nWARNING: the mesh's boundary has Euler characteristic {} where the solid's surface has {}: holes or gaps narrower than about two cells were closed (or walls that thin opened); use a smaller --size.",

@@ -57,6 +57,10 @@ pub const THIN_EDGE_REL_H: f64 = 0.05;
 /// report: sound by its scaled Jacobian, but a tiny stable time step and a stiff corner to a solver.
 pub const SLIVER_EDGE_REL_H: f64 = 0.01;
 
+/// The run warns when its Hausdorff distance to the input exceeds this many cells: a feature
+/// thinner than the cells (a cusp, a slot, a hole that closed) was not resolved.
+pub const FIDELITY_WARN_REL_H: f64 = 1.0;
+
 /// A boundary node closer than this (relative to `h`) to its closest surface point is "on" the
 /// surface, and the surface normal of its triangle is used as its outward direction.
 pub const ON_SURFACE_REL_H: f64 = 1.0e-6;

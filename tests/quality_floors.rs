@@ -75,6 +75,11 @@ fn cad_parts_have_no_inverted_hexes() {
     // Still short of the bar.
     let ft = Floor { name: "featuretype", min_sj: 0.08, mean_sj: 0.91, max_inverted: 0, max_poor: 45, max_slivers: 10 };
     let report = check(&soup("featuretype.stl"), &ft);
+    // The tip of its freeform wall's cusp, thinner than a cell, is 1.44 cells from the mesh: the
+    // summary says so, and where.
+    let far = report.fidelity.farthest;
+    assert!((far[0] - 2.05).abs() < 0.1 && (far[1] - 0.14).abs() < 0.1, "farthest at {far:?}");
+    assert!(report.summary().contains("cells apart near"), "{}", report.summary());
     assert!(report.assignment.as_ref().is_some_and(|a| a.curves_left_out.is_empty()), "featuretype: curves left out");
     assert!(
         report.features_captured.curve_capture >= 0.95,
@@ -84,6 +89,7 @@ fn cad_parts_have_no_inverted_hexes() {
     let ph = Floor { name: "plate_holes", min_sj: 0.3, mean_sj: 0.98, max_inverted: 0, max_poor: 0, max_slivers: 2 };
     let report = check(&soup("plate_holes.stl"), &ph);
     assert_eq!(report.mesh_euler, report.solid_euler, "plate_holes: holes closed");
+    assert!(!report.summary().contains("WARNING"), "{}", report.summary());
     assert!(
         report.features_captured.curve_capture >= 0.99,
         "plate_holes: curves {}",
