@@ -288,19 +288,20 @@ fn circle_columns(out: &Surface, features: &FeatureModel, h: f64) -> Vec<(usize,
             d[a] = 0.0;
             pa == a && d.length() <= tolerance::CIRCLE_ROUND_REL_R * r
         });
-        let offsets: Vec<f64> =
-            if r <= tolerance::CIRCLE_COLUMN_MAX_REL_H * h && half >= tolerance::CIRCLE_COLUMN_MIN_CELL_REL_H * h {
-                vec![-half, 0.0, half]
-            } else if let Some(&(_, _, inner)) = around.filter(|_| r <= tolerance::CIRCLE_RING_MAX_REL_H * h) {
-                // Its cells' outer corners, at half * sqrt(2), must lie inside the circle.
-                let half = half.max(inner + min_gap * (1.0 + tolerance::ROUND_OFF_REL.sqrt()));
-                if half * std::f64::consts::SQRT_2 >= r * (1.0 - tolerance::CIRCLE_ROUND_REL_R) {
-                    continue;
-                }
-                vec![-half, half]
-            } else {
+        let ring = around.filter(|_| r <= tolerance::CIRCLE_RING_MAX_REL_H * h);
+        let (offsets, half) = if let Some(&(_, _, inner)) = ring {
+            // Its cells' outer corners, at half * sqrt(2), must lie inside the circle (a second
+            // rim of the same hole never fits).
+            let half = half.max(inner + min_gap * (1.0 + tolerance::ROUND_OFF_REL.sqrt()));
+            if half * std::f64::consts::SQRT_2 >= r * (1.0 - tolerance::CIRCLE_ROUND_REL_R) {
                 continue;
-            };
+            }
+            (vec![-half, half], half)
+        } else if r <= tolerance::CIRCLE_COLUMN_MAX_REL_H * h && half >= tolerance::CIRCLE_COLUMN_MIN_CELL_REL_H * h {
+            (vec![-half, 0.0, half], half)
+        } else {
+            continue;
+        };
         placed.push((a, centre, half));
         for k in (0..3).filter(|&k| k != a) {
             cols.extend(offsets.iter().map(|&d| (k, centre[k] + d)));
