@@ -220,9 +220,9 @@ pub const CHAIN_DIST_REL_H: f64 = 0.3;
 pub const CHAIN_BAND_REL_H: f64 = 2.0;
 
 /// A closed curve shorter than this many cells is not chained: its loop would run around a
-/// single node or quad. (A hole of radius one cell, six round, has a column of cells through it
-/// with eight nodes round its rims: see `CIRCLE_COLUMN_MAX_REL_H`.)
-pub const MIN_LOOP_REL_H: f64 = 6.0;
+/// single node or quad. A round hole down to the smallest that gets a column of cells (radius
+/// 0.83 cells, `CIRCLE_COLUMN_MIN_CELL_REL_H`, 5.2 round) has eight nodes round its rims.
+pub const MIN_LOOP_REL_H: f64 = 5.25;
 
 /// A region that its chains name as one patch keeps that patch only if at least this share of its
 /// quads lie nearest that patch (otherwise a patch inside it lost its curves).

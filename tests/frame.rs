@@ -117,7 +117,12 @@ fn small_holes_stay_open_through_a_column_of_cells() {
         assert_eq!(r.solid_euler, -8, "genus 5");
         assert_eq!(r.mesh_euler, r.solid_euler, "at {cells} cells the holes were closed");
         assert!(r.frame.column_planes >= 10, "{} column planes", r.frame.column_planes);
-        assert!(r.fidelity.hausdorff_rel <= 0.005, "at {cells} cells Hausdorff {}", r.fidelity.hausdorff_rel);
+        assert!(r.fidelity.hausdorff_rel <= 0.003, "at {cells} cells Hausdorff {}", r.fidelity.hausdorff_rel);
+        assert!(
+            r.features_captured.curve_capture >= 0.99,
+            "at {cells} cells curves {}",
+            r.features_captured.curve_capture
+        );
         assert!(!r.summary().contains("Euler"), "{}", r.summary());
     }
     // Coarser, with the holes under 0.8 cells of radius, they are closed: the summary says so.
