@@ -152,14 +152,20 @@ pub fn coincident_node_pairs(mesh: &HexMesh) -> usize {
         .sum()
 }
 
-/// Euler characteristic `V - E + F` of the closed quad surface `quads`: 2 for a sphere, 2 - 2 g
-/// for a surface of genus g, summed over its components. The mesh keeps the part's topology when
-/// this equals the input surface's.
-pub fn euler_characteristic(quads: &[[u32; 4]]) -> i64 {
+/// The distinct edges `(min, max)` of `quads`, sorted.
+fn quad_edges(quads: &[[u32; 4]]) -> Vec<(u32, u32)> {
     let mut edges: Vec<(u32, u32)> =
         quads.iter().flat_map(|q| (0..4).map(move |i| (q[i].min(q[(i + 1) % 4]), q[i].max(q[(i + 1) % 4])))).collect();
     edges.sort_unstable();
     edges.dedup();
+    edges
+}
+
+/// Euler characteristic `V - E + F` of the closed quad surface `quads`: 2 for a sphere, 2 - 2 g
+/// for a surface of genus g, summed over its components. The mesh keeps the part's topology when
+/// this equals the input surface's.
+pub fn euler_characteristic(quads: &[[u32; 4]]) -> i64 {
+    let edges = quad_edges(quads);
     let mut nodes: Vec<u32> = quads.iter().flatten().copied().collect();
     nodes.sort_unstable();
     nodes.dedup();
@@ -170,10 +176,7 @@ pub fn euler_characteristic(quads: &[[u32; 4]]) -> i64 {
 /// [`tolerance::HANGING_REL_EDGE`] of its length, strictly between its ends) without being one of
 /// its ends: the boundary folds onto itself there, as with a node hanging on an edge.
 pub fn hanging_nodes(mesh: &HexMesh, quads: &[[u32; 4]]) -> usize {
-    let mut edges: Vec<(u32, u32)> =
-        quads.iter().flat_map(|q| (0..4).map(move |i| (q[i].min(q[(i + 1) % 4]), q[i].max(q[(i + 1) % 4])))).collect();
-    edges.sort_unstable();
-    edges.dedup();
+    let edges = quad_edges(quads);
     if edges.is_empty() {
         return 0;
     }

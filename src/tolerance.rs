@@ -141,6 +141,9 @@ pub const MIN_CELL_REL_H: f64 = 0.4;
 /// within this fraction of its radius of a circle across a frame axis.
 pub const CIRCLE_ROUND_REL_R: f64 = 0.02;
 
+/// Fewer vertices than this do not tell a circle from a polygon: such a loop gets no column.
+pub const CIRCLE_MIN_VERTICES: usize = 6;
+
 /// Circles of radius up to this many cells get a column of cells through them. A grid of cells no
 /// wider than about one cell always has one inside a circle of radius sqrt(2) cells.
 pub const CIRCLE_COLUMN_MAX_REL_H: f64 = 1.5;

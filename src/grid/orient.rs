@@ -259,21 +259,16 @@ fn circle_columns(out: &Surface, features: &FeatureModel, h: f64) -> Vec<(usize,
     let min_gap = tolerance::MIN_CELL_REL_H * h;
     // (axis, centre, radius) of every round loop, smallest first.
     let mut circles: Vec<(usize, DVec3, f64)> = Vec::new();
-    for curve in features.curves.iter().filter(|c| c.closed && c.vertices.len() >= 6) {
+    for curve in features.curves.iter().filter(|c| c.closed && c.vertices.len() >= tolerance::CIRCLE_MIN_VERTICES) {
         let pts: Vec<DVec3> = curve.vertices.iter().map(|&v| out.vertices[v as usize]).collect();
         let centre = pts.iter().copied().sum::<DVec3>() / pts.len() as f64;
         let b = Aabb::of(pts.iter().copied());
         let e = b.max - b.min;
         // The axis the circle lies across: its thinnest extent.
         let a = (0..3).min_by(|&i, &j| e[i].total_cmp(&e[j])).unwrap();
-        let in_plane = |q: DVec3| {
-            let mut d = q - centre;
-            d[a] = 0.0;
-            d.length()
-        };
-        let r = pts.iter().map(|&q| in_plane(q)).sum::<f64>() / pts.len() as f64;
+        let r = pts.iter().map(|&q| across(q - centre, a)).sum::<f64>() / pts.len() as f64;
         let tol = tolerance::CIRCLE_ROUND_REL_R * r;
-        if pts.iter().all(|&q| (in_plane(q) - r).abs() <= tol && (q[a] - centre[a]).abs() <= tol) {
+        if pts.iter().all(|&q| (across(q - centre, a) - r).abs() <= tol && (q[a] - centre[a]).abs() <= tol) {
             circles.push((a, centre, r));
         }
     }
@@ -283,15 +278,14 @@ fn circle_columns(out: &Surface, features: &FeatureModel, h: f64) -> Vec<(usize,
     let mut placed: Vec<(usize, DVec3, f64)> = Vec::new();
     for &(a, centre, r) in &circles {
         let half = tolerance::CIRCLE_COLUMN_HALF_REL_R * r;
-        let around = placed.iter().find(|&&(pa, pc, _)| {
-            let mut d = pc - centre;
-            d[a] = 0.0;
-            pa == a && d.length() <= tolerance::CIRCLE_ROUND_REL_R * r
-        });
+        let around =
+            placed.iter().find(|&&(pa, pc, _)| pa == a && across(pc - centre, a) <= tolerance::CIRCLE_ROUND_REL_R * r);
         let ring = around.filter(|_| r <= tolerance::CIRCLE_RING_MAX_REL_H * h);
         let (offsets, half) = if let Some(&(_, _, inner)) = ring {
-            // Its cells' outer corners, at half * sqrt(2), must lie inside the circle (a second
-            // rim of the same hole never fits).
+            // At least the thinnest cell outside the column, with a margin over the round-off of
+            // `centre ± half` so that `to_frame` does not merge the two planes; its cells' outer
+            // corners, at half * sqrt(2), must lie inside the circle (a second rim of the same
+            // hole never fits).
             let half = half.max(inner + min_gap * (1.0 + tolerance::ROUND_OFF_REL.sqrt()));
             if half * std::f64::consts::SQRT_2 >= r * (1.0 - tolerance::CIRCLE_ROUND_REL_R) {
                 continue;
@@ -308,6 +302,12 @@ fn circle_columns(out: &Surface, features: &FeatureModel, h: f64) -> Vec<(usize,
         }
     }
     cols
+}
+
+/// The length of `d` across axis `a` (its component along `a` dropped).
+fn across(mut d: DVec3, a: usize) -> f64 {
+    d[a] = 0.0;
+    d.length()
 }
 
 /// The surface in frame coordinates with aligned planar faces snapped onto their grid planes,
