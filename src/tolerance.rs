@@ -93,6 +93,13 @@ pub const OPTIMISE_SHORTFALL_WEIGHT: f64 = 100.0;
 /// 19 % more.
 pub const OPTIMISE_PASSES: usize = 36;
 
+/// Then at most this many passes over the nodes of the hexes still below `FOCUS_BELOW_SJ` only,
+/// as Sculpt spends its last passes on its worst hexes. With the pattern moves (`hex::smooth`),
+/// over the same 21 runs: 2,327 hexes below 0.3 and a mean minimum of 0.211 after the 36 passes
+/// below 0.6, 2,153 and 0.214 after these (72 such passes: 2,128 and 0.215).
+pub const FOCUS_PASSES: usize = 36;
+pub const FOCUS_BELOW_SJ: f64 = 0.3;
+
 /// Quality optimisation: pattern-search step lengths, as fractions of the node's shortest
 /// incident edge (coarse to fine).
 pub const OPTIMISE_STEPS: [f64; 4] = [0.25, 0.1, 0.04, 0.015];

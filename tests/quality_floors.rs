@@ -38,7 +38,8 @@ fn smooth_parts_stay_above_half() {
 #[test]
 fn plates_with_a_circular_rim_are_valid() {
     let boss = || hexsculpt::shapes::plate_with_circle(2.0, 0.6, 0.7, 48, Some(1.0));
-    // 0.213 and 0.236 measured (0.205 and 0.230 before the optimiser weighed poor hexes'
+    // 0.349 and 0.338 measured, none below 0.3 (0.213 and 0.236 before pattern moves and the
+    // passes over hexes below 0.3; 0.205 and 0.230 before the optimiser weighed poor hexes'
     // shortfall; 0.194 and 0.211 before slivers were kept out and untangling went by raw corner
     // determinants, 0.190 and 0.209 before boundary quads were kept from folding).
     // In double precision one hex of the thin layer under the rim came
@@ -46,34 +47,36 @@ fn plates_with_a_circular_rim_are_valid() {
     // smoothing untangled flat hexes like inverted ones.
     check(
         &as_stored(boss()),
-        &Floor { name: "boss", min_sj: 0.18, mean_sj: 0.97, max_inverted: 0, max_poor: 4, max_slivers: 0 },
+        &Floor { name: "boss", min_sj: 0.3, mean_sj: 0.97, max_inverted: 0, max_poor: 0, max_slivers: 0 },
     );
     check(
         &soup_of(boss()),
-        &Floor { name: "boss (f64)", min_sj: 0.2, mean_sj: 0.97, max_inverted: 0, max_poor: 4, max_slivers: 0 },
+        &Floor { name: "boss (f64)", min_sj: 0.3, mean_sj: 0.97, max_inverted: 0, max_poor: 0, max_slivers: 0 },
     );
     let hole = hexsculpt::shapes::plate_with_circle(2.0, 0.8, 0.7, 48, None);
     check(
         &as_stored(hole),
-        &Floor { name: "hole", min_sj: 0.4, mean_sj: 0.98, max_inverted: 0, max_poor: 0, max_slivers: 0 },
+        &Floor { name: "hole", min_sj: 0.45, mean_sj: 0.98, max_inverted: 0, max_poor: 0, max_slivers: 0 },
     );
 }
 
 #[test]
 fn cad_parts_have_no_inverted_hexes() {
-    // Measured: no inverted hex on any of the three. featuretype at min SJ 0.123, 27 below 0.2,
-    // no sliver, every curve chained, 96.5 % of curve samples captured (0.079, 105, 30 and 94.5 %
+    // Measured: no inverted hex on any of them. featuretype at min SJ 0.132, 33 below 0.2, 150
+    // below 0.3, 6 slivers, every curve chained, 96.5 % of curve samples captured (0.123, 27, 174
+    // and none before pattern moves and the passes over hexes below 0.3; 0.079, 105, 30 and 94.5 %
     // before the optimiser weighed poor hexes' shortfall and kept curve chords on their curve;
     // 1 inverted at -0.0001 and 1,139 slivers before slivers were kept out and untangling went by
     // raw corner determinants; 120 inverted at -0.244 before any untangling); plate_holes at
-    // 0.357, none below 0.3, no sliver, its five holes open, 99.9 % of curve samples captured and
+    // 0.421 (0.357 before pattern moves), none below 0.3, no sliver, its five holes open, 99.9 % of curve samples captured and
     // Hausdorff 0.11 % of the diagonal with columns of cells through its holes (0.462 with the
     // holes filled, 1.25 % and 82 %; 0.281 before; 0.026 and 20 below 0.2 without planes
-    // through its filleted bottom and sides); the gear at 0.098, 103, 4 slivers, every curve
-    // chained, 99.5 % of curve samples captured, Hausdorff 0.190 % of the diagonal (0.094, 117,
+    // through its filleted bottom and sides); the gear at 0.118, 98 below 0.2 (0.098 and 103
+    // before pattern moves), 4 slivers, every curve chained, 99.5 % of curve samples captured,
+    // Hausdorff 0.19 % of the diagonal (0.094, 117,
     // 12; 0.0017, 133 and 0.754 % with seven curves left out when open curves went first).
     // Still short of the bar.
-    let ft = Floor { name: "featuretype", min_sj: 0.08, mean_sj: 0.91, max_inverted: 0, max_poor: 45, max_slivers: 10 };
+    let ft = Floor { name: "featuretype", min_sj: 0.1, mean_sj: 0.91, max_inverted: 0, max_poor: 45, max_slivers: 10 };
     let report = check(&soup("featuretype.stl"), &ft);
     // The tip of its freeform wall's cusp, thinner than a cell, is 1.44 cells from the mesh: the
     // summary says so, and where.
@@ -86,7 +89,7 @@ fn cad_parts_have_no_inverted_hexes() {
         "featuretype: curves {}",
         report.features_captured.curve_capture
     );
-    let ph = Floor { name: "plate_holes", min_sj: 0.3, mean_sj: 0.98, max_inverted: 0, max_poor: 0, max_slivers: 2 };
+    let ph = Floor { name: "plate_holes", min_sj: 0.35, mean_sj: 0.98, max_inverted: 0, max_poor: 0, max_slivers: 2 };
     let report = check(&soup("plate_holes.stl"), &ph);
     assert_eq!(report.mesh_euler, report.solid_euler, "plate_holes: holes closed");
     assert!(!report.summary().contains("WARNING"), "{}", report.summary());
@@ -97,8 +100,9 @@ fn cad_parts_have_no_inverted_hexes() {
     );
     assert!(report.fidelity.hausdorff_rel <= 0.002, "plate_holes: Hausdorff {}", report.fidelity.hausdorff_rel);
     // The L-bracket with five holes (one counterbored) and a filleted inner corner, tessellated
-    // from an OpenCASCADE solid (scripts/make_bracket.py): 0.227, none below 0.2, 8 below 0.3,
-    // 99.9 % of curve samples captured; at six sizes from 30,000 to 53,000 hexes 0.08-0.23.
+    // from an OpenCASCADE solid (scripts/make_bracket.py): 0.204, none below 0.2, 6 below 0.3,
+    // 99.8 % of curve samples captured (0.227, 0, 8 and 99.9 % before pattern moves and the
+    // passes over hexes below 0.3); at six sizes from 30,000 to 53,000 hexes 0.08-0.23 before.
     let bracket = Floor { name: "bracket", min_sj: 0.18, mean_sj: 0.96, max_inverted: 0, max_poor: 2, max_slivers: 2 };
     let report = check(&soup("bracket_holes_fillet.stl"), &bracket);
     assert_eq!(report.mesh_euler, report.solid_euler, "bracket: holes closed");
@@ -115,7 +119,7 @@ fn cad_parts_have_no_inverted_hexes() {
     let gear = as_stored(hexsculpt::shapes::gear(24, 44.0, 50.0, 12.0, 15.0));
     let report = check(
         &gear,
-        &Floor { name: "gear", min_sj: 0.07, mean_sj: 0.91, max_inverted: 0, max_poor: 125, max_slivers: 12 },
+        &Floor { name: "gear", min_sj: 0.09, mean_sj: 0.91, max_inverted: 0, max_poor: 120, max_slivers: 12 },
     );
     assert!(report.assignment.as_ref().is_some_and(|a| a.curves_left_out.is_empty()), "gear: curves left out");
     assert!(report.features_captured.curve_capture >= 0.98, "gear: curves {}", report.features_captured.curve_capture);

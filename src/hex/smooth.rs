@@ -15,7 +15,10 @@
 //!    that a node whose worst hex cannot rise still moves to make room for its neighbours' poor
 //!    ones (a max-min alone stalls on plateaus of equal poor hexes); it never accepts a move that
 //!    makes the minimum worse, so it untangles inverted hexes when it can and never tangles valid
-//!    ones.
+//!    ones. A node that moved in the last pass first tries that move again, as far and two and four
+//!    times as far (a pattern move, after Hooke and Jeeves); a node none of whose hexes changed
+//!    since it was last tried is skipped, since it would refuse the same candidates again. The
+//!    passes over the hexes below 0.6 are followed by passes over those still below 0.3 only.
 //!
 //! Before 3, untangling passes take the nodes of inverted or flat hexes (scaled Jacobian at most
 //! [`tolerance::FLAT_SJ`]) and of the hexes around them to the exact maximum of their smallest
@@ -62,6 +65,12 @@ const BAND_LAYERS: usize = 4;
 /// Steps tried per surface node along each of [`AXIS_DIRECTIONS`] (then projected onto the
 /// surface), as fractions of the node's shortest edge.
 const SURFACE_STEPS: [f64; 2] = [0.2, 0.05];
+/// Pattern moves (Hooke and Jeeves): a node that moved in the last optimisation pass first tries
+/// the same step again, scaled by these. The pattern search alone creeps: at its 36th pass half
+/// the flagged nodes of featuretype still moved. Over featuretype, plate_holes and the gear at six
+/// sizes and the boss at three, hexes below 0.3 went from 2,645 to 2,327 and the mean minimum from
+/// 0.179 to 0.211 (`[1, 2]`: 2,253 and 0.204), in no more time.
+const PATTERN_MOVES: [f64; 3] = [1.0, 2.0, 4.0];
 
 #[derive(Debug, Clone, Default, serde::Serialize)]
 pub struct SmoothStats {
@@ -503,6 +512,7 @@ fn optimise_free(
     n: usize,
     untangle: bool,
     tether: Option<Tether>,
+    last: DVec3,
 ) -> Option<(DVec3, u32)> {
     let mut p = f.mesh.nodes[n];
     let star = Star::for_pass(f, topo, n, untangle);
@@ -534,6 +544,19 @@ fn optimise_free(
                 p = q;
                 moved = true;
                 break;
+            }
+        }
+    }
+    // The pattern move: the node's step of the last pass again, scaled by `PATTERN_MOVES`.
+    if !untangle && last != DVec3::ZERO {
+        for k in PATTERN_MOVES {
+            let q = p + last * k;
+            if Tether::holds(tether, q) {
+                if let Some(v) = star.better(q, best) {
+                    best = v;
+                    p = q;
+                    moved = true;
+                }
             }
         }
     }
@@ -798,12 +821,18 @@ pub fn smooth(
     let mut optimised = vec![false; n_nodes];
     let mut done_phase = false;
     let mut tethers: Vec<Option<Tether>> = vec![None; n_nodes];
+    // Each node's move in the last pass, for the pattern move.
+    let mut last_move = vec![DVec3::ZERO; n_nodes];
+    // Nodes whose hexes changed since they were last tried: a node whose hexes did not change
+    // (itself included) would be offered the same candidates and refuse them again.
+    let mut dirty = vec![true; n_nodes];
     // (untangle, what to let go of first, passes, flag hexes below)
     let phases = [
         (true, Release::ReflexTurns, tolerance::UNTANGLE_PASSES, tolerance::FLAT_SJ),
         (true, Release::ToSurface, 2 * tolerance::UNTANGLE_PASSES, tolerance::FLAT_SJ),
         (true, Release::ToFree, 2 * tolerance::UNTANGLE_PASSES, tolerance::FLAT_SJ),
         (false, Release::Nothing, tolerance::OPTIMISE_PASSES, tolerance::OPTIMISE_BELOW_SJ),
+        (false, Release::Nothing, tolerance::FOCUS_PASSES, tolerance::FOCUS_BELOW_SJ),
     ];
     // The scaled Jacobians of the hexes as they stand, brought up to date after each pass at the
     // hexes of the nodes it moved.
@@ -813,6 +842,7 @@ pub fn smooth(
     {
         if pass == 0 {
             done_phase = false;
+            dirty.iter_mut().for_each(|d| *d = true);
         }
         if done_phase {
             continue;
@@ -863,6 +893,9 @@ pub fn smooth(
             flagged.sort_unstable();
             flagged.dedup();
         }
+        if !untangle {
+            flagged.retain(|&n| dirty[n]);
+        }
         if flagged.is_empty() {
             done_phase = true;
             continue;
@@ -870,7 +903,7 @@ pub fn smooth(
         // Surface nodes: candidates in the tangent plane, projected in one batch.
         let surf: Vec<usize> =
             flagged.iter().copied().filter(|&n| f.is_surface(n) && !matches!(f.roles[n], Role::Corner(_))).collect();
-        let per_node = AXIS_DIRECTIONS.len() * SURFACE_STEPS.len() + UNTANGLE_FRACTIONS.len();
+        let per_node = AXIS_DIRECTIONS.len() * SURFACE_STEPS.len() + PATTERN_MOVES.len() + UNTANGLE_FRACTIONS.len();
         // Along the frame's axes, then projected by role: no dependence on which triangle a node
         // sits on (on an edge either of two does), so that equal geometry gives equal candidates.
         let cands: Vec<(Role, DVec3)> = surf
@@ -881,9 +914,15 @@ pub fn smooth(
                 let role = f.roles[n];
                 // The untangling offset (see `optimise_free`), projected by role like the others.
                 let d = untangling_offset(&f, &topo, n, local_min(&f, &topo, n, p)).unwrap_or(DVec3::ZERO);
-                SURFACE_STEPS
+                let last = if untangle { DVec3::ZERO } else { last_move[n] };
+                PATTERN_MOVES
                     .into_iter()
-                    .flat_map(move |s| AXIS_DIRECTIONS.iter().map(move |d| (role, p + *d * (s * l))))
+                    .map(move |k| (role, p + last * k))
+                    .chain(
+                        SURFACE_STEPS
+                            .into_iter()
+                            .flat_map(move |s| AXIS_DIRECTIONS.iter().map(move |d| (role, p + *d * (s * l)))),
+                    )
                     .chain(UNTANGLE_FRACTIONS.into_iter().map(move |s| (role, p + d * s)))
             })
             .collect();
@@ -938,9 +977,16 @@ pub fn smooth(
         // Free nodes: pattern search in space.
         let free: Vec<usize> = flagged.iter().copied().filter(|&n| !f.is_surface(n)).collect();
         let classes = colour_classes(&free, &f, &topo);
-        moves += sweep_classes(&mut f, &classes, |f, n| optimise_free(f, &topo, n, untangle, tethers[n]));
+        moves += sweep_classes(&mut f, &classes, |f, n| optimise_free(f, &topo, n, untangle, tethers[n], last_move[n]));
         free.iter().for_each(|&n| optimised[n] = true);
         stats.optimisation_moves += moves;
+        f.mesh.nodes.iter().zip(&before).zip(last_move.iter_mut()).for_each(|((p, b), l)| *l = *p - *b);
+        dirty.iter_mut().for_each(|d| *d = false);
+        for n in (0..n_nodes).filter(|&n| last_move[n] != DVec3::ZERO) {
+            for &h in topo.hexes(n) {
+                f.mesh.hexes[h as usize].iter().for_each(|&m| dirty[m as usize] = true);
+            }
+        }
         sj = refreshed(sj, &f, &topo, &before);
         progress(&format!(
             "            {} pass {}: {} nodes of {} hexes, {moves} moved",
