@@ -316,6 +316,15 @@ pub const FLAT_SJ: f64 = 1.0e-6;
 /// beyond it. Not for merely poor hexes: the quad then folds across its diagonal, off the surface
 /// (on the plate with a boss, releasing below 0.05 lifts the Hausdorff distance from 0.05 to 0.33 %).
 pub const RELEASE_BELOW_SJ: f64 = FLAT_SJ;
+/// After the optimisation passes, the same release at hexes still below `RELEASE_POOR_BELOW_SJ`,
+/// for turns inside a quad whose angle has a sine at most `RELEASE_POOR_MAX_SINE` (more than 150
+/// degrees), followed by more passes over the hexes below 0.3: a curve node there holds its quad
+/// nearly straight, and the optimiser cannot lift the hex under it. Over featuretype, plate_holes
+/// and the gear at six sizes and the cylinder on a plate at three, hexes below 0.2 went from 745
+/// to 673 and below 0.3 from 2,153 to 1,856 (below 0.2 and a sine of 0.3: 673 and 2,047), with
+/// curve capture and Hausdorff distance unchanged (97.8 % and 0.609 % in the mean).
+pub const RELEASE_POOR_BELOW_SJ: f64 = 0.3;
+pub const RELEASE_POOR_MAX_SINE: f64 = 0.5;
 /// Smoothing: such a node, and any curve node let go below, stays within this many cells of
 /// the curve it leaves, under the 0.1 h by which curve capture is measured, so its edges still
 /// follow the curve.

@@ -62,9 +62,11 @@ fn plates_with_a_circular_rim_are_valid() {
 
 #[test]
 fn cad_parts_have_no_inverted_hexes() {
-    // Measured: no inverted hex on any of them. featuretype at min SJ 0.132, 33 below 0.2, 150
-    // below 0.3, 6 slivers, every curve chained, 96.5 % of curve samples captured (0.123, 27, 174
-    // and none before pattern moves and the passes over hexes below 0.3; 0.079, 105, 30 and 94.5 %
+    // Measured: no inverted hex on any of them. featuretype at min SJ 0.134, 17 below 0.2, 65
+    // below 0.3, no sliver, every curve chained, 96.4 % of curve samples captured (0.132, 33, 150
+    // and 6 slivers before curve nodes at near-straight turns over poor hexes were let go of;
+    // 0.123, 27, 174 and none before pattern moves and the passes over hexes below 0.3; 0.079,
+    // 105, 30 and 94.5 %
     // before the optimiser weighed poor hexes' shortfall and kept curve chords on their curve;
     // 1 inverted at -0.0001 and 1,139 slivers before slivers were kept out and untangling went by
     // raw corner determinants; 120 inverted at -0.244 before any untangling); plate_holes at
@@ -76,7 +78,7 @@ fn cad_parts_have_no_inverted_hexes() {
     // Hausdorff 0.19 % of the diagonal (0.094, 117,
     // 12; 0.0017, 133 and 0.754 % with seven curves left out when open curves went first).
     // Still short of the bar.
-    let ft = Floor { name: "featuretype", min_sj: 0.1, mean_sj: 0.91, max_inverted: 0, max_poor: 45, max_slivers: 10 };
+    let ft = Floor { name: "featuretype", min_sj: 0.1, mean_sj: 0.91, max_inverted: 0, max_poor: 30, max_slivers: 10 };
     let report = check(&soup("featuretype.stl"), &ft);
     // The tip of its freeform wall's cusp, thinner than a cell, is 1.44 cells from the mesh: the
     // summary says so, and where.
@@ -100,10 +102,11 @@ fn cad_parts_have_no_inverted_hexes() {
     );
     assert!(report.fidelity.hausdorff_rel <= 0.002, "plate_holes: Hausdorff {}", report.fidelity.hausdorff_rel);
     // The L-bracket with five holes (one counterbored) and a filleted inner corner, tessellated
-    // from an OpenCASCADE solid (scripts/make_bracket.py): 0.204, none below 0.2, 6 below 0.3,
-    // 99.8 % of curve samples captured (0.227, 0, 8 and 99.9 % before pattern moves and the
-    // passes over hexes below 0.3); at six sizes from 30,000 to 53,000 hexes 0.08-0.23 before.
-    let bracket = Floor { name: "bracket", min_sj: 0.18, mean_sj: 0.96, max_inverted: 0, max_poor: 2, max_slivers: 2 };
+    // from an OpenCASCADE solid (scripts/make_bracket.py): 0.296, none below 0.2, 5 below 0.3,
+    // 99.8 % of curve samples captured (0.204 and 6 before curve nodes at near-straight turns
+    // over poor hexes were let go of; 0.227, 8 and 99.9 % before pattern moves and the passes
+    // over hexes below 0.3).
+    let bracket = Floor { name: "bracket", min_sj: 0.25, mean_sj: 0.96, max_inverted: 0, max_poor: 2, max_slivers: 2 };
     let report = check(&soup("bracket_holes_fillet.stl"), &bracket);
     assert_eq!(report.mesh_euler, report.solid_euler, "bracket: holes closed");
     assert!(

@@ -94,6 +94,9 @@ enum Release {
     Nothing,
     /// Curve nodes at reflex turns of their chains (see [`release_reflex_turns`]).
     ReflexTurns,
+    /// Curve nodes at turns of their chains of more than 150 degrees, at the hexes still poor
+    /// after optimisation (see [`tolerance::RELEASE_POOR_BELOW_SJ`]).
+    PoorTurns,
     /// The curve and patch nodes of inverted hexes: anywhere on the surface.
     ToSurface,
     /// The surface nodes (not corners) of inverted hexes: off the surface.
@@ -585,15 +588,22 @@ fn optimise_free(
     moved.then_some((p, u32::MAX))
 }
 
-/// Where a chain turns inside one boundary quad `[a, b, c, d]` of an inverted or flat hex (scaled
-/// Jacobian at most [`tolerance::RELEASE_BELOW_SJ`]; a, b and c on one curve, or a or c its
+/// Where a chain turns inside one boundary quad `[a, b, c, d]` of a hex with a scaled Jacobian at
+/// most `below` (inverted or flat: [`tolerance::RELEASE_BELOW_SJ`]; a, b and c on one curve, or a or c its
 /// corner) and the curve runs straight or bends away from the quad, the quad's angle at `b` is
 /// 180 degrees or more, and with `b` on the curve no position of the nodes under it makes the
 /// hex sound. `b` leaves the curve for the patch on the other side, where its other quads lie: the
-/// quad then folds along its diagonal `a`-`c`, which follows the curve. Returns how many nodes
-/// left their curve.
-fn release_reflex_turns(f: &mut Fitted, sj: &[f64], tethers: &mut [Option<Tether>]) -> usize {
-    let flat = |s: f64| s <= tolerance::RELEASE_BELOW_SJ;
+/// quad then folds along its diagonal `a`-`c`, which follows the curve. With `below` and
+/// `max_sine` above those (hexes still poor after optimisation), the same for angles at `b` whose
+/// sine is at most `max_sine`. Returns how many nodes left their curve.
+fn release_reflex_turns(
+    f: &mut Fitted,
+    sj: &[f64],
+    below: f64,
+    max_sine: f64,
+    tethers: &mut [Option<Tether>],
+) -> usize {
+    let flat = |s: f64| s <= below;
     if !sj.iter().any(|&s| flat(s)) {
         return 0;
     }
@@ -627,7 +637,9 @@ fn release_reflex_turns(f: &mut Fitted, sj: &[f64], tethers: &mut [Option<Tether
             let p = |n: u32| f.mesh.nodes[n as usize];
             // The normal of the quad's half on its own patch.
             let n = (p(d) - p(c)).cross(p(a) - p(c));
-            if (p(c) - p(b)).cross(p(a) - p(b)).dot(n) <= 0.0 {
+            let (u, w) = (p(c) - p(b), p(a) - p(b));
+            let sine = u.cross(w).dot(n.normalize_or_zero()) / (u.length() * w.length());
+            if sine <= 0.0 || (sine <= max_sine && u.dot(w) < 0.0) {
                 released.push((b, if pair[0] == own { pair[1] } else { pair[0] }));
             }
         }
@@ -833,6 +845,7 @@ pub fn smooth(
         (true, Release::ToFree, 2 * tolerance::UNTANGLE_PASSES, tolerance::FLAT_SJ),
         (false, Release::Nothing, tolerance::OPTIMISE_PASSES, tolerance::OPTIMISE_BELOW_SJ),
         (false, Release::Nothing, tolerance::FOCUS_PASSES, tolerance::FOCUS_BELOW_SJ),
+        (false, Release::PoorTurns, tolerance::FOCUS_PASSES, tolerance::FOCUS_BELOW_SJ),
     ];
     // The scaled Jacobians of the hexes as they stand, brought up to date after each pass at the
     // hexes of the nodes it moved.
@@ -853,11 +866,23 @@ pub fn smooth(
         let released = match release {
             Release::Nothing => None,
             Release::ReflexTurns if pass == 0 => {
-                let k = release_reflex_turns(&mut f, &sj, &mut tethers);
+                let k = release_reflex_turns(&mut f, &sj, tolerance::RELEASE_BELOW_SJ, 0.0, &mut tethers);
                 stats.released_turn_nodes += k;
                 Some(k)
             }
             Release::ReflexTurns => None,
+            Release::PoorTurns if pass == 0 => {
+                let k = release_reflex_turns(
+                    &mut f,
+                    &sj,
+                    tolerance::RELEASE_POOR_BELOW_SJ,
+                    tolerance::RELEASE_POOR_MAX_SINE,
+                    &mut tethers,
+                );
+                stats.released_turn_nodes += k;
+                Some(k)
+            }
+            Release::PoorTurns => None,
             Release::ToSurface => {
                 let k = release_inverted(&mut f, &sj, Role::Surface, &mut tethers);
                 stats.released_to_surface += k;
