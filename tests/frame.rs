@@ -153,7 +153,11 @@ fn sub_blocks_save_half_the_containment_queries_on_a_ring() {
 
 /// A part moved and stored in single precision, as a user's STL file holds it, gets the same
 /// chains and the same hexes: the decisions that order corners and curves, cut loops into arcs and
-/// choose the chains compare positions and costs in units coarse enough for that round-off.
+/// choose the chains compare positions and costs in units coarse enough for that round-off. The
+/// optimiser's accept-or-refuse decisions still amplify round-off (before smoothing the nodes
+/// agree within 0.06 h, after it thousands differ by more than 0.01 h), so the quality agrees
+/// only closely: minima 0.137, 0.137 and 0.140 against 0.134, means within 0.001 (0.079-0.121
+/// against 0.123 while near-straight chain turns over poor hexes held their curve).
 #[test]
 fn featuretype_in_single_precision_meshes_the_same_at_any_rotation() {
     let part = soup("featuretype.stl").triangles;
@@ -167,5 +171,18 @@ fn featuretype_in_single_precision_meshes_the_same_at_any_rotation() {
         let chained = |r: &hexsculpt::pipeline::RunReport| r.assignment.as_ref().map(|s| s.curves_chained);
         assert_eq!(chained(a), chained(b), "{angles:?}");
         assert_eq!(a.quality.hexes, b.quality.hexes, "{angles:?}");
+        let (qa, qb) = (&a.quality, &b.quality);
+        assert!(
+            (qa.min_scaled_jacobian - qb.min_scaled_jacobian).abs() < 0.01,
+            "{angles:?}: min SJ {} against {}",
+            qa.min_scaled_jacobian,
+            qb.min_scaled_jacobian
+        );
+        assert!(
+            (qa.mean_scaled_jacobian - qb.mean_scaled_jacobian).abs() < 0.002,
+            "{angles:?}: mean SJ {} against {}",
+            qa.mean_scaled_jacobian,
+            qb.mean_scaled_jacobian
+        );
     }
 }
