@@ -589,8 +589,8 @@ fn optimise_free(
 }
 
 /// Where a chain turns inside one boundary quad `[a, b, c, d]` of a hex with a scaled Jacobian at
-/// most `below` (inverted or flat: [`tolerance::RELEASE_BELOW_SJ`]; a, b and c on one curve, or a or c its
-/// corner) and the curve runs straight or bends away from the quad, the quad's angle at `b` is
+/// most `below` (inverted or flat: [`tolerance::RELEASE_BELOW_SJ`]; a, b and c on one curve, or
+/// a or c its corner) and the curve runs straight or bends away from the quad, the quad's angle at `b` is
 /// 180 degrees or more, and with `b` on the curve no position of the nodes under it makes the
 /// hex sound. `b` leaves the curve for the patch on the other side, where its other quads lie: the
 /// quad then folds along its diagonal `a`-`c`, which follows the curve. With `below` and
@@ -865,24 +865,18 @@ pub fn smooth(
         // untangling may trade one inverted hex for another. Letting go moves no node: `sj` holds.
         let released = match release {
             Release::Nothing => None,
-            Release::ReflexTurns if pass == 0 => {
-                let k = release_reflex_turns(&mut f, &sj, tolerance::RELEASE_BELOW_SJ, 0.0, &mut tethers);
+            Release::ReflexTurns | Release::PoorTurns if pass == 0 => {
+                // At inverted or flat hexes, reflex and straight turns only (sine at most 0).
+                let (below, max_sine) = if release == Release::ReflexTurns {
+                    (tolerance::RELEASE_BELOW_SJ, 0.0)
+                } else {
+                    (tolerance::RELEASE_POOR_BELOW_SJ, tolerance::RELEASE_POOR_MAX_SINE)
+                };
+                let k = release_reflex_turns(&mut f, &sj, below, max_sine, &mut tethers);
                 stats.released_turn_nodes += k;
                 Some(k)
             }
-            Release::ReflexTurns => None,
-            Release::PoorTurns if pass == 0 => {
-                let k = release_reflex_turns(
-                    &mut f,
-                    &sj,
-                    tolerance::RELEASE_POOR_BELOW_SJ,
-                    tolerance::RELEASE_POOR_MAX_SINE,
-                    &mut tethers,
-                );
-                stats.released_turn_nodes += k;
-                Some(k)
-            }
-            Release::PoorTurns => None,
+            Release::ReflexTurns | Release::PoorTurns => None,
             Release::ToSurface => {
                 let k = release_inverted(&mut f, &sj, Role::Surface, &mut tethers);
                 stats.released_to_surface += k;
