@@ -229,6 +229,13 @@ pub const CHAIN_DIST_REL_H: f64 = 0.3;
 /// (a sculpted boundary lies within a cell diagonal of the surface).
 pub const CHAIN_BAND_REL_H: f64 = 2.0;
 
+/// The band a curve's chain is looked for in again, in cells, when none runs within
+/// `CHAIN_BAND_REL_H`. In a frame across a re-entrant edge the staircase stands off the edge by
+/// up to about two cells (the cells in the notch that touch neither face are dropped): the
+/// rotated L-block's re-entrant edge, meshed in its input's axes, had no chain within two cells and
+/// was left out (its Hausdorff distance 0.82 % of the diagonal); within three it is chained.
+pub const CHAIN_BAND_WIDE_REL_H: f64 = 3.0;
+
 /// A closed curve shorter than this many cells is not chained: its loop would run around a
 /// single node or quad. A round hole down to the smallest that gets a column of cells (radius
 /// 0.83 cells, `CIRCLE_COLUMN_MIN_CELL_REL_H`, 5.2 round) has eight nodes round its rims.

@@ -31,6 +31,23 @@ fn reentrant_corner_is_on_a_node_and_both_its_edges_along_mesh_edges() {
 }
 
 #[test]
+fn reentrant_edge_in_a_grid_it_does_not_align_with_is_chained() {
+    // Figure 10 again, in the input's axes: no grid plane through any face. Across the frame the
+    // staircase in the notch stands up to two cells off the re-entrant edge; its chain is found in
+    // the wider band (before it was, 97.5 % of the curve samples were captured and the mesh was
+    // 0.87 % of the diagonal off).
+    let out = mesh_soup(soup("l_block_rotated.stl"), Capture::Chains, FrameChoice::Aabb, 6000);
+    let a = out.report.assignment.clone().unwrap();
+    assert_eq!((a.corners_placed, a.curves_chained), (12, 18), "{a:?}");
+    let c = &out.report.features_captured;
+    assert_eq!(c.corner_capture, 1.0, "{c:?}");
+    assert!(c.curve_capture >= 0.99, "{c:?}");
+    // 0.153 % measured.
+    assert!(out.report.fidelity.hausdorff_rel < 0.003, "{}", out.report.fidelity.hausdorff_rel);
+    assert_eq!(out.report.quality.inverted, 0);
+}
+
+#[test]
 fn cylinder_on_a_plate_has_its_rims_on_chains_of_mesh_edges() {
     // Figure 11: the base circle of the boss lies on the flat plate, the grid has no plane along the
     // boss's wall; the nodes that capture the circle are not the nearest ones.

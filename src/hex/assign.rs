@@ -101,8 +101,8 @@ struct Polyline {
 }
 
 impl Polyline {
-    fn new(solid: &Surface, directed: &HashMap<(u32, u32), u32>, ids: &[u32], h: f64) -> Self {
-        let cell = tolerance::CHAIN_BAND_REL_H * h;
+    fn new(solid: &Surface, directed: &HashMap<(u32, u32), u32>, ids: &[u32], band: f64) -> Self {
+        let cell = band;
         let segs: Vec<(DVec3, DVec3, [DVec3; 2])> = ids
             .windows(2)
             .map(|w| {
@@ -235,7 +235,7 @@ impl<'a> BoundaryGraph<'a> {
     /// flat stretch, which would leave quads of one patch lying on the other.
     fn chain(&self, s: u32, t: u32, line: &Polyline, allowed: impl Fn(u32) -> bool) -> Option<Vec<u32>> {
         let scale = tolerance::CHAIN_DIST_REL_H * self.h;
-        let band = tolerance::CHAIN_BAND_REL_H * self.h;
+        let band = line.cell;
         let mut dist: HashMap<u32, u64> = HashMap::new();
         let mut prev: HashMap<u32, u32> = HashMap::new();
         let mut heap = BinaryHeap::new();
@@ -483,28 +483,32 @@ pub fn assign(
                 continue;
             }
         }
-        let Some(path_all) = attempts.iter().find_map(|pieces| {
-            // Nodes this curve may use: not on another chain or corner (its own ends excepted).
-            let ends: HashSet<u32> = pieces.iter().flat_map(|p| [p.0, p.1]).collect();
-            let mut mine: HashSet<u32> = ends.clone();
-            let mut path_all: Vec<u32> = Vec::new();
-            for (s, t, line) in pieces {
-                let line = Polyline::new(solid, &directed, line, h);
-                let path =
-                    graph.chain(*s, *t, &line, |n| !used.contains(&n) && (!mine.contains(&n) || ends.contains(&n)))?;
-                // An end may be passed through only where it is this piece's own end.
-                if path[1..path.len() - 1].iter().any(|n| ends.contains(n)) {
-                    return None;
+        // In a band about the curve, widened once where no chain runs inside it.
+        let bands = [tolerance::CHAIN_BAND_REL_H, tolerance::CHAIN_BAND_WIDE_REL_H];
+        let Some(path_all) =
+            bands.iter().flat_map(|&b| attempts.iter().map(move |p| (b, p))).find_map(|(band, pieces)| {
+                // Nodes this curve may use: not on another chain or corner (its own ends excepted).
+                let ends: HashSet<u32> = pieces.iter().flat_map(|p| [p.0, p.1]).collect();
+                let mut mine: HashSet<u32> = ends.clone();
+                let mut path_all: Vec<u32> = Vec::new();
+                for (s, t, line) in pieces {
+                    let line = Polyline::new(solid, &directed, line, band * h);
+                    let path = graph
+                        .chain(*s, *t, &line, |n| !used.contains(&n) && (!mine.contains(&n) || ends.contains(&n)))?;
+                    // An end may be passed through only where it is this piece's own end.
+                    if path[1..path.len() - 1].iter().any(|n| ends.contains(n)) {
+                        return None;
+                    }
+                    mine.extend(path.iter().copied());
+                    if path_all.last() == Some(&path[0]) {
+                        path_all.extend_from_slice(&path[1..]);
+                    } else {
+                        path_all.extend_from_slice(&path);
+                    }
                 }
-                mine.extend(path.iter().copied());
-                if path_all.last() == Some(&path[0]) {
-                    path_all.extend_from_slice(&path[1..]);
-                } else {
-                    path_all.extend_from_slice(&path);
-                }
-            }
-            Some(path_all)
-        }) else {
+                Some(path_all)
+            })
+        else {
             stats.curves_left_out.push((c as u32, "no chain of boundary edges near the curve"));
             continue;
         };
