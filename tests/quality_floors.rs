@@ -62,8 +62,10 @@ fn plates_with_a_circular_rim_are_valid() {
 
 #[test]
 fn cad_parts_have_no_inverted_hexes() {
-    // Measured: no inverted hex on any of them. featuretype at min SJ 0.134, 17 below 0.2, 65
-    // below 0.3, no sliver, every curve chained, 96.4 % of curve samples captured (0.132, 33, 150
+    // Measured: no inverted hex on any of them. featuretype at min SJ 0.133, 2 below 0.2, 9
+    // below 0.3, no sliver, every curve chained, 96.7 % of curve samples captured (0.134, 17, 65
+    // and 96.4 % before corners between two convex chains and a re-entrant one were split;
+    // 0.132, 33, 150
     // and 6 slivers before curve nodes at near-straight turns over poor hexes were let go of;
     // 0.123, 27, 174 and none before pattern moves and the passes over hexes below 0.3; 0.079,
     // 105, 30 and 94.5 %
@@ -73,12 +75,13 @@ fn cad_parts_have_no_inverted_hexes() {
     // 0.421 (0.357 before pattern moves), none below 0.3, no sliver, its five holes open, 99.9 % of curve samples captured and
     // Hausdorff 0.11 % of the diagonal with columns of cells through its holes (0.462 with the
     // holes filled, 1.25 % and 82 %; 0.281 before; 0.026 and 20 below 0.2 without planes
-    // through its filleted bottom and sides); the gear at 0.118, 98 below 0.2 (0.098 and 103
-    // before pattern moves), 4 slivers, every curve chained, 99.5 % of curve samples captured,
-    // Hausdorff 0.19 % of the diagonal (0.094, 117,
+    // through its filleted bottom and sides); the gear at 0.306, none below 0.3, no sliver,
+    // every curve chained, 98.9 % of curve samples captured, Hausdorff 0.21 % of the diagonal
+    // (0.118, 98 below 0.2, 99.5 % and 0.19 % before its tooth roots' corners at the end faces
+    // were split; 0.098 and 103 before pattern moves; 0.094, 117,
     // 12; 0.0017, 133 and 0.754 % with seven curves left out when open curves went first).
-    // Still short of the bar.
-    let ft = Floor { name: "featuretype", min_sj: 0.1, mean_sj: 0.91, max_inverted: 0, max_poor: 30, max_slivers: 10 };
+    // featuretype is still short of the bar.
+    let ft = Floor { name: "featuretype", min_sj: 0.1, mean_sj: 0.91, max_inverted: 0, max_poor: 10, max_slivers: 10 };
     let report = check(&soup("featuretype.stl"), &ft);
     // The tip of its freeform wall's cusp, thinner than a cell, is 1.44 cells from the mesh: the
     // summary says so, and where.
@@ -122,7 +125,7 @@ fn cad_parts_have_no_inverted_hexes() {
     let gear = as_stored(hexsculpt::shapes::gear(24, 44.0, 50.0, 12.0, 15.0));
     let report = check(
         &gear,
-        &Floor { name: "gear", min_sj: 0.09, mean_sj: 0.91, max_inverted: 0, max_poor: 120, max_slivers: 12 },
+        &Floor { name: "gear", min_sj: 0.25, mean_sj: 0.92, max_inverted: 0, max_poor: 0, max_slivers: 4 },
     );
     assert!(report.assignment.as_ref().is_some_and(|a| a.curves_left_out.is_empty()), "gear: curves left out");
     assert!(report.features_captured.curve_capture >= 0.98, "gear: curves {}", report.features_captured.curve_capture);

@@ -33,7 +33,7 @@ fn block(k: usize) -> Fitted {
         }
     }
     let on_triangle = vec![u32::MAX; nodes.len()];
-    Fitted { mesh: HexMesh { nodes, hexes }, roles, on_triangle, h: 1.0 }
+    Fitted { mesh: HexMesh { nodes, hexes }, roles, on_triangle, h: 1.0, later_on_curve: Vec::new() }
 }
 
 #[test]

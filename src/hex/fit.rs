@@ -25,6 +25,9 @@ pub struct Fitted {
     pub on_triangle: Vec<u32>,
     /// Cell size the mesh was made with.
     pub h: f64,
+    /// Surface nodes that belong on a curve (the pair of its patches) but stay free on the
+    /// surface until smoothing ends, then go onto it where their hexes allow.
+    pub later_on_curve: Vec<(u32, [u32; 2])>,
 }
 
 impl Fitted {
@@ -73,7 +76,7 @@ pub fn fit_direct(mesh: HexMesh, surface: &SurfaceQuery, h: f64) -> Result<Fitte
         on_triangle[n as usize] = t;
         roles[n as usize] = Role::Surface;
     }
-    Ok(Fitted { mesh, roles, on_triangle, h })
+    Ok(Fitted { mesh, roles, on_triangle, h, later_on_curve: Vec::new() })
 }
 
 /// The CAD patch of each boundary quad of `mesh` (in `boundary_quads` order): the patch of the
@@ -422,7 +425,7 @@ pub fn fit_pillowed(
     h: f64,
     relax: bool,
 ) -> Result<Fitted, CgalError> {
-    let Pillowed { mut mesh, roles, anchors, .. } = p;
+    let Pillowed { mut mesh, roles, anchors, later_on_curve, .. } = p;
     let items: Vec<(Role, DVec3)> = roles.iter().zip(&mesh.nodes).map(|(r, p)| (*r, *p)).collect();
     let mut on_triangle = vec![u32::MAX; mesh.nodes.len()];
     for (n, (p, t)) in projector.project(&items)?.into_iter().enumerate() {
@@ -497,5 +500,5 @@ pub fn fit_pillowed(
         mesh.nodes[c as usize] = p;
         on_triangle[c as usize] = t;
     }
-    Ok(Fitted { mesh, roles, on_triangle, h })
+    Ok(Fitted { mesh, roles, on_triangle, h, later_on_curve })
 }

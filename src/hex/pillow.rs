@@ -21,7 +21,12 @@
 //! copies and a corner copy, and a *corner hex* fills the corner. Nodes where split chains end or
 //! meet in other numbers are not split (their chains are unsplit back to the next corner), so
 //! every split edge has both ends split. Re-entrant (concave) curves are never split: the plain
-//! pillow's 45-degree hexes are the right shape there.
+//! pillow's 45-degree hexes are the right shape there. A corner where two split chains meet a
+//! re-entrant one (an L-block's re-entrant corner, a pocket's rim corner, a gear's tooth root at
+//! its end face) is split as a node inside a chain is: a corner copy and two side copies, the one
+//! between the re-entrant curve's two patches free on the surface. Without that, such a corner
+//! unsplit its two chains, and the corners at their far ends theirs in turn: a rotated L-block
+//! meshed in its input's axes had no edge hex left at all.
 use crate::features::FeatureModel;
 use crate::hex::assign::Assignment;
 use crate::hex::project::Role;
@@ -48,6 +53,9 @@ pub struct Pillowed {
     pub anchors: Vec<(u32, Anchor)>,
     pub edge_hexes: usize,
     pub corner_hexes: usize,
+    /// Side copies at corners where two split chains meet a re-entrant curve: on the surface,
+    /// and on that curve (the pair of its patches) once the mesh around them is sound.
+    pub later_on_curve: Vec<(u32, [u32; 2])>,
 }
 
 /// Pillow `mesh`, whose boundary `quads` are assigned to the CAD model by `a`: the chain edges of
@@ -120,9 +128,22 @@ pub fn pillow(mesh: HexMesh, quads: &[[u32; 4]], a: &Assignment, features: &Feat
             let k = f.iter().filter(|&&q| is_split(&split, v, next_nb(q, v))).count();
             let ok = match k {
                 0 => true,
-                // Through a corner, only if no other chain ends there: its copy on the other
-                // curve would be clamped onto the corner itself.
-                2 => !a.corner_node.contains_key(&v) || chain_degree.get(&v).copied().unwrap_or(0) == 2,
+                // Through a corner, only if no other chain ends there (its copy on the other
+                // curve would be clamped onto the corner itself) or the one that does is
+                // re-entrant: that side's copy goes on the surface between its two patches.
+                2 => {
+                    !a.corner_node.contains_key(&v)
+                        || match chain_degree.get(&v).copied().unwrap_or(0) {
+                            2 => true,
+                            3 => f.iter().any(|&q| {
+                                let n = next_nb(q, v);
+                                a.chain_edge
+                                    .get(&(v.min(n), v.max(n)))
+                                    .is_some_and(|&c| !features.curves[c as usize].convex)
+                            }),
+                            _ => false,
+                        }
+                }
                 3 => a.corner_node.contains_key(&v) && chain_degree.get(&v).copied().unwrap_or(0) == 3,
                 _ => false,
             };
@@ -176,6 +197,7 @@ pub fn pillow(mesh: HexMesh, quads: &[[u32; 4]], a: &Assignment, features: &Feat
     let mut pseudo: HashMap<u32, DVec3> = HashMap::new(); // copy -> direction from its node
     let mut anchors = Vec::with_capacity(nodes_sorted.len());
     let mut corner_hexes = Vec::new();
+    let mut later_on_curve = Vec::new();
     for &v in &nodes_sorted {
         let f = fan(v);
         let p = nodes[v as usize];
@@ -231,6 +253,18 @@ pub fn pillow(mesh: HexMesh, quads: &[[u32; 4]], a: &Assignment, features: &Feat
                 r => r,
             };
             let c = add(&mut nodes, &mut roles, p, role);
+            // The side copy at a corner between a re-entrant curve's two patches belongs on that
+            // curve, once the mesh around it is sound.
+            if role == Role::Surface && a.corner_node.contains_key(&v) {
+                let mut ps: Vec<u32> = run.iter().map(|&q| quad_patch[q as usize]).collect();
+                ps.sort_unstable();
+                ps.dedup();
+                if let [x, y] = ps[..] {
+                    if curve_pairs.contains(&[x, y]) && !cut_pairs.contains(&[x, y]) {
+                        later_on_curve.push((c, [x, y]));
+                    }
+                }
+            }
             pseudo.insert(c, n);
             for &q in run {
                 copy_for.insert((v, q), c);
@@ -347,5 +381,5 @@ pub fn pillow(mesh: HexMesh, quads: &[[u32; 4]], a: &Assignment, features: &Feat
             add_faces(&mut faces, h);
         }
     }
-    Pillowed { mesh: HexMesh { nodes, hexes }, roles, anchors, edge_hexes, corner_hexes: n_corner }
+    Pillowed { mesh: HexMesh { nodes, hexes }, roles, anchors, edge_hexes, corner_hexes: n_corner, later_on_curve }
 }

@@ -83,6 +83,8 @@ pub struct SmoothStats {
     pub released_turn_nodes: usize,
     /// Curve and patch nodes of hexes still inverted after that, let go anywhere on the surface.
     pub released_to_surface: usize,
+    /// Side copies at re-entrant corners put on their curve at the end.
+    pub put_on_curve: usize,
     /// Surface nodes of hexes inverted even then, let go off the surface.
     pub released_to_free: usize,
 }
@@ -1019,5 +1021,36 @@ pub fn smooth(
         }
     }
     stats.optimised_nodes = optimised.iter().filter(|&&o| o).count();
+    stats.put_on_curve = put_on_curves(&mut f, &topo, projector)?;
     Ok((f, stats))
+}
+
+/// Put the nodes of `f.later_on_curve` on their curves (in order; they lie at CAD corners, far
+/// apart) where no hex around one goes below [`tolerance::ON_CURVE_KEEP_SJ`], or below where it
+/// already is. Returns how many went.
+fn put_on_curves(f: &mut Fitted, topo: &Topology, projector: &Projector) -> Result<usize, CgalError> {
+    let later = std::mem::take(&mut f.later_on_curve);
+    let items: Vec<(Role, DVec3)> =
+        later.iter().map(|&(n, pair)| (Role::Curve(pair), f.mesh.nodes[n as usize])).collect();
+    let mut put = 0;
+    for (&(n, pair), (p, t)) in later.iter().zip(projector.project(&items)?) {
+        let n = n as usize;
+        let worst = |f: &Fitted| {
+            topo.hexes(n)
+                .iter()
+                .map(|&h| crate::quality::scaled_jacobian(&crate::quality::hex_points(&f.mesh, h as usize)))
+                .fold(f64::INFINITY, f64::min)
+        };
+        let before = worst(f);
+        let here = f.mesh.nodes[n];
+        f.mesh.nodes[n] = p;
+        if worst(f) >= before.min(tolerance::ON_CURVE_KEEP_SJ) {
+            f.roles[n] = Role::Curve(pair);
+            f.on_triangle[n] = t;
+            put += 1;
+        } else {
+            f.mesh.nodes[n] = here;
+        }
+    }
+    Ok(put)
 }
