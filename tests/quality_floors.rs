@@ -62,9 +62,10 @@ fn plates_with_a_circular_rim_are_valid() {
 
 #[test]
 fn cad_parts_have_no_inverted_hexes() {
-    // Measured: no inverted hex on any of them. featuretype at min SJ 0.133, 2 below 0.2, 9
-    // below 0.3, no sliver, every curve chained, 96.7 % of curve samples captured (0.134, 17, 65
-    // and 96.4 % before corners between two convex chains and a re-entrant one were split;
+    // Measured: no inverted hex on any of them. featuretype at min SJ 0.225, none below 0.2, 16
+    // below 0.3, no sliver, every curve chained, 96.4 % of curve samples captured (0.133, 2, 9
+    // and 96.7 % before re-entrant chains stopped running round three sides of a quad; 0.134, 17,
+    // 65 and 96.4 % before corners between two convex chains and a re-entrant one were split;
     // 0.132, 33, 150
     // and 6 slivers before curve nodes at near-straight turns over poor hexes were let go of;
     // 0.123, 27, 174 and none before pattern moves and the passes over hexes below 0.3; 0.079,
@@ -81,7 +82,7 @@ fn cad_parts_have_no_inverted_hexes() {
     // were split; 0.098 and 103 before pattern moves; 0.094, 117,
     // 12; 0.0017, 133 and 0.754 % with seven curves left out when open curves went first).
     // featuretype is still short of the bar.
-    let ft = Floor { name: "featuretype", min_sj: 0.1, mean_sj: 0.91, max_inverted: 0, max_poor: 10, max_slivers: 10 };
+    let ft = Floor { name: "featuretype", min_sj: 0.18, mean_sj: 0.91, max_inverted: 0, max_poor: 2, max_slivers: 10 };
     let report = check(&soup("featuretype.stl"), &ft);
     // The tip of its freeform wall's cusp, thinner than a cell, is 1.44 cells from the mesh: the
     // summary says so, and where.

@@ -295,6 +295,44 @@ impl<'a> BoundaryGraph<'a> {
     }
 }
 
+/// A chain that runs along three edges of one quad (a U-turn round it) takes the quad's fourth
+/// edge instead: with its four nodes on the curve the quad would be a sliver along it (on
+/// featuretype, the worst hexes, 0.133 and 0.142, sat under two such quads on the re-entrant rims
+/// of its counterbores). One pass, in order; a closed chain (first node repeated last) is
+/// searched round its start too; nodes `keep` accepts (corners) stay.
+fn cut_quad_turns(path: Vec<u32>, edge_quad: &HashMap<(u32, u32), u32>, keep: impl Fn(u32) -> bool) -> Vec<u32> {
+    let closed = path.len() > 4 && path[0] == path[path.len() - 1];
+    let mut seq: Vec<u32> = if closed { path[..path.len() - 1].to_vec() } else { path };
+    let one_quad = |x: (u32, u32), y: (u32, u32), z: (u32, u32)| {
+        let q = edge_quad.get(&x);
+        q.is_some() && q == edge_quad.get(&y) && q == edge_quad.get(&z)
+    };
+    let mut i = 0;
+    loop {
+        let n = seq.len();
+        if n < 5 || i >= if closed { n } else { n.saturating_sub(3) } {
+            break;
+        }
+        let at = |k: usize| seq[(i + k) % n];
+        let (a, b, c, d) = (at(0), at(1), at(2), at(3));
+        if (one_quad((a, b), (b, c), (c, d)) || one_quad((b, a), (c, b), (d, c))) && !keep(b) && !keep(c) {
+            let (j, k) = ((i + 1) % n, (i + 2) % n);
+            seq.remove(j.max(k));
+            seq.remove(j.min(k));
+            // Past the cut: a U that the cut itself makes is left (cut after cut, a loop round a
+            // strip one quad wide would shrink to one quad).
+            if k < j {
+                i -= 1;
+            }
+        }
+        i += 1;
+    }
+    if closed {
+        seq.push(seq[0]);
+    }
+    seq
+}
+
 /// The patches left and right of a curve walked in the order of its vertices, seen from outside.
 fn sides(features: &FeatureModel, directed: &HashMap<(u32, u32), u32>, v: &[u32]) -> [u32; 2] {
     let (a, b) = (v[0], v[1]);
@@ -511,6 +549,13 @@ pub fn assign(
         else {
             stats.curves_left_out.push((c as u32, "no chain of boundary edges near the curve"));
             continue;
+        };
+        // A re-entrant chain never splits the pillow, so cutting its turns leaves the hex count
+        // as it is.
+        let path_all = if curve.convex {
+            path_all
+        } else {
+            cut_quad_turns(path_all, &graph.edge_quad, |n| corner_node.contains_key(&n))
         };
         let lr = sides(features, &directed, verts);
         for w in path_all.windows(2) {
@@ -867,4 +912,48 @@ pub fn paper_patches<E>(
         })
         .collect();
     Ok((quad_patch, stats))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::cut_quad_turns;
+    use std::collections::HashMap;
+
+    /// Directed edge -> quad for a strip of unit quads along x, nodes `i` (bottom) and `10 + i`
+    /// (top), quad `i` = (i, i + 1, 11 + i, 10 + i).
+    fn strip(n: u32) -> HashMap<(u32, u32), u32> {
+        let mut m = HashMap::new();
+        for i in 0..n {
+            let q = [i, i + 1, 11 + i, 10 + i];
+            for k in 0..4 {
+                m.insert((q[k], q[(k + 1) % 4]), i);
+            }
+        }
+        m
+    }
+
+    #[test]
+    fn a_chain_round_three_sides_of_a_quad_takes_its_fourth() {
+        let eq = strip(4);
+        // 0 -> 1 -> 2, up round quad 2 (2, 12, 13, 3), on along the bottom: 2-12-13-3 are three
+        // sides of quad 2, whose fourth is 2-3.
+        assert_eq!(cut_quad_turns(vec![0, 1, 2, 12, 13, 3, 4], &eq, |_| false), vec![0, 1, 2, 3, 4]);
+        // The same walked the other way round the quad.
+        assert_eq!(cut_quad_turns(vec![4, 3, 13, 12, 2, 1, 0], &eq, |_| false), vec![4, 3, 2, 1, 0]);
+        // A corner on the turn stays.
+        assert_eq!(cut_quad_turns(vec![0, 1, 2, 12, 13, 3, 4], &eq, |n| n == 12), vec![0, 1, 2, 12, 13, 3, 4]);
+        // Two sides of a quad are a turn, not a U: nothing to cut.
+        assert_eq!(cut_quad_turns(vec![0, 1, 11, 12, 13], &eq, |_| false), vec![0, 1, 11, 12, 13]);
+    }
+
+    #[test]
+    fn a_closed_chain_is_cut_across_its_start_and_not_twice() {
+        let eq = strip(4);
+        // Round the strip's boundary, started at 1 so that the U round quad 0 (11, 10, 0, 1)
+        // wraps round the start. The U round quad 3 (3, 4, 14, 13) becomes 3-13 and quad 0's
+        // becomes 11-1; the U round quad 2 (2, 3, 13, 12) that the first cut makes stays, so the
+        // loop keeps the middle two quads inside and does not shrink to one.
+        let cut = cut_quad_turns(vec![1, 2, 3, 4, 14, 13, 12, 11, 10, 0, 1], &eq, |_| false);
+        assert_eq!(cut, vec![1, 2, 3, 13, 12, 11, 1]);
+    }
 }
