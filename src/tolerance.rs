@@ -297,12 +297,12 @@ pub const HANGING_REL_EDGE: f64 = 1.0e-6;
 /// Pillow fit: a tucked node nearer the surface than this fraction of its depth has gone through
 /// a feature thinner than the layer, and its depth is halved, at most `TUCK_HALVINGS` times.
 pub const TUCK_CLEARANCE: f64 = 0.5;
+pub const TUCK_HALVINGS: usize = 3;
 
 /// A side copy at a corner where two split chains meet a re-entrant curve stays free on the
 /// surface while the mesh is untangled and smoothed, then goes onto the curve where no hex around
 /// it falls below this (or below where it already was).
 pub const ON_CURVE_KEEP_SJ: f64 = 0.3;
-pub const TUCK_HALVINGS: usize = 3;
 
 /// A chain of collapsible edges with an edge whose middle is within this many cells of a sharp
 /// CAD curve, running along it, is not zipped: its hexes are the ones that capture the curve.

@@ -101,8 +101,8 @@ struct Polyline {
 }
 
 impl Polyline {
-    fn new(solid: &Surface, directed: &HashMap<(u32, u32), u32>, ids: &[u32], band: f64) -> Self {
-        let cell = band;
+    /// `cell`: the band, in length units.
+    fn new(solid: &Surface, directed: &HashMap<(u32, u32), u32>, ids: &[u32], cell: f64) -> Self {
         let segs: Vec<(DVec3, DVec3, [DVec3; 2])> = ids
             .windows(2)
             .map(|w| {

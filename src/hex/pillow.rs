@@ -177,10 +177,15 @@ pub fn pillow(mesh: HexMesh, quads: &[[u32; 4]], a: &Assignment, features: &Feat
     };
     // The role of a copy serving `qs` around `v`: on their patch if they have one; on the curve
     // between their two patches if `v` lies on a chain; anywhere on the surface otherwise.
-    let role_of = |qs: &[u32], v: u32| {
+    // The distinct patches of quads `qs`, sorted.
+    let patches_of = |qs: &[u32]| {
         let mut ps: Vec<u32> = qs.iter().map(|&q| quad_patch[q as usize]).collect();
         ps.sort_unstable();
         ps.dedup();
+        ps
+    };
+    let role_of = |qs: &[u32], v: u32| {
+        let ps = patches_of(qs);
         match ps[..] {
             [p] => Role::Patch(p),
             [p, q] if curve_pairs.contains(&[p, q]) && a.node_curve.contains_key(&v) => Role::Curve([p, q]),
@@ -256,10 +261,7 @@ pub fn pillow(mesh: HexMesh, quads: &[[u32; 4]], a: &Assignment, features: &Feat
             // The side copy at a corner between a re-entrant curve's two patches belongs on that
             // curve, once the mesh around it is sound.
             if role == Role::Surface && a.corner_node.contains_key(&v) {
-                let mut ps: Vec<u32> = run.iter().map(|&q| quad_patch[q as usize]).collect();
-                ps.sort_unstable();
-                ps.dedup();
-                if let [x, y] = ps[..] {
+                if let [x, y] = patches_of(run)[..] {
                     if curve_pairs.contains(&[x, y]) && !cut_pairs.contains(&[x, y]) {
                         later_on_curve.push((c, [x, y]));
                     }

@@ -83,10 +83,10 @@ pub struct SmoothStats {
     pub released_turn_nodes: usize,
     /// Curve and patch nodes of hexes still inverted after that, let go anywhere on the surface.
     pub released_to_surface: usize,
-    /// Side copies at re-entrant corners put on their curve at the end.
-    pub put_on_curve: usize,
     /// Surface nodes of hexes inverted even then, let go off the surface.
     pub released_to_free: usize,
+    /// Side copies at re-entrant corners put on their curve at the end.
+    pub put_on_curve: usize,
 }
 
 /// What a smoothing phase lets go of before its passes, so that the hexes still inverted get
