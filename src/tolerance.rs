@@ -319,6 +319,9 @@ pub const UNTANGLE_PASSES: usize = 24;
 /// Smoothing: an untangling move leaves a node at least this fraction of its shortest edge from
 /// every other node of its hexes, or no nearer than it was.
 pub const UNTANGLE_MIN_GAP_REL_EDGE: f64 = 0.1;
+/// Smoothing: the corner Jacobian (of a cube of the node's mean edge: 1) below which the last
+/// untangling phase counts a corner short (see `hex::untangle::minimise_deficit`).
+pub const UNTANGLE_DEFICIT_TARGET: f64 = 0.2;
 /// Smoothing: a hex with a scaled Jacobian at most this is flat (a corner's edges coplanar, as
 /// where three nodes of a boundary quad lie on one straight curve: zero up to round-off, of either
 /// sign once the mesh is rotated back) and is untangled like an inverted one.

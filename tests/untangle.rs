@@ -66,3 +66,18 @@ fn thrown_inner_nodes_are_untangled() {
         (0..out.mesh.nodes.len()).filter(|&n| !out.roles[n].is_free()).map(|n| out.mesh.nodes[n]).collect();
     assert_eq!(held, boundary);
 }
+
+/// The gear at 65,000 hexes: two free nodes of the layer under its pillow, in a fold at a tooth
+/// root, close onto each other while the smallest corner Jacobian is raised (each node's best is
+/// where it is once the fold is flat), and one hex stays flat (scaled Jacobian -0.000001) through
+/// every phase. The corner deficit moves them apart.
+#[test]
+fn a_flat_fold_the_smallest_corner_cannot_undo_is_undone_by_the_deficit() {
+    let gear = as_stored(hexsculpt::shapes::gear(24, 44.0, 50.0, 12.0, 15.0));
+    let params = hexsculpt::pipeline::Params { size: hexsculpt::pipeline::Size::Cells(65_000), ..Default::default() };
+    let out = hexsculpt::pipeline::run(&gear, &params, &|_| {}).unwrap();
+    let r = &out.report;
+    assert!(r.smoothing.deficit_moves > 0, "the fold is no longer there to undo: {:?}", r.smoothing);
+    assert_eq!(r.quality.inverted, 0, "{:?}", r.quality.worst.first());
+    assert!(r.quality.min_scaled_jacobian >= 0.25, "min SJ {}", r.quality.min_scaled_jacobian);
+}

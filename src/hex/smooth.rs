@@ -48,7 +48,7 @@
 use crate::cgal::CgalError;
 use crate::hex::fit::{patch_normal, quad_from, sines_moved_by_first, Fitted, QuadIncidence};
 use crate::hex::project::{CornerPoints, Projector, Role};
-use crate::hex::untangle::{maximise_min, Affine};
+use crate::hex::untangle::{maximise_min, minimise_deficit, Affine};
 use crate::hex::AXIS_DIRECTIONS;
 use crate::hex::HEX_EDGES;
 use crate::quality::{frame_min, hex_frame_corners, hex_frame_value, HEX_CORNER_FRAMES};
@@ -87,6 +87,8 @@ pub struct SmoothStats {
     pub released_to_free: usize,
     /// Side copies at re-entrant corners put on their curve at the end.
     pub put_on_curve: usize,
+    /// Moves by the corner deficit at hexes still inverted or flat after optimisation.
+    pub deficit_moves: usize,
 }
 
 /// What a smoothing phase lets go of before its passes, so that the hexes still inverted get
@@ -469,7 +471,7 @@ const UNTANGLE_FRACTIONS: [f64; 3] = [1.0, 0.5, 0.25];
 /// The offset of node `n` to the position that maximises the smallest corner Jacobian of its
 /// hexes (within [`tolerance::UNTANGLE_REACH`] of its mean edge), when its worst hex (scaled
 /// Jacobian `worst`) is below [`tolerance::UNTANGLE_BELOW_SJ`] and that position is better.
-fn untangling_offset(f: &Fitted, topo: &Topology, n: usize, worst: f64) -> Option<DVec3> {
+fn untangling_offset(f: &Fitted, topo: &Topology, n: usize, worst: f64, objective: Objective) -> Option<DVec3> {
     if worst >= tolerance::UNTANGLE_BELOW_SJ {
         return None;
     }
@@ -477,9 +479,29 @@ fn untangling_offset(f: &Fitted, topo: &Topology, n: usize, worst: f64) -> Optio
     let nb = topo.neighbours(n);
     let mean = nb.iter().map(|&m| (f.mesh.nodes[m as usize] - p).length()).sum::<f64>() / nb.len().max(1) as f64;
     let corners = corner_constraints(f, topo, n, mean);
-    let now = corners.iter().map(|c| c.value).fold(f64::INFINITY, f64::min);
-    let (d, t) = maximise_min(&corners, tolerance::UNTANGLE_REACH * mean)?;
-    (t > now + tolerance::OPTIMISE_MIN_GAIN).then(|| DVec3::from_array(d))
+    let reach = tolerance::UNTANGLE_REACH * mean;
+    match objective {
+        Objective::Smallest => {
+            let now = corners.iter().map(|c| c.value).fold(f64::INFINITY, f64::min);
+            let (d, t) = maximise_min(&corners, reach)?;
+            (t > now + tolerance::OPTIMISE_MIN_GAIN).then(|| DVec3::from_array(d))
+        }
+        Objective::Deficit => {
+            let target = tolerance::UNTANGLE_DEFICIT_TARGET;
+            let now = crate::hex::untangle::deficit(&corners, target, [0.0; 3]);
+            let (d, e) = minimise_deficit(&corners, target, reach)?;
+            (e < now - tolerance::OPTIMISE_MIN_GAIN).then(|| DVec3::from_array(d))
+        }
+    }
+}
+
+/// What an untangling move maximises at the corners of a node's hexes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Objective {
+    /// The smallest corner Jacobian ([`maximise_min`]).
+    Smallest,
+    /// Minus the total shortfall of the corner Jacobians below a target ([`minimise_deficit`]).
+    Deficit,
 }
 
 /// Does a node take an untangling candidate of quality `v` (`best` where it is)? While untangling,
@@ -516,6 +538,7 @@ fn optimise_free(
     topo: &Topology,
     n: usize,
     untangle: bool,
+    objective: Objective,
     tether: Option<Tether>,
     last: DVec3,
 ) -> Option<(DVec3, u32)> {
@@ -536,7 +559,7 @@ fn optimise_free(
             .map(|m| (f.mesh.nodes[m as usize] - q).length())
             .fold(f64::INFINITY, f64::min)
     };
-    if let Some(d) = untangling_offset(f, topo, n, best.worst) {
+    if let Some(d) = untangling_offset(f, topo, n, best.worst, objective) {
         let room = (tolerance::UNTANGLE_MIN_GAP_REL_EDGE * l).min(nearest(p));
         for s in UNTANGLE_FRACTIONS {
             let q = p + d * s;
@@ -840,21 +863,33 @@ pub fn smooth(
     // Nodes whose hexes changed since they were last tried: a node whose hexes did not change
     // (itself included) would be offered the same candidates and refuse them again.
     let mut dirty = vec![true; n_nodes];
-    // (untangle, what to let go of first, passes, flag hexes below)
+    // (untangle, by what, what to let go of first, passes, flag hexes below). Hexes still inverted
+    // or flat after all that are where the smallest corner Jacobian stalls: at a fold of flat
+    // hexes each node's best is where it is. The deficit then moves them on, and the poor hexes
+    // it leaves are optimised again; both run only where such hexes are left.
+    use Objective::{Deficit, Smallest};
     let phases = [
-        (true, Release::ReflexTurns, tolerance::UNTANGLE_PASSES, tolerance::FLAT_SJ),
-        (true, Release::ToSurface, 2 * tolerance::UNTANGLE_PASSES, tolerance::FLAT_SJ),
-        (true, Release::ToFree, 2 * tolerance::UNTANGLE_PASSES, tolerance::FLAT_SJ),
-        (false, Release::Nothing, tolerance::OPTIMISE_PASSES, tolerance::OPTIMISE_BELOW_SJ),
-        (false, Release::Nothing, tolerance::FOCUS_PASSES, tolerance::FOCUS_BELOW_SJ),
-        (false, Release::PoorTurns, tolerance::FOCUS_PASSES, tolerance::FOCUS_BELOW_SJ),
+        (true, Smallest, Release::ReflexTurns, tolerance::UNTANGLE_PASSES, tolerance::FLAT_SJ),
+        (true, Smallest, Release::ToSurface, 2 * tolerance::UNTANGLE_PASSES, tolerance::FLAT_SJ),
+        (true, Smallest, Release::ToFree, 2 * tolerance::UNTANGLE_PASSES, tolerance::FLAT_SJ),
+        (false, Smallest, Release::Nothing, tolerance::OPTIMISE_PASSES, tolerance::OPTIMISE_BELOW_SJ),
+        (false, Smallest, Release::Nothing, tolerance::FOCUS_PASSES, tolerance::FOCUS_BELOW_SJ),
+        (false, Smallest, Release::PoorTurns, tolerance::FOCUS_PASSES, tolerance::FOCUS_BELOW_SJ),
+        (true, Deficit, Release::Nothing, 2 * tolerance::UNTANGLE_PASSES, tolerance::FLAT_SJ),
+        (false, Smallest, Release::Nothing, tolerance::FOCUS_PASSES, tolerance::FOCUS_BELOW_SJ),
     ];
+    let rescue = phases.len() - 2;
+    let mut rescued = false;
     // The scaled Jacobians of the hexes as they stand, brought up to date after each pass at the
     // hexes of the nodes it moved.
     let mut sj: Vec<f64> = crate::quality::scaled_jacobians(&f.mesh);
-    for (pass, untangle, release, below) in
-        phases.into_iter().flat_map(|(u, r, k, b)| (0..k).map(move |i| (i, u, r, b)))
+    for (phase, pass, untangle, objective, release, below) in
+        phases.into_iter().enumerate().flat_map(|(p, (u, o, r, k, b))| (0..k).map(move |i| (p, i, u, o, r, b)))
     {
+        if phase > rescue && !rescued {
+            break;
+        }
+
         if pass == 0 {
             done_phase = false;
             dirty.iter_mut().for_each(|d| *d = true);
@@ -934,7 +969,7 @@ pub fn smooth(
                 let l = shortest_edge(&f, &topo, n);
                 let role = f.roles[n];
                 // The untangling offset (see `optimise_free`), projected by role like the others.
-                let d = untangling_offset(&f, &topo, n, local_min(&f, &topo, n, p)).unwrap_or(DVec3::ZERO);
+                let d = untangling_offset(&f, &topo, n, local_min(&f, &topo, n, p), objective).unwrap_or(DVec3::ZERO);
                 let last = if untangle { DVec3::ZERO } else { last_move[n] };
                 PATTERN_MOVES
                     .into_iter()
@@ -998,9 +1033,15 @@ pub fn smooth(
         // Free nodes: pattern search in space.
         let free: Vec<usize> = flagged.iter().copied().filter(|&n| !f.is_surface(n)).collect();
         let classes = colour_classes(&free, &f, &topo);
-        moves += sweep_classes(&mut f, &classes, |f, n| optimise_free(f, &topo, n, untangle, tethers[n], last_move[n]));
+        moves += sweep_classes(&mut f, &classes, |f, n| {
+            optimise_free(f, &topo, n, untangle, objective, tethers[n], last_move[n])
+        });
         free.iter().for_each(|&n| optimised[n] = true);
         stats.optimisation_moves += moves;
+        if phase == rescue {
+            stats.deficit_moves += moves;
+            rescued |= moves > 0;
+        }
         f.mesh.nodes.iter().zip(&before).zip(last_move.iter_mut()).for_each(|((p, b), l)| *l = *p - *b);
         dirty.iter_mut().for_each(|d| *d = false);
         for n in (0..n_nodes).filter(|&n| last_move[n] != DVec3::ZERO) {

@@ -14,6 +14,12 @@
 //! solved here with a dense simplex tableau (Bland's rule, so it cannot cycle). This is the
 //! untangling objective the smoother tries before its pattern search: the pattern search on the
 //! scaled Jacobian stalls where a node must cross a whole fold to make its hexes positive.
+//!
+//! The smallest value stalls in its turn on a fold of flat hexes, node after node: when two of a
+//! node's corners at zero can only rise one at the other's cost, its best is where it is. The total
+//! deficit below a target, `sum_c max(target - a_c, 0)` (an untangling objective of Knupp's kind),
+//! still falls there by raising the other corners; it is a linear program too, with a deficit
+//! variable per corner ([`minimise_deficit`]).
 
 /// A corner constraint: the Jacobian at the corner is `gradient . (v - v0) + value`.
 #[derive(Debug, Clone, Copy)]
@@ -33,42 +39,102 @@ pub fn maximise_min(corners: &[Affine], reach: f64) -> Option<([f64; 3], f64)> {
     }
     // Shift to nonnegative unknowns: y_i = d_i + reach in [0, 2 reach], s = t + big >= 0, with
     // `big` such that y = 0, s = 0 is feasible (every right-hand side positive).
-    let at_origin = |c: &Affine| c.value - reach * (c.gradient[0] + c.gradient[1] + c.gradient[2]);
-    let big = 1.0 + corners.iter().map(|c| at_origin(c).abs()).fold(0.0, f64::max);
-    let m = corners.len() + 3;
-    let n = 4;
-    // Rows: [coefficients of y0 y1 y2 s | slacks | rhs]; constraints A y <= b.
+    let big = 1.0 + corners.iter().map(|c| at_low_corner(c, reach).abs()).fold(0.0, f64::max);
+    // Rows: s - g_c . y <= a_c(-reach) + big.
+    let rows = corners
+        .iter()
+        .map(|c| vec![-c.gradient[0], -c.gradient[1], -c.gradient[2], 1.0, at_low_corner(c, reach) + big]);
+    let y = simplex(4, rows, reach, &[0.0, 0.0, 0.0, 1.0])?;
+    Some(([y[0] - reach, y[1] - reach, y[2] - reach], y[3] - big))
+}
+
+/// The offset `d` (each component within `[-reach, reach]`) that minimises the total deficit
+/// `sum_c max(target - a_c(d), 0)` (an untangling objective of Knupp's kind), and that deficit.
+/// Unlike the smallest value, the sum sees every corner short of the target: of two flat corners
+/// that only rise one at the other's cost, the smallest cannot rise, the sum can (by raising a
+/// third).
+pub fn minimise_deficit(corners: &[Affine], target: f64, reach: f64) -> Option<([f64; 3], f64)> {
+    if corners.is_empty() || !(reach > 0.0) {
+        return None;
+    }
+    // With y = d + reach and each deficit e_c = big - z_c (0 <= z_c <= big), e_c >= target - a_c
+    // reads z_c - g_c . y <= big - target + a_c(-reach); `big` at least the largest deficit
+    // anywhere in the box, so that y = 0, z = 0 is feasible and no y is cut off.
+    let big = 1.0
+        + corners
+            .iter()
+            .map(|c| {
+                (target - at_low_corner(c, reach)).abs() + 2.0 * reach * c.gradient.iter().map(|g| g.abs()).sum::<f64>()
+            })
+            .fold(0.0, f64::max);
+    let width = 3 + corners.len();
+    let rows = corners.iter().enumerate().flat_map(|(i, c)| {
+        let mut deficit = vec![0.0; width + 1];
+        deficit[..3].copy_from_slice(&c.gradient.map(|g| -g));
+        deficit[3 + i] = 1.0;
+        deficit[width] = big - target + at_low_corner(c, reach);
+        let mut cap = vec![0.0; width + 1];
+        cap[3 + i] = 1.0;
+        cap[width] = big;
+        [deficit, cap]
+    });
+    let mut objective = vec![1.0; width];
+    objective[..3].fill(0.0);
+    let y = simplex(width, rows, reach, &objective)?;
+    let d = [y[0] - reach, y[1] - reach, y[2] - reach];
+    Some((d, deficit(corners, target, d)))
+}
+
+/// `sum_c max(target - a_c(d), 0)`.
+pub fn deficit(corners: &[Affine], target: f64, d: [f64; 3]) -> f64 {
+    corners
+        .iter()
+        .map(|c| (target - (c.value + c.gradient[0] * d[0] + c.gradient[1] * d[1] + c.gradient[2] * d[2])).max(0.0))
+        .sum()
+}
+
+/// `a_c` at the offset `(-reach, -reach, -reach)`, where the shifted unknowns are zero.
+fn at_low_corner(c: &Affine, reach: f64) -> f64 {
+    c.value - reach * (c.gradient[0] + c.gradient[1] + c.gradient[2])
+}
+
+/// Maximise `objective . x` over `x >= 0` subject to `rows` (each the coefficients of `x` and a
+/// right-hand side, which must be nonnegative: `x = 0` is feasible) and `x_i <= 2 reach` for the
+/// first three unknowns (the offset, shifted). A dense tableau with Bland's rule, so it cannot
+/// cycle. `None` for an unbounded or degenerate program.
+fn simplex(n: usize, rows: impl Iterator<Item = Vec<f64>>, reach: f64, objective: &[f64]) -> Option<Vec<f64>> {
+    let mut body: Vec<Vec<f64>> = rows.collect();
+    for i in 0..3 {
+        let mut row = vec![0.0; n + 1];
+        row[i] = 1.0;
+        row[n] = 2.0 * reach;
+        body.push(row);
+    }
+    let m = body.len();
+    // Rows: [coefficients | slacks | rhs]; constraints A x <= b.
     let width = n + m + 1;
     let mut tab = vec![0.0; (m + 1) * width];
-    for (r, c) in corners.iter().enumerate() {
-        let row = &mut tab[r * width..(r + 1) * width];
-        row[0] = -c.gradient[0];
-        row[1] = -c.gradient[1];
-        row[2] = -c.gradient[2];
-        row[3] = 1.0;
-        row[n + r] = 1.0;
-        row[width - 1] = at_origin(c) + big;
+    for (r, row) in body.iter().enumerate() {
+        let t = &mut tab[r * width..(r + 1) * width];
+        t[..n].copy_from_slice(&row[..n]);
+        t[n + r] = 1.0;
+        t[width - 1] = row[n];
     }
-    for i in 0..3 {
-        let r = corners.len() + i;
-        let row = &mut tab[r * width..(r + 1) * width];
-        row[i] = 1.0;
-        row[n + r] = 1.0;
-        row[width - 1] = 2.0 * reach;
+    // Objective row: z - objective . x = 0.
+    for (j, o) in objective.iter().enumerate() {
+        tab[m * width + j] = -o;
     }
-    // Objective row: maximise s, as z - s = 0.
-    tab[m * width + 3] = -1.0;
     let mut basis: Vec<usize> = (n..n + m).collect();
-    for _ in 0..MAX_PIVOTS {
+    for _ in 0..MAX_PIVOTS * (1 + m / 16) {
         // Entering: the first column with a negative reduced cost (Bland).
         let Some(col) = (0..n + m).find(|&j| tab[m * width + j] < -PIVOT_EPS) else {
-            let mut y = [0.0; 4];
+            let mut x = vec![0.0; n];
             for (r, &b) in basis.iter().enumerate() {
                 if b < n {
-                    y[b] = tab[r * width + width - 1];
+                    x[b] = tab[r * width + width - 1];
                 }
             }
-            return Some(([y[0] - reach, y[1] - reach, y[2] - reach], y[3] - big));
+            return Some(x);
         };
         // Leaving: the smallest ratio, ties to the smallest basic variable (Bland).
         let mut pick: Option<(f64, usize, usize)> = None;
@@ -131,27 +197,58 @@ mod tests {
         assert!((d[0] - 0.5).abs() < 1e-9 && (t + 0.5).abs() < 1e-9, "{d:?} {t}");
     }
 
-    #[test]
-    fn matches_a_grid_search_on_random_programs() {
-        let mut seed = 12345u64;
+    /// 50 random programs of 12 corners each.
+    fn random_programs(mut seed: u64) -> Vec<Vec<Affine>> {
         let mut rnd = || {
             seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
             ((seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
         };
-        for _ in 0..50 {
-            let c: Vec<Affine> = (0..12).map(|_| Affine { gradient: [rnd(), rnd(), rnd()], value: rnd() }).collect();
+        (0..50).map(|_| (0..12).map(|_| Affine { gradient: [rnd(), rnd(), rnd()], value: rnd() }).collect()).collect()
+    }
+
+    /// The points of a 21 x 21 x 21 grid over the box `[-1, 1]^3`.
+    fn grid() -> impl Iterator<Item = [f64; 3]> {
+        let k = 20;
+        (0..=k).flat_map(move |i| {
+            (0..=k).flat_map(move |j| (0..=k).map(move |l| [i, j, l].map(|x| -1.0 + 2.0 * x as f64 / k as f64)))
+        })
+    }
+
+    #[test]
+    fn matches_a_grid_search_on_random_programs() {
+        for c in random_programs(12345) {
             let (d, t) = maximise_min(&c, 1.0).unwrap();
             assert!(d.iter().all(|x| x.abs() <= 1.0 + 1e-9));
             assert!((eval(&c, d) - t).abs() < 1e-9);
-            let k = 20;
-            for i in 0..=k {
-                for j in 0..=k {
-                    for l in 0..=k {
-                        let g = [i, j, l].map(|x| -1.0 + 2.0 * x as f64 / k as f64);
-                        assert!(eval(&c, g) <= t + 1e-9, "grid point {g:?} beats the optimum {t}");
-                    }
-                }
+            for g in grid() {
+                assert!(eval(&c, g) <= t + 1e-9, "grid point {g:?} beats the optimum {t}");
             }
         }
+    }
+
+    #[test]
+    fn the_deficit_matches_a_grid_search_on_random_programs() {
+        for c in random_programs(777) {
+            let (d, e) = minimise_deficit(&c, 0.1, 1.0).unwrap();
+            assert!(d.iter().all(|x| x.abs() <= 1.0 + 1e-9));
+            for g in grid() {
+                assert!(deficit(&c, 0.1, g) >= e - 1e-9, "grid point {g:?} beats the optimum {e}");
+            }
+        }
+    }
+
+    #[test]
+    fn flat_corners_that_stop_the_smallest_do_not_stop_the_deficit() {
+        // Corners x and -x at zero can only trade: the smallest of them and y stays at zero
+        // wherever y goes; the deficit below 0.2 falls from 0.6 to 0.4 as y rises to 0.2.
+        let c = [
+            Affine { gradient: [1.0, 0.0, 0.0], value: 0.0 },
+            Affine { gradient: [-1.0, 0.0, 0.0], value: 0.0 },
+            Affine { gradient: [0.0, 1.0, 0.0], value: 0.0 },
+        ];
+        let (_, t) = maximise_min(&c, 0.5).unwrap();
+        assert!(t.abs() < 1e-9, "{t}");
+        let (d, e) = minimise_deficit(&c, 0.2, 0.5).unwrap();
+        assert!(d[1] >= 0.2 - 1e-9 && (e - 0.4).abs() < 1e-9, "{d:?} {e}");
     }
 }
