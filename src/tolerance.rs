@@ -99,6 +99,11 @@ pub const OPTIMISE_PASSES: usize = 36;
 /// below 0.6, 2,153 and 0.214 after these (72 such passes: 2,128 and 0.215).
 pub const FOCUS_PASSES: usize = 36;
 pub const FOCUS_BELOW_SJ: f64 = 0.3;
+/// Smoothing: in the last optimisation phase, a node may let its worst hex fall to this for a
+/// lower sum over its hexes, and the nodes around the hexes below [`FOCUS_BELOW_SJ`] move too:
+/// a node with room to give makes room for a neighbour's poor hex, which no move of that hex's
+/// own nodes raises.
+pub const FOCUS_KEEP_SJ: f64 = 0.35;
 
 /// Quality optimisation: pattern-search step lengths, as fractions of the node's shortest
 /// incident edge (coarse to fine).

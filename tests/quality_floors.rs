@@ -62,9 +62,10 @@ fn plates_with_a_circular_rim_are_valid() {
 
 #[test]
 fn cad_parts_have_no_inverted_hexes() {
-    // Measured: no inverted hex on any of them. featuretype at min SJ 0.225, none below 0.2, 16
-    // below 0.3, no sliver, every curve chained, 96.4 % of curve samples captured (0.133, 2, 9
-    // and 96.7 % before re-entrant chains stopped running round three sides of a quad; 0.134, 17,
+    // Measured: no inverted hex on any of them. featuretype at min SJ 0.229, none below 0.2, 1
+    // below 0.3, no sliver, every curve chained, 96.5 % of curve samples captured (0.225, 0, 16
+    // and 96.4 % before the nodes around a poor hex could make room for it; 0.133, 2, 9 and
+    // 96.7 % before re-entrant chains stopped running round three sides of a quad; 0.134, 17,
     // 65 and 96.4 % before corners between two convex chains and a re-entrant one were split;
     // 0.132, 33, 150
     // and 6 slivers before curve nodes at near-straight turns over poor hexes were let go of;
@@ -84,6 +85,7 @@ fn cad_parts_have_no_inverted_hexes() {
     // featuretype is still short of the bar.
     let ft = Floor { name: "featuretype", min_sj: 0.18, mean_sj: 0.91, max_inverted: 0, max_poor: 2, max_slivers: 10 };
     let report = check(&soup("featuretype.stl"), &ft);
+    assert!(report.quality.below_0_3 <= 4, "featuretype: {} hexes below 0.3", report.quality.below_0_3);
     // The tip of its freeform wall's cusp, thinner than a cell, is 1.44 cells from the mesh: the
     // summary says so, and where.
     let far = report.fidelity.farthest;

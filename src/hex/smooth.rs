@@ -242,6 +242,8 @@ struct Star {
     thin: f64,
     /// Weight of the hexes' shortfall below [`tolerance::OPTIMISE_TARGET_SJ`] in [`Local::sum`].
     weight: f64,
+    /// How low a node's worst hex may go for a lower [`Local::sum`] (see [`better_keeping`]).
+    keep: f64,
 }
 
 impl Star {
@@ -269,14 +271,15 @@ impl Star {
             tol2: (tolerance::MIN_EDGE_REL_H * f.h).powi(2),
             thin: tolerance::THIN_EDGE_REL_H * f.h,
             weight: 0.0,
+            keep: f64::INFINITY,
         }
     }
 
     /// The star of node `n` as the optimisation passes see it: with the hexes' shortfall in its
     /// sum, or not while untangling.
-    fn for_pass(f: &Fitted, topo: &Topology, n: usize, untangle: bool) -> Star {
+    fn for_pass(f: &Fitted, topo: &Topology, n: usize, untangle: bool, keep: f64) -> Star {
         let weight = if untangle { 0.0 } else { tolerance::OPTIMISE_SHORTFALL_WEIGHT };
-        Star { weight, ..Star::of(f, topo, n) }
+        Star { weight, keep, ..Star::of(f, topo, n) }
     }
 
     /// The value of hex `i` (see [`Local`]) with the node at `p`.
@@ -367,7 +370,8 @@ impl Star {
 
     /// Is candidate `p` [`better`] than `best`, and if so its quality.
     fn better(&self, p: DVec3, best: Local) -> Option<Local> {
-        self.quality_above(p, refusal_floor(best), best.worst_at).filter(|&v| better(best, v))
+        self.quality_above(p, refusal_floor(best).min(self.keep), best.worst_at)
+            .filter(|&v| better_keeping(best, v, self.keep))
     }
 }
 
@@ -389,10 +393,16 @@ fn no_worse(a: Local, b: Local) -> bool {
 /// Is quality `b` better than `a`: fewer inverted hexes; or as many and a higher minimum; or the
 /// same minimum and a lower sum. So no move ever inverts a hex that was not, even next to one that is.
 fn better(a: Local, b: Local) -> bool {
+    better_keeping(a, b, f64::INFINITY)
+}
+
+/// [`better`], except that for a lower sum the minimum may fall as far as `keep` (where it was
+/// above): a node whose worst hex has room to give makes room for a neighbour's.
+fn better_keeping(a: Local, b: Local, keep: f64) -> bool {
     b.inverted < a.inverted
         || (b.inverted == a.inverted
             && (b.worst > a.worst + tolerance::OPTIMISE_MIN_GAIN
-                || (b.worst >= a.worst && b.sum < a.sum - tolerance::OPTIMISE_MIN_GAIN)))
+                || (b.worst >= a.worst.min(keep) && b.sum < a.sum - tolerance::OPTIMISE_MIN_GAIN)))
 }
 
 /// The length the optimiser's steps are fractions of: the node's shortest edge, or its mean edge
@@ -495,6 +505,22 @@ fn untangling_offset(f: &Fitted, topo: &Topology, n: usize, worst: f64, objectiv
     }
 }
 
+/// One phase of the smoothing passes.
+struct Phase {
+    /// Untangling (around inverted and flat hexes) or optimisation (around poor ones).
+    untangle: bool,
+    objective: Objective,
+    /// What is let go of before its first pass.
+    release: Release,
+    passes: usize,
+    /// The hexes whose nodes it moves: at most this (untangling) or below it (optimisation).
+    below: f64,
+    /// How low a node's worst hex may fall for a lower sum over its hexes (see
+    /// [`better_keeping`]); with a finite value the nodes of the hexes around those hexes move
+    /// too, to make room for them.
+    keep: f64,
+}
+
 /// What an untangling move maximises at the corners of a node's hexes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Objective {
@@ -539,11 +565,12 @@ fn optimise_free(
     n: usize,
     untangle: bool,
     objective: Objective,
+    keep: f64,
     tether: Option<Tether>,
     last: DVec3,
 ) -> Option<(DVec3, u32)> {
     let mut p = f.mesh.nodes[n];
-    let star = Star::for_pass(f, topo, n, untangle);
+    let star = Star::for_pass(f, topo, n, untangle, keep);
     let mut best = star.quality(p);
     let l = shortest_edge(f, topo, n);
     let nb = topo.neighbours(n);
@@ -863,33 +890,38 @@ pub fn smooth(
     // Nodes whose hexes changed since they were last tried: a node whose hexes did not change
     // (itself included) would be offered the same candidates and refuse them again.
     let mut dirty = vec![true; n_nodes];
-    // (untangle, by what, what to let go of first, passes, flag hexes below). Hexes still inverted
-    // or flat after all that are where the smallest corner Jacobian stalls: at a fold of flat
-    // hexes each node's best is where it is. The deficit then moves them on, and the poor hexes
-    // it leaves are optimised again; both run only where such hexes are left.
+    // Hexes still inverted or flat after every optimisation pass are where the smallest corner
+    // Jacobian stalls: at a fold of flat hexes each node's best is where it is. The deficit then
+    // moves them on, and the poor hexes it leaves are optimised again; both run only where such
+    // hexes are left.
+    let held = f64::INFINITY;
+    let phase =
+        |untangle, objective, release, passes, below, keep| Phase { untangle, objective, release, passes, below, keep };
     use Objective::{Deficit, Smallest};
+    let (untangling, optimising, focus) =
+        (tolerance::UNTANGLE_PASSES, tolerance::OPTIMISE_PASSES, tolerance::FOCUS_PASSES);
+    let (flat, poor, bar) = (tolerance::FLAT_SJ, tolerance::OPTIMISE_BELOW_SJ, tolerance::FOCUS_BELOW_SJ);
     let phases = [
-        (true, Smallest, Release::ReflexTurns, tolerance::UNTANGLE_PASSES, tolerance::FLAT_SJ),
-        (true, Smallest, Release::ToSurface, 2 * tolerance::UNTANGLE_PASSES, tolerance::FLAT_SJ),
-        (true, Smallest, Release::ToFree, 2 * tolerance::UNTANGLE_PASSES, tolerance::FLAT_SJ),
-        (false, Smallest, Release::Nothing, tolerance::OPTIMISE_PASSES, tolerance::OPTIMISE_BELOW_SJ),
-        (false, Smallest, Release::Nothing, tolerance::FOCUS_PASSES, tolerance::FOCUS_BELOW_SJ),
-        (false, Smallest, Release::PoorTurns, tolerance::FOCUS_PASSES, tolerance::FOCUS_BELOW_SJ),
-        (true, Deficit, Release::Nothing, 2 * tolerance::UNTANGLE_PASSES, tolerance::FLAT_SJ),
-        (false, Smallest, Release::Nothing, tolerance::FOCUS_PASSES, tolerance::FOCUS_BELOW_SJ),
+        phase(true, Smallest, Release::ReflexTurns, untangling, flat, held),
+        phase(true, Smallest, Release::ToSurface, 2 * untangling, flat, held),
+        phase(true, Smallest, Release::ToFree, 2 * untangling, flat, held),
+        phase(false, Smallest, Release::Nothing, optimising, poor, held),
+        phase(false, Smallest, Release::Nothing, focus, bar, held),
+        phase(false, Smallest, Release::PoorTurns, focus, bar, tolerance::FOCUS_KEEP_SJ),
+        phase(true, Deficit, Release::Nothing, 2 * untangling, flat, held),
+        phase(false, Smallest, Release::Nothing, focus, bar, held),
     ];
     let rescue = phases.len() - 2;
     let mut rescued = false;
     // The scaled Jacobians of the hexes as they stand, brought up to date after each pass at the
     // hexes of the nodes it moved.
     let mut sj: Vec<f64> = crate::quality::scaled_jacobians(&f.mesh);
-    for (phase, pass, untangle, objective, release, below) in
-        phases.into_iter().enumerate().flat_map(|(p, (u, o, r, k, b))| (0..k).map(move |i| (p, i, u, o, r, b)))
+    for (phase, pass, &Phase { untangle, objective, release, below, keep, .. }) in
+        phases.iter().enumerate().flat_map(|(k, p)| (0..p.passes).map(move |i| (k, i, p)))
     {
         if phase > rescue && !rescued {
             break;
         }
-
         if pass == 0 {
             done_phase = false;
             dirty.iter_mut().for_each(|d| *d = true);
@@ -939,7 +971,7 @@ pub fn smooth(
             .collect();
         flagged.sort_unstable();
         flagged.dedup();
-        if untangle {
+        if untangle || keep.is_finite() {
             // The hexes around an inverted one can make room for it: their nodes move too.
             let ring: Vec<usize> = flagged
                 .iter()
@@ -989,7 +1021,7 @@ pub fn smooth(
         let mut moves = sweep_classes(&mut f, &classes, |f, n| {
             let i = slot[n] as usize;
             let here = f.mesh.nodes[n];
-            let star = Star::for_pass(f, &topo, n, untangle);
+            let star = Star::for_pass(f, &topo, n, untangle, keep);
             let mut best = star.quality(here);
             let skin_now = skin.worst(f, projector, n, here);
             let untangling = per_node - UNTANGLE_FRACTIONS.len();
@@ -1034,7 +1066,7 @@ pub fn smooth(
         let free: Vec<usize> = flagged.iter().copied().filter(|&n| !f.is_surface(n)).collect();
         let classes = colour_classes(&free, &f, &topo);
         moves += sweep_classes(&mut f, &classes, |f, n| {
-            optimise_free(f, &topo, n, untangle, objective, tethers[n], last_move[n])
+            optimise_free(f, &topo, n, untangle, objective, keep, tethers[n], last_move[n])
         });
         free.iter().for_each(|&n| optimised[n] = true);
         stats.optimisation_moves += moves;
