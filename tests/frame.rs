@@ -158,10 +158,10 @@ fn sub_blocks_save_half_the_containment_queries_on_a_ring() {
 /// agree within 0.06 h, after it thousands differ by more than 0.01 h), so the quality agrees
 /// only closely: minima 0.227, 0.235 and 0.246 against 0.229, means within 0.0007 (0.221,
 /// 0.228 and 0.224 against 0.225 while the nodes around a poor hex could not make room for it;
-/// 0.149, 0.148 and 0.134 against 0.133 while re-entrant chains could run round three sides of a quad;
-/// 0.137-0.140 against 0.134 before corners between two convex chains and a re-entrant one were
-/// split; 0.079-0.121 against 0.123 while near-straight chain turns over poor hexes held their
-/// curve).
+/// 0.149, 0.148 and 0.134 against 0.133 while re-entrant chains could run round three sides of
+/// a quad; 0.137-0.140 against 0.134 before corners between two convex chains and a re-entrant
+/// one were split; 0.079-0.121 against 0.123 while near-straight chain turns over poor hexes
+/// held their curve).
 #[test]
 fn featuretype_in_single_precision_meshes_the_same_at_any_rotation() {
     let part = soup("featuretype.stl").triangles;

@@ -125,7 +125,7 @@ fn cad_parts_have_no_inverted_hexes() {
         "bracket: corners {}",
         report.features_captured.corner_capture
     );
-    let gear = as_stored(hexsculpt::shapes::gear(24, 44.0, 50.0, 12.0, 15.0));
+    let gear = gear();
     let report = check(
         &gear,
         &Floor { name: "gear", min_sj: 0.25, mean_sj: 0.92, max_inverted: 0, max_poor: 0, max_slivers: 4 },

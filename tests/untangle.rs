@@ -73,7 +73,7 @@ fn thrown_inner_nodes_are_untangled() {
 /// every phase. The corner deficit moves them apart.
 #[test]
 fn a_flat_fold_the_smallest_corner_cannot_undo_is_undone_by_the_deficit() {
-    let gear = as_stored(hexsculpt::shapes::gear(24, 44.0, 50.0, 12.0, 15.0));
+    let gear = gear();
     let params = hexsculpt::pipeline::Params { size: hexsculpt::pipeline::Size::Cells(65_000), ..Default::default() };
     let out = hexsculpt::pipeline::run(&gear, &params, &|_| {}).unwrap();
     let r = &out.report;

@@ -175,8 +175,6 @@ pub fn pillow(mesh: HexMesh, quads: &[[u32; 4]], a: &Assignment, features: &Feat
         roles.push(role);
         (nodes.len() - 1) as u32
     };
-    // The role of a copy serving `qs` around `v`: on their patch if they have one; on the curve
-    // between their two patches if `v` lies on a chain; anywhere on the surface otherwise.
     // The distinct patches of quads `qs`, sorted.
     let patches_of = |qs: &[u32]| {
         let mut ps: Vec<u32> = qs.iter().map(|&q| quad_patch[q as usize]).collect();
@@ -184,6 +182,8 @@ pub fn pillow(mesh: HexMesh, quads: &[[u32; 4]], a: &Assignment, features: &Feat
         ps.dedup();
         ps
     };
+    // The role of a copy serving `qs` around `v`: on their patch if they have one; on the curve
+    // between their two patches if `v` lies on a chain; anywhere on the surface otherwise.
     let role_of = |qs: &[u32], v: u32| {
         let ps = patches_of(qs);
         match ps[..] {

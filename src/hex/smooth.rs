@@ -48,7 +48,7 @@
 use crate::cgal::CgalError;
 use crate::hex::fit::{patch_normal, quad_from, sines_moved_by_first, Fitted, QuadIncidence};
 use crate::hex::project::{CornerPoints, Projector, Role};
-use crate::hex::untangle::{maximise_min, minimise_deficit, Affine};
+use crate::hex::untangle::{deficit, maximise_min, minimise_deficit, Affine};
 use crate::hex::AXIS_DIRECTIONS;
 use crate::hex::HEX_EDGES;
 use crate::quality::{frame_min, hex_frame_corners, hex_frame_value, HEX_CORNER_FRAMES};
@@ -498,7 +498,7 @@ fn untangling_offset(f: &Fitted, topo: &Topology, n: usize, worst: f64, objectiv
         }
         Objective::Deficit => {
             let target = tolerance::UNTANGLE_DEFICIT_TARGET;
-            let now = crate::hex::untangle::deficit(&corners, target, [0.0; 3]);
+            let now = deficit(&corners, target, [0.0; 3]);
             let (d, e) = minimise_deficit(&corners, target, reach)?;
             (e < now - tolerance::OPTIMISE_MIN_GAIN).then(|| DVec3::from_array(d))
         }
@@ -911,7 +911,8 @@ pub fn smooth(
         phase(true, Deficit, Release::Nothing, 2 * untangling, flat, held),
         phase(false, Smallest, Release::Nothing, focus, bar, held),
     ];
-    let rescue = phases.len() - 2;
+    // The phase by the deficit; the one after it runs only if it moved a node.
+    let rescue = phases.iter().position(|p| p.objective == Deficit).expect("a deficit phase");
     let mut rescued = false;
     // The scaled Jacobians of the hexes as they stand, brought up to date after each pass at the
     // hexes of the nodes it moved.

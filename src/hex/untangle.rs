@@ -28,8 +28,18 @@ pub struct Affine {
     pub value: f64,
 }
 
+impl Affine {
+    /// The value at offset `d`.
+    pub fn at(&self, d: [f64; 3]) -> f64 {
+        self.value + self.gradient[0] * d[0] + self.gradient[1] * d[1] + self.gradient[2] * d[2]
+    }
+}
+
 const PIVOT_EPS: f64 = 1.0e-12;
+/// Pivots the simplex may take: this many, and as many again for each further
+/// [`PIVOT_BUDGET_ROWS`] rows of its tableau (the deficit's has two rows a corner).
 const MAX_PIVOTS: usize = 200;
+const PIVOT_BUDGET_ROWS: usize = 16;
 
 /// The offset `d` (each component within `[-reach, reach]`) that maximises `min_c a_c(d)`, and that
 /// minimum. `None` for no constraints or a degenerate program.
@@ -87,10 +97,7 @@ pub fn minimise_deficit(corners: &[Affine], target: f64, reach: f64) -> Option<(
 
 /// `sum_c max(target - a_c(d), 0)`.
 pub fn deficit(corners: &[Affine], target: f64, d: [f64; 3]) -> f64 {
-    corners
-        .iter()
-        .map(|c| (target - (c.value + c.gradient[0] * d[0] + c.gradient[1] * d[1] + c.gradient[2] * d[2])).max(0.0))
-        .sum()
+    corners.iter().map(|c| (target - c.at(d)).max(0.0)).sum()
 }
 
 /// `a_c` at the offset `(-reach, -reach, -reach)`, where the shifted unknowns are zero.
@@ -125,7 +132,7 @@ fn simplex(n: usize, rows: impl Iterator<Item = Vec<f64>>, reach: f64, objective
         tab[m * width + j] = -o;
     }
     let mut basis: Vec<usize> = (n..n + m).collect();
-    for _ in 0..MAX_PIVOTS * (1 + m / 16) {
+    for _ in 0..MAX_PIVOTS * (1 + m / PIVOT_BUDGET_ROWS) {
         // Entering: the first column with a negative reduced cost (Bland).
         let Some(col) = (0..n + m).find(|&j| tab[m * width + j] < -PIVOT_EPS) else {
             let mut x = vec![0.0; n];
@@ -176,9 +183,7 @@ mod tests {
     use super::*;
 
     fn eval(c: &[Affine], d: [f64; 3]) -> f64 {
-        c.iter()
-            .map(|a| a.value + a.gradient[0] * d[0] + a.gradient[1] * d[1] + a.gradient[2] * d[2])
-            .fold(f64::INFINITY, f64::min)
+        c.iter().map(|a| a.at(d)).fold(f64::INFINITY, f64::min)
     }
 
     #[test]

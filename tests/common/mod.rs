@@ -19,6 +19,11 @@ pub fn as_stored(tris: Vec<[glam::DVec3; 3]>) -> TriangleSoup {
     soup_of(tris.into_iter().map(|t| t.map(|p| p.as_vec3().as_dvec3())).collect())
 }
 
+/// The generated gear (`cargo run --example shape_stl gear`), stored in single precision.
+pub fn gear() -> TriangleSoup {
+    as_stored(hexsculpt::shapes::gear(24, 44.0, 50.0, 12.0, 15.0))
+}
+
 /// Run `f` on a rayon pool of `n` threads.
 pub fn with_threads<T: Send>(n: usize, f: impl FnOnce() -> T + Send) -> T {
     rayon::ThreadPoolBuilder::new().num_threads(n).build().unwrap().install(f)
