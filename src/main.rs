@@ -113,6 +113,13 @@ struct MeshArgs {
     /// Treatment of the boundary layer.
     #[arg(long, value_enum, default_value = "pillow")]
     boundary: BoundaryArg,
+    /// Pillow the hexes along each side of long re-entrant CAD edges once more, where the grid runs
+    /// across them (a counterbore's rim, a boss's foot): each gets a row of quads on either side, so
+    /// that no quad there has three nodes on the edge. On the bracket the minimum scaled Jacobian
+    /// goes from 0.30 to 0.45, on a cylinder standing on a plate from 0.35 to 0.46; not yet the
+    /// default (parts with many small features can lose more elsewhere than they gain).
+    #[arg(long)]
+    reentrant_rows: bool,
     /// How the boundary is assigned to CAD corners, curves and faces before nodes move.
     #[arg(long, value_enum, default_value = "chains")]
     capture: CaptureArg,
@@ -207,6 +214,7 @@ fn mesh(args: &MeshArgs) -> anyhow::Result<u8> {
         feature_angle: args.feature_angle,
         blocks: args.blocks == "on",
         smooth: !args.no_smooth,
+        reentrant_rows: args.reentrant_rows,
         frame: match args.frame {
             FrameArg::Aabb => FrameChoice::Aabb,
             FrameArg::Obb => FrameChoice::Obb,

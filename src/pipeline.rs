@@ -73,6 +73,9 @@ pub struct Params {
     pub blocks: bool,
     /// Smooth and optimise after fitting (off only to look at the fitted mesh itself).
     pub smooth: bool,
+    /// Pillow the hexes along each side of long re-entrant curves whose chains turn once more
+    /// (see [`hex::pillow::split_reentrant`]).
+    pub reentrant_rows: bool,
     /// Run every stage's `validate()` (always on in debug builds).
     pub validate: bool,
 }
@@ -88,6 +91,7 @@ impl Default for Params {
             frame: FrameChoice::Auto,
             blocks: true,
             smooth: true,
+            reentrant_rows: false,
             validate: cfg!(debug_assertions),
         }
     }
@@ -215,6 +219,8 @@ pub struct RunReport {
     pub ambiguous_moves: Option<hex::assign::PaperStats>,
     /// What the collapse found and zipped (collapsing runs).
     pub collapse: Option<hex::collapse::CollapseStats>,
+    /// Hexes added along re-entrant curves (`--reentrant-rows`; 0 without).
+    pub reentrant_row_hexes: usize,
     /// How the hexes meet the boundary in the sculpted mesh, and in the final mesh.
     pub sculpted_classes: fidelity::BoundaryClasses,
     pub boundary_classes: fidelity::BoundaryClasses,
@@ -453,6 +459,7 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
 
     let global_projector;
     let mut pillow_stats = (0, 0);
+    let mut reentrant_hexes = 0;
     let mut assign_stats = None;
     let mut paper_stats = None;
     let (fitted, projector) = match params.boundary {
@@ -507,7 +514,15 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
             pillow_stats = (p.edge_hexes, p.corner_hexes);
             let projector = Projector::new(&solid, &feature_model, &query, &p.roles)?;
             let relax = params.capture == Capture::Chains;
-            (hex::fit::fit_pillowed(p, &projector, &solid, h, relax)?, projector)
+            let fitted = hex::fit::fit_pillowed(p, &projector, &solid, h, relax)?;
+            let fitted = if relax && params.reentrant_rows {
+                let (f, added) = hex::pillow::split_reentrant(fitted, &projector, &feature_model)?;
+                reentrant_hexes = added;
+                f
+            } else {
+                fitted
+            };
+            (fitted, projector)
         }
         _ => {
             let f = hex::fit::fit_direct(base, &query, h)?;
@@ -520,10 +535,11 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
     clock.done(
         "fit",
         format!(
-            "{} hexes ({} edge and {} corner hexes on convex CAD edges), boundary on the surface{}",
+            "{} hexes ({} edge and {} corner hexes on convex CAD edges, {} along re-entrant ones), boundary on the surface{}",
             fitted.mesh.hexes.len(),
             pillow_stats.0,
             pillow_stats.1,
+            reentrant_hexes,
             if captured { " (the grid already captures every face: no boundary treatment needed)" } else { "" }
         ),
     );
@@ -626,6 +642,7 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
         assignment: assign_stats.clone(),
         ambiguous_moves: paper_stats,
         collapse: collapse_stats,
+        reentrant_row_hexes: reentrant_hexes,
         sculpted_classes,
         boundary_classes,
         smoothing,

@@ -361,3 +361,12 @@ pub const RELEASE_REACH_REL_H: f64 = 0.2;
 pub const PAPER_AMBIGUOUS_REL_H: f64 = 0.5;
 pub const PAPER_REACH_REL_H: f64 = 3.0;
 pub const PAPER_NEIGHBOUR_REL_H: f64 = 1.0;
+
+/// Rows along re-entrant curves (`--reentrant-rows`): only curves at least this many cells long
+/// get them. Shorter ones (featuretype's countersink rims, 19 cells round) are too cramped: with
+/// rows there too, its minimum went from 0.262 to 0.051.
+pub const REENTRANT_ROWS_MIN_LENGTH_REL_H: f64 = 25.0;
+/// A copy of a node in a pillowed set of hexes starts this share of the way from the node
+/// towards the mean centre of the set's hexes at it (the bracket's minimum with rows: 0.285 at
+/// 0.3, 0.301 at 0.5, before the hexes under the rows joined the set).
+pub const PILLOW_SET_COPY_SHARE: f64 = 0.5;

@@ -18,7 +18,11 @@ struct Floor {
 }
 
 fn check(soup: &hexsculpt::io::stl::TriangleSoup, f: &Floor) -> hexsculpt::pipeline::RunReport {
-    let out = run(soup, &Params::default(), &|_| {}).unwrap_or_else(|e| panic!("{}: {e}", f.name));
+    check_with(soup, f, &Params::default())
+}
+
+fn check_with(soup: &hexsculpt::io::stl::TriangleSoup, f: &Floor, params: &Params) -> hexsculpt::pipeline::RunReport {
+    let out = run(soup, params, &|_| {}).unwrap_or_else(|e| panic!("{}: {e}", f.name));
     let q = &out.report.quality;
     assert!(q.inverted <= f.max_inverted, "{}: {} inverted hexes", f.name, q.inverted);
     assert!(q.min_scaled_jacobian >= f.min_sj, "{}: min SJ {}", f.name, q.min_scaled_jacobian);
@@ -133,4 +137,29 @@ fn cad_parts_have_no_inverted_hexes() {
     assert!(report.assignment.as_ref().is_some_and(|a| a.curves_left_out.is_empty()), "gear: curves left out");
     assert!(report.features_captured.curve_capture >= 0.98, "gear: curves {}", report.features_captured.curve_capture);
     assert!(report.fidelity.hausdorff_rel <= 0.003, "gear: Hausdorff {}", report.fidelity.hausdorff_rel);
+}
+
+#[test]
+fn rows_along_reentrant_rims_lift_the_bracket_and_the_boss() {
+    // With `--reentrant-rows`, the counterbore's rim of the bracket and the foot of the boss get a
+    // row of quads on either side: 0.447 and 0.461 measured (0.296 and 0.349 without), none
+    // below 0.3, every curve sample of the bracket within 0.1 h of a mesh edge. Every stage's
+    // `validate()` runs: the pillowed sets keep the mesh conformal and closed.
+    let params = Params { reentrant_rows: true, validate: true, ..Params::default() };
+    let bracket =
+        Floor { name: "bracket (rows)", min_sj: 0.4, mean_sj: 0.96, max_inverted: 0, max_poor: 0, max_slivers: 2 };
+    let report = check_with(&soup("bracket_holes_fillet.stl"), &bracket, &params);
+    assert!(report.reentrant_row_hexes > 0, "bracket: no rows");
+    assert_eq!(report.quality.below_0_3, 0, "bracket: hexes below 0.3");
+    assert!(
+        report.features_captured.curve_capture >= 0.995,
+        "bracket: curves {}",
+        report.features_captured.curve_capture
+    );
+    let report = check_with(
+        &as_stored(hexsculpt::shapes::plate_with_circle(2.0, 0.6, 0.7, 48, Some(1.0))),
+        &Floor { name: "boss (rows)", min_sj: 0.4, mean_sj: 0.97, max_inverted: 0, max_poor: 0, max_slivers: 0 },
+        &params,
+    );
+    assert!(report.reentrant_row_hexes > 0, "boss: no rows");
 }
