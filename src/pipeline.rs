@@ -554,7 +554,43 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
     let (mut fitted, smoothing) = if captured || !params.smooth {
         (fitted, hex::smooth::SmoothStats::default())
     } else {
-        hex::smooth::smooth(fitted, &projector, progress)?
+        // What smoothing changes, kept to start again from: it moves nodes and lets some go of
+        // their role, never the hexes.
+        let start = (
+            fitted.mesh.nodes.clone(),
+            fitted.roles.clone(),
+            fitted.on_triangle.clone(),
+            fitted.later_on_curve.clone(),
+        );
+        let hexes = fitted.mesh.hexes.clone();
+        let h = fitted.h;
+        let (first, stats) = hex::smooth::smooth(fitted, &projector, progress)?;
+        let inverted = |f: &Fitted| {
+            let sj = crate::quality::scaled_jacobians(&f.mesh);
+            (sj.iter().filter(|&&s| s <= 0.0).count(), sj.iter().copied().fold(f64::INFINITY, f64::min))
+        };
+        let (bad, worst) = inverted(&first);
+        if bad == 0 {
+            (first, stats)
+        } else {
+            // Which folds of thin hexes smoothing opens depends on the order it visits the nodes
+            // in; another order is another chance (the default featuretype at twelve sizes: one
+            // run left with an inverted hex in one order, none in the other).
+            progress(&format!(
+                "            {bad} inverted hexes left; smoothing again from the fit, the nodes visited in the other order"
+            ));
+            let (nodes, roles, on_triangle, later_on_curve) = start;
+            let again = Fitted { mesh: hex::HexMesh { nodes, hexes }, roles, on_triangle, h, later_on_curve };
+            let (second, mut stats2) =
+                hex::smooth::smooth_in(again, &projector, hex::smooth::SweepOrder::Reverse, progress)?;
+            let (bad2, worst2) = inverted(&second);
+            if (bad2, -worst2) < (bad, -worst) {
+                stats2.smoothed_again = true;
+                (second, stats2)
+            } else {
+                (first, hex::smooth::SmoothStats { smoothed_again: true, ..stats })
+            }
+        }
     };
     check(v, "smooth", || fitted.mesh.validate())?;
     // Back to the input's coordinates.
@@ -575,6 +611,10 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
                 smoothing.released_to_free,
                 crate::tolerance::RELEASE_REACH_REL_H
             )
+        } + if smoothing.smoothed_again {
+            "; inverted hexes were left, so smoothing ran again from the fit with the nodes in the other order, and the better mesh was kept"
+        } else {
+            ""
         },
     );
 

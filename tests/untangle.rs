@@ -71,13 +71,55 @@ fn thrown_inner_nodes_are_untangled() {
 /// root, close onto each other while the smallest corner Jacobian is raised (each node's best is
 /// where it is once the fold is flat), and one hex stays flat (scaled Jacobian -0.000001) through
 /// every phase. The corner deficit moves them apart.
+/// The gear meshed at about `cells` hexes.
+fn gear_at(cells: usize) -> hexsculpt::pipeline::RunReport {
+    let params = hexsculpt::pipeline::Params { size: hexsculpt::pipeline::Size::Cells(cells), ..Default::default() };
+    hexsculpt::pipeline::run(&gear(), &params, &|_| {}).unwrap().report
+}
+
 #[test]
 fn a_flat_fold_the_smallest_corner_cannot_undo_is_undone_by_the_deficit() {
-    let gear = gear();
-    let params = hexsculpt::pipeline::Params { size: hexsculpt::pipeline::Size::Cells(65_000), ..Default::default() };
-    let out = hexsculpt::pipeline::run(&gear, &params, &|_| {}).unwrap();
-    let r = &out.report;
+    let r = &gear_at(65_000);
     assert!(r.smoothing.deficit_moves > 0, "the fold is no longer there to undo: {:?}", r.smoothing);
     assert_eq!(r.quality.inverted, 0, "{:?}", r.quality.worst.first());
     assert!(r.quality.min_scaled_jacobian >= 0.25, "min SJ {}", r.quality.min_scaled_jacobian);
+}
+
+/// The same block untangled with the nodes coloured in either order: both valid, the boundary
+/// held, and different meshes (the order is a real second chance, not the same sweep again).
+#[test]
+fn either_sweep_order_untangles_and_they_differ() {
+    let k = 12;
+    let id = |i: usize, j: usize, l: usize| i + (k + 1) * (j + (k + 1) * l);
+    let thrown = || {
+        let mut f = block(k);
+        for i in 5..8 {
+            f.mesh.nodes[id(i, 6, 6)] += DVec3::new(0.3, 1.6, 1.7);
+        }
+        f.mesh.nodes[id(6, 5, 6)] += DVec3::new(-0.2, -1.4, 1.5);
+        f
+    };
+    let f = thrown();
+    let soup = soup_of(hexsculpt::shapes::cuboid(DVec3::ZERO, DVec3::splat(k as f64)));
+    let solid = hexsculpt::surface::build_surface(&soup).unwrap();
+    let features = hexsculpt::features::features(&solid, hexsculpt::tolerance::FEATURE_ANGLE_DEG);
+    let query = SurfaceQuery::new(&solid.vertices, &solid.triangles, false).unwrap();
+    let projector = Projector::new(&solid, &features, &query, &f.roles).unwrap();
+    use hexsculpt::hex::smooth::{smooth_in, SweepOrder};
+    let (a, _) = smooth_in(f, &projector, SweepOrder::Forward, &|_| {}).unwrap();
+    let (b, _) = smooth_in(thrown(), &projector, SweepOrder::Reverse, &|_| {}).unwrap();
+    for out in [&a, &b] {
+        let worst = scaled_jacobians(&out.mesh).iter().copied().fold(f64::INFINITY, f64::min);
+        assert!(worst > 0.5, "min SJ {worst}");
+    }
+    assert_ne!(a.mesh.nodes, b.mesh.nodes, "the two orders gave the same mesh");
+}
+
+/// The gear at 20,000 cells (teeth about two cells wide): smoothing in the nodes' first order
+/// leaves two hexes inverted at tooth tips; in the other order none, and that mesh is kept.
+#[test]
+fn inverted_hexes_left_by_one_sweep_order_are_smoothed_again_in_the_other() {
+    let r = &gear_at(20_000);
+    assert!(r.smoothing.smoothed_again, "the first order left no inverted hex: {:?}", r.smoothing);
+    assert_eq!(r.quality.inverted, 0, "{:?}", r.quality.worst.first());
 }

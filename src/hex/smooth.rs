@@ -89,6 +89,18 @@ pub struct SmoothStats {
     pub put_on_curve: usize,
     /// Moves by the corner deficit at hexes still inverted or flat after optimisation.
     pub deficit_moves: usize,
+    /// Inverted hexes were left, and smoothing ran again from the fit with its nodes coloured in
+    /// the other order (see [`SweepOrder`]); the better of the two meshes was kept.
+    pub smoothed_again: bool,
+}
+
+/// The order in which the greedy colouring takes the nodes, and so the classes the sweeps visit
+/// them in. Two orders give two valid sweeps and two meshes that differ where smoothing is
+/// sensitive: a fold of thin hexes that one leaves flat, the other can open.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SweepOrder {
+    Forward,
+    Reverse,
 }
 
 /// What a smoothing phase lets go of before its passes, so that the hexes still inverted get
@@ -112,6 +124,7 @@ struct Topology {
     hex_list: Vec<u32>,
     nb_off: Vec<u32>,
     nb_list: Vec<u32>,
+    order: SweepOrder,
 }
 
 impl Topology {
@@ -419,9 +432,16 @@ fn shortest_edge(f: &Fitted, topo: &Topology, n: usize) -> f64 {
 
 /// Split `nodes` (sorted) into classes of which no two members share a hex: greedy, in order.
 fn colour_classes(nodes: &[usize], f: &Fitted, topo: &Topology) -> Vec<Vec<usize>> {
-    crate::hex::colour_classes(nodes, f.mesh.nodes.len(), |n| {
-        topo.hexes(n).iter().flat_map(|&h| f.mesh.hexes[h as usize])
-    })
+    let sharing = |n: usize| topo.hexes(n).iter().flat_map(|&h| f.mesh.hexes[h as usize]);
+    match topo.order {
+        SweepOrder::Forward => crate::hex::colour_classes(nodes, f.mesh.nodes.len(), sharing),
+        SweepOrder::Reverse => {
+            let reversed: Vec<usize> = nodes.iter().rev().copied().collect();
+            let mut classes = crate::hex::colour_classes(&reversed, f.mesh.nodes.len(), sharing);
+            classes.iter_mut().for_each(|c| c.reverse());
+            classes
+        }
+    }
 }
 
 /// Move each node of each class (in parallel within a class) to what `propose` says, if anything.
@@ -762,15 +782,21 @@ fn refreshed(mut sj: Vec<f64>, f: &Fitted, topo: &Topology, before: &[DVec3]) ->
 }
 
 /// `progress` receives a line after each optimisation pass.
-pub fn smooth(
+pub fn smooth(f: Fitted, projector: &Projector, progress: &dyn Fn(&str)) -> Result<(Fitted, SmoothStats), CgalError> {
+    smooth_in(f, projector, SweepOrder::Forward, progress)
+}
+
+/// [`smooth`], with the nodes coloured in `order`.
+pub fn smooth_in(
     mut f: Fitted,
     projector: &Projector,
+    order: SweepOrder,
     progress: &dyn Fn(&str),
 ) -> Result<(Fitted, SmoothStats), CgalError> {
     let mut stats = SmoothStats::default();
     let (hex_off, hex_list) = f.mesh.node_hexes();
     let (nb_off, nb_list) = f.mesh.node_neighbours(&hex_off, &hex_list);
-    let topo = Topology { hex_off, hex_list, nb_off, nb_list };
+    let topo = Topology { hex_off, hex_list, nb_off, nb_list, order };
     let n_nodes = f.mesh.nodes.len();
 
     // Band of free nodes near the surface, by breadth-first hops.
