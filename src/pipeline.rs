@@ -555,21 +555,21 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
         (fitted, hex::smooth::SmoothStats::default())
     } else {
         // What smoothing changes, kept to start again from: it moves nodes and lets some go of
-        // their role, never the hexes.
+        // their role, never the hexes (taken from the first result if it comes to that).
         let start = (
             fitted.mesh.nodes.clone(),
             fitted.roles.clone(),
             fitted.on_triangle.clone(),
             fitted.later_on_curve.clone(),
         );
-        let hexes = fitted.mesh.hexes.clone();
         let h = fitted.h;
         let (first, stats) = hex::smooth::smooth(fitted, &projector, progress)?;
-        let inverted = |f: &Fitted| {
+        // Inverted hexes and the minimum scaled Jacobian.
+        let tally = |f: &Fitted| {
             let sj = crate::quality::scaled_jacobians(&f.mesh);
             (sj.iter().filter(|&&s| s <= 0.0).count(), sj.iter().copied().fold(f64::INFINITY, f64::min))
         };
-        let (bad, worst) = inverted(&first);
+        let (bad, worst) = tally(&first);
         if bad == 0 {
             (first, stats)
         } else {
@@ -580,10 +580,11 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
                 "            {bad} inverted hexes left; smoothing again from the fit, the nodes visited in the other order"
             ));
             let (nodes, roles, on_triangle, later_on_curve) = start;
+            let hexes = first.mesh.hexes.clone();
             let again = Fitted { mesh: hex::HexMesh { nodes, hexes }, roles, on_triangle, h, later_on_curve };
             let (second, mut stats2) =
                 hex::smooth::smooth_in(again, &projector, hex::smooth::SweepOrder::Reverse, progress)?;
-            let (bad2, worst2) = inverted(&second);
+            let (bad2, worst2) = tally(&second);
             if (bad2, -worst2) < (bad, -worst) {
                 stats2.smoothed_again = true;
                 (second, stats2)

@@ -76,7 +76,7 @@ impl HexMesh {
 
     /// The other hexes that hold all four nodes of face `face` of hex `hex` (at most one in a
     /// conformal mesh), found through the node-to-hex incidence of the face's first node.
-    fn face_partners<'a>(
+    pub(crate) fn face_partners<'a>(
         &'a self,
         inc: &'a (Vec<u32>, Vec<u32>),
         hex: usize,

@@ -489,7 +489,7 @@ pub fn split_reentrant(
             _ => None,
         })
         .collect();
-    let (off, list) = mesh.node_hexes();
+    let inc = mesh.node_hexes();
     let mut sets: BTreeMap<u32, Vec<u32>> = BTreeMap::new();
     for &(x, fc, q, p) in &quads {
         if count[x as usize] != 1 || q.iter().any(|&n| matches!(roles[n as usize], Role::Corner(_))) {
@@ -508,8 +508,7 @@ pub fn split_reentrant(
             sets.entry(p).or_default().push(x);
             // With the hex under it, so that the new layer runs between the old hexes a layer
             // deeper, through the grid, and not round the corner of the sculpted staircase.
-            let under = mesh.face_nodes(x as usize, OPPOSITE_FACE[fc as usize]);
-            if let Some(g) = face_partner(&mesh, &off, &list, x as usize, &under) {
+            if let Some(g) = mesh.face_partners(&inc, x as usize, OPPOSITE_FACE[fc as usize]).next() {
                 sets.entry(p).or_default().push(g);
             }
         }
@@ -592,14 +591,6 @@ fn close_set(mesh: &HexMesh, inside: &mut [bool]) {
 /// The face opposite each of [`HEX_FACES`].
 const OPPOSITE_FACE: [usize; 6] = [1, 0, 4, 5, 2, 3];
 
-/// The hex other than `x` that holds face `q`, by the node-to-hex incidence `(off, list)`.
-fn face_partner(mesh: &HexMesh, off: &[u32], list: &[u32], x: usize, q: &[u32; 4]) -> Option<u32> {
-    list[off[q[0] as usize] as usize..off[q[0] as usize + 1] as usize]
-        .iter()
-        .copied()
-        .find(|&g| g as usize != x && q[1..].iter().all(|n| mesh.hexes[g as usize].contains(n)))
-}
-
 /// Pillow the hexes marked `inside`: every node they share with the other hexes gets a copy,
 /// which the marked hexes take instead, and every face a marked hex shares with an unmarked one
 /// gets a hex between the face (on the unmarked side) and its copy. Where the set meets the
@@ -607,18 +598,19 @@ fn face_partner(mesh: &HexMesh, off: &[u32], list: &[u32], x: usize, q: &[u32; 4
 /// way from their node towards the mean centre of the marked hexes at it. Returns the (node, copy)
 /// pairs, in node order; the new nodes are appended, the new hexes too.
 pub fn pillow_set(mesh: &mut HexMesh, inside: &[bool], share: f64) -> Vec<(u32, u32)> {
-    let (off, list) = mesh.node_hexes();
+    let inc = mesh.node_hexes();
     // Faces of marked hexes shared with unmarked ones, as the unmarked hex sees them (outward,
     // towards the set).
     let mut shared: Vec<[u32; 4]> = Vec::new();
     for x in (0..mesh.hexes.len()).filter(|&x| inside[x]) {
         for fc in 0..6 {
-            let q = mesh.face_nodes(x, fc);
-            if face_partner(mesh, &off, &list, x, &q).is_some_and(|g| !inside[g as usize]) {
+            if mesh.face_partners(&inc, x, fc).next().is_some_and(|g| !inside[g as usize]) {
+                let q = mesh.face_nodes(x, fc);
                 shared.push([q[0], q[3], q[2], q[1]]);
             }
         }
     }
+    let (off, list) = &inc;
     let mut nodes: Vec<u32> = shared.iter().flatten().copied().collect();
     nodes.sort_unstable();
     nodes.dedup();
@@ -690,13 +682,11 @@ mod tests {
         set.iter().for_each(|&x| inside[x] = true);
         close_set(&mesh, &mut inside);
         let shared_faces = {
-            let (off, list) = mesh.node_hexes();
+            let inc = mesh.node_hexes();
             (0..mesh.hexes.len())
                 .filter(|&x| inside[x])
                 .flat_map(|x| (0..6).map(move |f| (x, f)))
-                .filter(|&(x, f)| {
-                    face_partner(&mesh, &off, &list, x, &mesh.face_nodes(x, f)).is_some_and(|g| !inside[g as usize])
-                })
+                .filter(|&(x, f)| mesh.face_partners(&inc, x, f).next().is_some_and(|g| !inside[g as usize]))
                 .count()
         };
         let before = mesh.hexes.len();

@@ -430,7 +430,8 @@ fn shortest_edge(f: &Fitted, topo: &Topology, n: usize) -> f64 {
     lengths.iter().sum::<f64>() / lengths.len().max(1) as f64
 }
 
-/// Split `nodes` (sorted) into classes of which no two members share a hex: greedy, in order.
+/// Split `nodes` (sorted) into classes of which no two members share a hex: greedy, in the
+/// topology's [`SweepOrder`]; each class sorted.
 fn colour_classes(nodes: &[usize], f: &Fitted, topo: &Topology) -> Vec<Vec<usize>> {
     let sharing = |n: usize| topo.hexes(n).iter().flat_map(|&h| f.mesh.hexes[h as usize]);
     match topo.order {
