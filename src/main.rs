@@ -116,10 +116,9 @@ struct MeshArgs {
     /// Pillow the hexes along each side of long re-entrant CAD edges once more, where the grid runs
     /// across them (a counterbore's rim, a boss's foot): each gets a row of quads on either side, so
     /// that no quad there has three nodes on the edge. On the bracket the minimum scaled Jacobian
-    /// goes from 0.30 to 0.45, on a cylinder standing on a plate from 0.35 to 0.46; not yet the
-    /// default (parts with many small features can lose more elsewhere than they gain).
-    #[arg(long)]
-    reentrant_rows: bool,
+    /// goes from 0.30 to 0.45, on a cylinder standing on a plate from 0.35 to 0.46 (`off`: none).
+    #[arg(long, value_parser = ["on", "off"], default_value = "on")]
+    reentrant_rows: String,
     /// How the boundary is assigned to CAD corners, curves and faces before nodes move.
     #[arg(long, value_enum, default_value = "chains")]
     capture: CaptureArg,
@@ -214,7 +213,7 @@ fn mesh(args: &MeshArgs) -> anyhow::Result<u8> {
         feature_angle: args.feature_angle,
         blocks: args.blocks == "on",
         smooth: !args.no_smooth,
-        reentrant_rows: args.reentrant_rows,
+        reentrant_rows: args.reentrant_rows == "on",
         frame: match args.frame {
             FrameArg::Aabb => FrameChoice::Aabb,
             FrameArg::Obb => FrameChoice::Obb,

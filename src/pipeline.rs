@@ -91,7 +91,7 @@ impl Default for Params {
             frame: FrameChoice::Auto,
             blocks: true,
             smooth: true,
-            reentrant_rows: false,
+            reentrant_rows: true,
             validate: cfg!(debug_assertions),
         }
     }
@@ -554,44 +554,7 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
     let (mut fitted, smoothing) = if captured || !params.smooth {
         (fitted, hex::smooth::SmoothStats::default())
     } else {
-        // What smoothing changes, kept to start again from: it moves nodes and lets some go of
-        // their role, never the hexes (taken from the first result if it comes to that).
-        let start = (
-            fitted.mesh.nodes.clone(),
-            fitted.roles.clone(),
-            fitted.on_triangle.clone(),
-            fitted.later_on_curve.clone(),
-        );
-        let h = fitted.h;
-        let (first, stats) = hex::smooth::smooth(fitted, &projector, progress)?;
-        // Inverted hexes and the minimum scaled Jacobian.
-        let tally = |f: &Fitted| {
-            let sj = crate::quality::scaled_jacobians(&f.mesh);
-            (sj.iter().filter(|&&s| s <= 0.0).count(), sj.iter().copied().fold(f64::INFINITY, f64::min))
-        };
-        let (bad, worst) = tally(&first);
-        if bad == 0 {
-            (first, stats)
-        } else {
-            // Which folds of thin hexes smoothing opens depends on the order it visits the nodes
-            // in; another order is another chance (the default featuretype at twelve sizes: one
-            // run left with an inverted hex in one order, none in the other).
-            progress(&format!(
-                "            {bad} inverted hexes left; smoothing again from the fit, the nodes visited in the other order"
-            ));
-            let (nodes, roles, on_triangle, later_on_curve) = start;
-            let hexes = first.mesh.hexes.clone();
-            let again = Fitted { mesh: hex::HexMesh { nodes, hexes }, roles, on_triangle, h, later_on_curve };
-            let (second, mut stats2) =
-                hex::smooth::smooth_in(again, &projector, hex::smooth::SweepOrder::Reverse, progress)?;
-            let (bad2, worst2) = tally(&second);
-            if (bad2, -worst2) < (bad, -worst) {
-                stats2.smoothed_again = true;
-                (second, stats2)
-            } else {
-                (first, hex::smooth::SmoothStats { smoothed_again: true, ..stats })
-            }
-        }
+        hex::resmooth::smooth_by_places(fitted, &projector, progress)?
     };
     check(v, "smooth", || fitted.mesh.validate())?;
     // Back to the input's coordinates.
@@ -612,10 +575,17 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
                 smoothing.released_to_free,
                 crate::tolerance::RELEASE_REACH_REL_H
             )
-        } + if smoothing.smoothed_again {
-            "; inverted hexes were left, so smoothing ran again from the fit with the nodes in the other order, and the better mesh was kept"
+        } + &if smoothing.again.rounds > 0 {
+            format!(
+                "; where hexes were left inverted or below {}, smoothed again from the fit in other orders \
+                 ({} rounds, {} places): {} came out better",
+                crate::tolerance::FOCUS_BELOW_SJ,
+                smoothing.again.rounds,
+                smoothing.again.places,
+                smoothing.again.taken
+            )
         } else {
-            ""
+            String::new()
         },
     );
 

@@ -177,13 +177,13 @@ fn featuretype_in_single_precision_meshes_the_same_at_any_rotation() {
         assert_eq!(a.quality.hexes, b.quality.hexes, "{angles:?}");
         let (qa, qb) = (&a.quality, &b.quality);
         assert!(
-            (qa.min_scaled_jacobian - qb.min_scaled_jacobian).abs() < 0.02,
+            (qa.min_scaled_jacobian - qb.min_scaled_jacobian).abs() < 0.01,
             "{angles:?}: min SJ {} against {}",
             qa.min_scaled_jacobian,
             qb.min_scaled_jacobian
         );
         assert!(
-            (qa.mean_scaled_jacobian - qb.mean_scaled_jacobian).abs() < 0.002,
+            (qa.mean_scaled_jacobian - qb.mean_scaled_jacobian).abs() < 0.001,
             "{angles:?}: mean SJ {} against {}",
             qa.mean_scaled_jacobian,
             qb.mean_scaled_jacobian

@@ -66,8 +66,9 @@ fn plates_with_a_circular_rim_are_valid() {
 
 #[test]
 fn cad_parts_have_no_inverted_hexes() {
-    // Measured: no inverted hex on any of them. featuretype at min SJ 0.229, none below 0.2, 1
-    // below 0.3, no sliver, every curve chained, 96.5 % of curve samples captured (0.225, 0, 16
+    // Measured: no inverted hex on any of them. featuretype at min SJ 0.300, none below 0.3, no
+    // sliver, every curve chained, 96.3 % of curve samples captured (0.229, 1 below 0.3 and
+    // 96.5 % before rows along re-entrant curves by default and smoothing again by places; 0.225, 0, 16
     // and 96.4 % before the nodes around a poor hex could make room for it; 0.133, 2, 9 and
     // 96.7 % before re-entrant chains stopped running round three sides of a quad; 0.134, 17,
     // 65 and 96.4 % before corners between two convex chains and a re-entrant one were split;
@@ -86,10 +87,9 @@ fn cad_parts_have_no_inverted_hexes() {
     // (0.118, 98 below 0.2, 99.5 % and 0.19 % before its tooth roots' corners at the end faces
     // were split; 0.098 and 103 before pattern moves; 0.094, 117,
     // 12; 0.0017, 133 and 0.754 % with seven curves left out when open curves went first).
-    // featuretype is still short of the bar.
-    let ft = Floor { name: "featuretype", min_sj: 0.18, mean_sj: 0.91, max_inverted: 0, max_poor: 2, max_slivers: 10 };
+    let ft = Floor { name: "featuretype", min_sj: 0.27, mean_sj: 0.91, max_inverted: 0, max_poor: 0, max_slivers: 10 };
     let report = check(&soup("featuretype.stl"), &ft);
-    assert!(report.quality.below_0_3 <= 4, "featuretype: {} hexes below 0.3", report.quality.below_0_3);
+    assert!(report.quality.below_0_3 <= 2, "featuretype: {} hexes below 0.3", report.quality.below_0_3);
     // The tip of its freeform wall's cusp, thinner than a cell, is 1.44 cells from the mesh: the
     // summary says so, and where.
     let far = report.fidelity.farthest;
@@ -112,13 +112,15 @@ fn cad_parts_have_no_inverted_hexes() {
     );
     assert!(report.fidelity.hausdorff_rel <= 0.002, "plate_holes: Hausdorff {}", report.fidelity.hausdorff_rel);
     // The L-bracket with five holes (one counterbored) and a filleted inner corner, tessellated
-    // from an OpenCASCADE solid (scripts/make_bracket.py): 0.296, none below 0.2, 5 below 0.3,
-    // 99.8 % of curve samples captured (0.204 and 6 before curve nodes at near-straight turns
+    // from an OpenCASCADE solid (scripts/make_bracket.py): 0.447, none below 0.3, 99.9 % of curve
+    // samples captured with rows along its counterbore's rim (see below; 0.296, 5 below 0.3 and
+    // 99.8 % without; 0.204 and 6 before curve nodes at near-straight turns
     // over poor hexes were let go of; 0.227, 8 and 99.9 % before pattern moves and the passes
     // over hexes below 0.3).
-    let bracket = Floor { name: "bracket", min_sj: 0.25, mean_sj: 0.96, max_inverted: 0, max_poor: 2, max_slivers: 2 };
+    let bracket = Floor { name: "bracket", min_sj: 0.4, mean_sj: 0.96, max_inverted: 0, max_poor: 0, max_slivers: 2 };
     let report = check(&soup("bracket_holes_fillet.stl"), &bracket);
     assert_eq!(report.mesh_euler, report.solid_euler, "bracket: holes closed");
+    assert_eq!(report.quality.below_0_3, 0, "bracket: hexes below 0.3");
     assert!(
         report.features_captured.curve_capture >= 0.99,
         "bracket: curves {}",
@@ -132,7 +134,7 @@ fn cad_parts_have_no_inverted_hexes() {
     let gear = gear();
     let report = check(
         &gear,
-        &Floor { name: "gear", min_sj: 0.25, mean_sj: 0.92, max_inverted: 0, max_poor: 0, max_slivers: 4 },
+        &Floor { name: "gear", min_sj: 0.28, mean_sj: 0.92, max_inverted: 0, max_poor: 0, max_slivers: 4 },
     );
     assert!(report.assignment.as_ref().is_some_and(|a| a.curves_left_out.is_empty()), "gear: curves left out");
     assert!(report.features_captured.curve_capture >= 0.98, "gear: curves {}", report.features_captured.curve_capture);
@@ -141,11 +143,11 @@ fn cad_parts_have_no_inverted_hexes() {
 
 #[test]
 fn rows_along_reentrant_rims_lift_the_bracket_and_the_boss() {
-    // With `--reentrant-rows`, the counterbore's rim of the bracket and the foot of the boss get a
-    // row of quads on either side: 0.447 and 0.461 measured (0.296 and 0.349 without), none
-    // below 0.3, every curve sample of the bracket within 0.1 h of a mesh edge. Every stage's
-    // `validate()` runs: the pillowed sets keep the mesh conformal and closed.
-    let params = Params { reentrant_rows: true, validate: true, ..Params::default() };
+    // By default the counterbore's rim of the bracket and the foot of the boss get a row of quads
+    // on either side: 0.447 and 0.461 measured (0.296 and 0.349 without), none below 0.3, every
+    // curve sample of the bracket within 0.1 h of a mesh edge. Every stage's `validate()` runs:
+    // the pillowed sets keep the mesh conformal and closed.
+    let params = Params { validate: true, ..Params::default() };
     let bracket =
         Floor { name: "bracket (rows)", min_sj: 0.4, mean_sj: 0.96, max_inverted: 0, max_poor: 0, max_slivers: 2 };
     let report = check_with(&soup("bracket_holes_fillet.stl"), &bracket, &params);
@@ -156,10 +158,21 @@ fn rows_along_reentrant_rims_lift_the_bracket_and_the_boss() {
         "bracket: curves {}",
         report.features_captured.curve_capture
     );
-    let report = check_with(
-        &as_stored(hexsculpt::shapes::plate_with_circle(2.0, 0.6, 0.7, 48, Some(1.0))),
+    let boss = || as_stored(hexsculpt::shapes::plate_with_circle(2.0, 0.6, 0.7, 48, Some(1.0)));
+    let with = check_with(
+        &boss(),
         &Floor { name: "boss (rows)", min_sj: 0.4, mean_sj: 0.97, max_inverted: 0, max_poor: 0, max_slivers: 0 },
         &params,
     );
-    assert!(report.reentrant_row_hexes > 0, "boss: no rows");
+    assert!(with.reentrant_row_hexes > 0, "boss: no rows");
+    // `--reentrant-rows off`: none, and the foot's poor hexes are back.
+    let off = Params { reentrant_rows: false, ..params };
+    let without = hexsculpt::pipeline::run(&boss(), &off, &|_| {}).unwrap().report;
+    assert_eq!(without.reentrant_row_hexes, 0);
+    assert!(
+        without.quality.min_scaled_jacobian < with.quality.min_scaled_jacobian - 0.05,
+        "boss: {} without rows, {} with",
+        without.quality.min_scaled_jacobian,
+        with.quality.min_scaled_jacobian
+    );
 }

@@ -115,11 +115,77 @@ fn either_sweep_order_untangles_and_they_differ() {
     assert_ne!(a.mesh.nodes, b.mesh.nodes, "the two orders gave the same mesh");
 }
 
-/// The gear at 20,000 cells (teeth about two cells wide): smoothing in the nodes' first order
-/// leaves two hexes inverted at tooth tips; in the other order none, and that mesh is kept.
+/// Two spots of a block made poor, far apart: two places that share no hex, and each taken from
+/// the other mesh only where that mesh is better there.
 #[test]
-fn inverted_hexes_left_by_one_sweep_order_are_smoothed_again_in_the_other() {
+fn places_share_no_hex_and_each_is_taken_on_its_own() {
+    use hexsculpt::hex::resmooth::{places, take_better, Score};
+    let k = 12;
+    let id = |i: usize, j: usize, l: usize| i + (k + 1) * (j + (k + 1) * l);
+    let (one, two) = (id(3, 3, 3), id(9, 9, 9));
+    let mut a = block(k);
+    a.mesh.nodes[one] += DVec3::new(0.45, 0.4, 0.0);
+    a.mesh.nodes[two] += DVec3::new(0.0, 0.4, 0.45);
+    let poor: Vec<u32> = (0..a.mesh.hexes.len() as u32)
+        .filter(|&h| hexsculpt::quality::scaled_jacobian(&hexsculpt::quality::hex_points(&a.mesh, h as usize)) < 0.3)
+        .collect();
+    assert!(!poor.is_empty());
+    let found = places(&a, 0.3, 1);
+    assert_eq!(found.len(), 2, "{found:?}");
+    assert!(found[0].nodes.contains(&one) && found[1].nodes.contains(&two));
+    assert!(found[0].hexes.iter().all(|h| !found[1].hexes.contains(h)), "the places share a hex");
+    assert!(poor.iter().all(|h| found.iter().any(|p| p.hexes.contains(h))), "a poor hex in no place");
+    // The other mesh: the first spot mended, the second one worse.
+    let mut b = a.clone();
+    b.mesh.nodes[one] = DVec3::splat(3.0);
+    b.mesh.nodes[two] += DVec3::new(0.0, 0.1, 0.1);
+    assert!(Score::of(&b, &found[0].hexes).better_than(Score::of(&a, &found[0].hexes)));
+    let kept = a.mesh.nodes[two];
+    assert_eq!(take_better(&mut a, &b, &found), vec![0]);
+    assert_eq!(a.mesh.nodes[one], DVec3::splat(3.0));
+    assert_eq!(a.mesh.nodes[two], kept);
+    // No poor hex: no place.
+    assert!(places(&block(k), 0.3, 4).is_empty());
+}
+
+/// Smoothing only some nodes moves none of the others, and still untangles where it may.
+#[test]
+fn smoothing_only_some_nodes_leaves_the_others_where_they_are() {
+    let k = 12;
+    let id = |i: usize, j: usize, l: usize| i + (k + 1) * (j + (k + 1) * l);
+    let mut f = block(k);
+    for i in 5..8 {
+        f.mesh.nodes[id(i, 6, 6)] += DVec3::new(0.3, 1.6, 1.7);
+    }
+    let soup = soup_of(hexsculpt::shapes::cuboid(DVec3::ZERO, DVec3::splat(k as f64)));
+    let solid = hexsculpt::surface::build_surface(&soup).unwrap();
+    let features = hexsculpt::features::features(&solid, hexsculpt::tolerance::FEATURE_ANGLE_DEG);
+    let query = SurfaceQuery::new(&solid.vertices, &solid.triangles, false).unwrap();
+    let projector = Projector::new(&solid, &features, &query, &f.roles).unwrap();
+    // The nodes within two cells of the thrown ones.
+    let movable: Vec<bool> = (0..f.mesh.nodes.len())
+        .map(|n| {
+            let (i, j, l) = (n % (k + 1), n / (k + 1) % (k + 1), n / (k + 1) / (k + 1));
+            (3..=9).contains(&i) && (4..=8).contains(&j) && (4..=8).contains(&l)
+        })
+        .collect();
+    let before = f.mesh.nodes.clone();
+    use hexsculpt::hex::smooth::{smooth_only, SweepOrder};
+    let (out, _) = smooth_only(f, &projector, SweepOrder::Shuffled(7), movable.clone(), &|_| {}).unwrap();
+    for n in (0..before.len()).filter(|&n| !movable[n]) {
+        assert_eq!(out.mesh.nodes[n], before[n], "node {n} moved");
+    }
+    assert!(movable.iter().zip(out.mesh.nodes.iter().zip(&before)).any(|(&m, (a, b))| m && a != b));
+    let worst = scaled_jacobians(&out.mesh).iter().copied().fold(f64::INFINITY, f64::min);
+    assert!(worst > 0.3, "min SJ {worst}");
+}
+
+/// The gear at 20,000 cells (teeth about two cells wide): the first smoothing leaves hexes
+/// inverted or poor at tooth tips; smoothing those places again in other orders mends them.
+#[test]
+fn hexes_left_poor_are_smoothed_again_place_by_place() {
     let r = &gear_at(20_000);
-    assert!(r.smoothing.smoothed_again, "the first order left no inverted hex: {:?}", r.smoothing);
+    let again = r.smoothing.again;
+    assert!(again.rounds > 0 && again.taken > 0, "nothing smoothed again: {again:?}");
     assert_eq!(r.quality.inverted, 0, "{:?}", r.quality.worst.first());
 }

@@ -1,6 +1,6 @@
 //! The whole pipeline at a coarse size on any parsed soup: a refusal or a conformal mesh whose
-//! report agrees with it, never a panic. Inputs of odd length also get rows along re-entrant
-//! curves (`--reentrant-rows`).
+//! report agrees with it, never a panic. Inputs of odd length are meshed without the rows along
+//! re-entrant curves (`--reentrant-rows off`).
 #![no_main]
 use hexsculpt::pipeline::{run, Params, Size};
 use libfuzzer_sys::fuzz_target;
@@ -11,7 +11,7 @@ fuzz_target!(|data: &[u8]| {
         return;
     }
     let params =
-        Params { size: Size::Cells(300), validate: true, reentrant_rows: data.len() % 2 == 1, ..Params::default() };
+        Params { size: Size::Cells(300), validate: true, reentrant_rows: data.len() % 2 == 0, ..Params::default() };
     if let Ok(out) = run(&soup, &params, &|_| {}) {
         out.fitted.mesh.validate().expect("the mesh is conformal");
         assert_eq!(out.report.quality.hexes, out.fitted.mesh.hexes.len());

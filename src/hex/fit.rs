@@ -17,6 +17,7 @@ use glam::{DMat3, DVec3};
 use rayon::prelude::*;
 
 /// A mesh whose boundary nodes lie on the surface.
+#[derive(Debug, Clone)]
 pub struct Fitted {
     pub mesh: HexMesh,
     /// Where each node may move (free, on a patch, a curve or a corner).

@@ -5,6 +5,7 @@ pub mod fit;
 pub mod mesh;
 pub mod pillow;
 pub mod project;
+pub mod resmooth;
 pub mod sculpt;
 pub mod smooth;
 pub mod untangle;

@@ -89,9 +89,8 @@ pub struct SmoothStats {
     pub put_on_curve: usize,
     /// Moves by the corner deficit at hexes still inverted or flat after optimisation.
     pub deficit_moves: usize,
-    /// Inverted hexes were left, and smoothing ran again from the fit with its nodes coloured in
-    /// the other order (see [`SweepOrder`]); the better of the two meshes was kept.
-    pub smoothed_again: bool,
+    /// Smoothing again where hexes were left poor (see [`crate::hex::resmooth`]).
+    pub again: crate::hex::resmooth::ResmoothStats,
 }
 
 /// The order in which the greedy colouring takes the nodes, and so the classes the sweeps visit
@@ -101,6 +100,8 @@ pub struct SmoothStats {
 pub enum SweepOrder {
     Forward,
     Reverse,
+    /// By a fixed pseudo-random key per node id, from this seed.
+    Shuffled(u64),
 }
 
 /// What a smoothing phase lets go of before its passes, so that the hexes still inverted get
@@ -125,6 +126,8 @@ struct Topology {
     nb_off: Vec<u32>,
     nb_list: Vec<u32>,
     order: SweepOrder,
+    /// The nodes smoothing may move; the others stay where they are, with their roles.
+    movable: Vec<bool>,
 }
 
 impl Topology {
@@ -442,7 +445,22 @@ fn colour_classes(nodes: &[usize], f: &Fitted, topo: &Topology) -> Vec<Vec<usize
             classes.iter_mut().for_each(|c| c.reverse());
             classes
         }
+        SweepOrder::Shuffled(seed) => {
+            let mut ordered = nodes.to_vec();
+            ordered.sort_by_key(|&n| (mix(n as u64 ^ mix(seed)), n));
+            let mut classes = crate::hex::colour_classes(&ordered, f.mesh.nodes.len(), sharing);
+            classes.iter_mut().for_each(|c| c.sort_unstable());
+            classes
+        }
     }
+}
+
+/// SplitMix64's finaliser: a well-spread 64-bit key for each 64-bit value.
+fn mix(mut x: u64) -> u64 {
+    x = x.wrapping_add(0x9e37_79b9_7f4a_7c15);
+    x = (x ^ (x >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    x = (x ^ (x >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    x ^ (x >> 31)
 }
 
 /// Move each node of each class (in parallel within a class) to what `propose` says, if anything.
@@ -671,6 +689,7 @@ fn optimise_free(
 /// sine is at most `max_sine`. Returns how many nodes left their curve.
 fn release_reflex_turns(
     f: &mut Fitted,
+    movable: &[bool],
     sj: &[f64],
     below: f64,
     max_sine: f64,
@@ -689,6 +708,9 @@ fn release_reflex_turns(
         for i in 0..4 {
             let (a, b, c, d) = (q[i], q[(i + 1) % 4], q[(i + 2) % 4], q[(i + 3) % 4]);
             let Role::Curve(pair) = f.roles[b as usize] else { continue };
+            if !movable[b as usize] {
+                continue;
+            }
             // The quad's own patch: its fourth node's, or the one its curve shares with b's.
             let own = match f.roles[d as usize] {
                 Role::Patch(p) => p,
@@ -731,18 +753,19 @@ fn release_reflex_turns(
 /// Lets the non-corner surface nodes of inverted hexes go to `to` (anywhere on the surface, or
 /// free, tethered where they leave it) when they are more bound than that. Returns how many
 /// were let go.
-fn release_inverted(f: &mut Fitted, sj: &[f64], to: Role, tethers: &mut [Option<Tether>]) -> usize {
+fn release_inverted(f: &mut Fitted, movable: &[bool], sj: &[f64], to: Role, tethers: &mut [Option<Tether>]) -> usize {
     let mut nodes: Vec<u32> = sj
         .iter()
         .enumerate()
         .filter(|(_, &s)| s <= tolerance::FLAT_SJ)
         .flat_map(|(h, _)| f.mesh.hexes[h])
         .filter(|&n| {
-            matches!(
-                (f.roles[n as usize], to),
-                (Role::Patch(_) | Role::Curve(_), Role::Surface)
-                    | (Role::Patch(_) | Role::Curve(_) | Role::Surface, Role::Free)
-            )
+            movable[n as usize]
+                && matches!(
+                    (f.roles[n as usize], to),
+                    (Role::Patch(_) | Role::Curve(_), Role::Surface)
+                        | (Role::Patch(_) | Role::Curve(_) | Role::Surface, Role::Free)
+                )
         })
         .collect();
     nodes.sort_unstable();
@@ -789,15 +812,28 @@ pub fn smooth(f: Fitted, projector: &Projector, progress: &dyn Fn(&str)) -> Resu
 
 /// [`smooth`], with the nodes coloured in `order`.
 pub fn smooth_in(
+    f: Fitted,
+    projector: &Projector,
+    order: SweepOrder,
+    progress: &dyn Fn(&str),
+) -> Result<(Fitted, SmoothStats), CgalError> {
+    let movable = vec![true; f.mesh.nodes.len()];
+    smooth_only(f, projector, order, movable, progress)
+}
+
+/// [`smooth_in`], moving only the nodes that `movable` marks (and letting go of their roles only):
+/// the others stay as they are. Their hexes' quality still counts in every move.
+pub fn smooth_only(
     mut f: Fitted,
     projector: &Projector,
     order: SweepOrder,
+    movable: Vec<bool>,
     progress: &dyn Fn(&str),
 ) -> Result<(Fitted, SmoothStats), CgalError> {
     let mut stats = SmoothStats::default();
     let (hex_off, hex_list) = f.mesh.node_hexes();
     let (nb_off, nb_list) = f.mesh.node_neighbours(&hex_off, &hex_list);
-    let topo = Topology { hex_off, hex_list, nb_off, nb_list, order };
+    let topo = Topology { hex_off, hex_list, nb_off, nb_list, order, movable };
     let n_nodes = f.mesh.nodes.len();
 
     // Band of free nodes near the surface, by breadth-first hops.
@@ -817,7 +853,7 @@ pub fn smooth_in(
         next.sort_unstable();
         front = next;
     }
-    let band: Vec<usize> = (0..n_nodes).filter(|&n| hops[n] != usize::MAX && hops[n] > 0).collect();
+    let band: Vec<usize> = (0..n_nodes).filter(|&n| hops[n] != usize::MAX && hops[n] > 0 && topo.movable[n]).collect();
     stats.band_nodes = band.len();
 
     // 1. Laplacian (Jacobi) on the band.
@@ -851,8 +887,9 @@ pub fn smooth_in(
     let corners = CornerPoints::of(&f.roles, f.h);
     let on_corner = |p: DVec3| corners.near(p);
     // Corners never move; curve nodes follow their curve neighbours only.
-    let surface_nodes: Vec<usize> =
-        (0..n_nodes).filter(|&n| f.is_surface(n) && !matches!(f.roles[n], Role::Corner(_))).collect();
+    let surface_nodes: Vec<usize> = (0..n_nodes)
+        .filter(|&n| topo.movable[n] && f.is_surface(n) && !matches!(f.roles[n], Role::Corner(_)))
+        .collect();
     let surface_classes = colour_classes(&surface_nodes, &f, &topo);
     let skin = Skin::of(&f);
     // How far the chords from curve node `n` at `p` to its neighbours on its curve (pair) stray
@@ -969,18 +1006,18 @@ pub fn smooth_in(
                 } else {
                     (tolerance::RELEASE_POOR_BELOW_SJ, tolerance::RELEASE_POOR_MAX_SINE)
                 };
-                let k = release_reflex_turns(&mut f, &sj, below, max_sine, &mut tethers);
+                let k = release_reflex_turns(&mut f, &topo.movable, &sj, below, max_sine, &mut tethers);
                 stats.released_turn_nodes += k;
                 Some(k)
             }
             Release::ReflexTurns | Release::PoorTurns => None,
             Release::ToSurface => {
-                let k = release_inverted(&mut f, &sj, Role::Surface, &mut tethers);
+                let k = release_inverted(&mut f, &topo.movable, &sj, Role::Surface, &mut tethers);
                 stats.released_to_surface += k;
                 Some(k)
             }
             Release::ToFree => {
-                let k = release_inverted(&mut f, &sj, Role::Free, &mut tethers);
+                let k = release_inverted(&mut f, &topo.movable, &sj, Role::Free, &mut tethers);
                 stats.released_to_free += k;
                 Some(k)
             }
@@ -1009,9 +1046,7 @@ pub fn smooth_in(
             flagged.sort_unstable();
             flagged.dedup();
         }
-        if !untangle {
-            flagged.retain(|&n| dirty[n]);
-        }
+        flagged.retain(|&n| topo.movable[n] && (untangle || dirty[n]));
         if flagged.is_empty() {
             done_phase = true;
             continue;

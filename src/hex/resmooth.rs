@@ -1,0 +1,225 @@
+//! Smoothing again, place by place, where smoothing left poor hexes.
+//!
+//! Where smoothing leaves a fold or a poor hex depends on the order it visits the nodes in (see
+//! [`SweepOrder`]): at a thin wall a last-bit difference decides whether a fold of flat hexes
+//! opens, and it reaches the whole mesh within a few passes. So another order is another draw,
+//! at every such place and independently. A place is a connected set of nodes (through shared
+//! hexes): the nodes of the hexes below [`tolerance::FOCUS_BELOW_SJ`], grown by a few hops. Each
+//! round smooths the places again from the fit, in another order, with the rest of the mesh held
+//! where it is, and keeps the new nodes of each place whose hexes come out better by [`Score`].
+//! Two places share no hex, so each choice stands alone. Choosing whole meshes instead needs
+//! every place right in one run: with the second order over the whole mesh, featuretype with
+//! rows (`--reentrant-rows`) at 44,000 cells went from one inverted hex to a minimum of 0.300,
+//! but at 47,000 kept two inverted hexes and at 35,000 one; place by place none are left at any
+//! of twelve sizes.
+//!
+//! A round's places are grown by [`GROW_HOPS`] more hops than the last one's: a place that one
+//! order could not mend may need more room. With one bar (0.3) and three rounds, twelve
+//! featuretype sizes with rows ended with 5 of 12 at a minimum of 0.300 without growing, 8 of 12
+//! growing by 3.
+//!
+//! Over 21 runs (featuretype, plate_holes and the gear at six sizes, the cylinder on a plate at
+//! three), with rows: 6 inverted hexes, 87 below 0.2, 203 below 0.3 and a mean minimum of 0.327
+//! after the first smoothing; none, 4, 25 and 0.352 after these rounds.
+use crate::cgal::CgalError;
+use crate::hex::fit::Fitted;
+use crate::hex::project::Projector;
+use crate::hex::project::Role;
+use crate::hex::smooth::{smooth, smooth_only, SmoothStats, SweepOrder};
+use crate::quality::{hex_points, scaled_jacobian};
+use crate::tolerance;
+use glam::DVec3;
+use rayon::prelude::*;
+
+/// Hops from a poor hex's nodes that its place takes in, in the first round.
+pub const HOPS: usize = 4;
+/// Hops more in each later round.
+pub const GROW_HOPS: usize = 3;
+/// A round whose places hold more than this share of the mesh's nodes is not run (nor are the
+/// later rounds of its bar): smoothing most of a coarse mesh again costs as much as the first
+/// smoothing and rarely comes out better (featuretype at 8,000 cells, 11,542 hexes: places of
+/// 38 % of its nodes round inverted hexes, then 36 %, 64 % and 88 % at the bar of 0.3, together
+/// one place better and 70 s instead of 26 s; both left with inverted hexes, 4 and 5).
+pub const MAX_SHARE: f64 = 0.25;
+/// The bars, in turn: places round the inverted and flat hexes first, each small, so that a
+/// place is not merged into a large one round hexes that are merely poor (the gear at 20,000
+/// cells: one place of 7,184 nodes at 0.3 that no order could take from 1 inverted hex to none);
+/// then places round the hexes below [`tolerance::FOCUS_BELOW_SJ`].
+pub const BARS: [f64; 2] = [tolerance::FLAT_SJ, tolerance::FOCUS_BELOW_SJ];
+/// The orders of each bar's rounds after the first smoothing's (the first is [`SweepOrder::Forward`]).
+/// Six rounds instead of three (one bar, no growing, no rows) gave featuretype the same minimum
+/// at 7 of twelve sizes and a higher one at 5 (0.233 -> 0.274, 0.287 -> 0.300, 0.280 -> 0.300, and
+/// by 0.002-0.004 at two), in up to half as much time again.
+pub const ORDERS: [SweepOrder; 3] = [SweepOrder::Reverse, SweepOrder::Shuffled(1), SweepOrder::Shuffled(2)];
+
+/// How the hexes of a place compare: fewer inverted (scaled Jacobian at most 0) first, then the
+/// higher minimum.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Score {
+    pub inverted: usize,
+    pub min: f64,
+}
+
+impl Score {
+    pub fn of(f: &Fitted, hexes: &[u32]) -> Score {
+        hexes.iter().fold(Score { inverted: 0, min: f64::INFINITY }, |s, &h| {
+            let v = scaled_jacobian(&hex_points(&f.mesh, h as usize));
+            Score { inverted: s.inverted + usize::from(v <= 0.0), min: s.min.min(v) }
+        })
+    }
+
+    pub fn better_than(self, other: Score) -> bool {
+        self.inverted < other.inverted || (self.inverted == other.inverted && self.min > other.min)
+    }
+}
+
+/// A place: its nodes and the hexes that touch them (both sorted).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Place {
+    pub nodes: Vec<usize>,
+    pub hexes: Vec<u32>,
+}
+
+/// The places around the hexes of `f` with a scaled Jacobian below `below`: their nodes grown by
+/// `hops` hops through shared hexes, split into connected sets, in order of their smallest node.
+pub fn places(f: &Fitted, below: f64, hops: usize) -> Vec<Place> {
+    let n_nodes = f.mesh.nodes.len();
+    let seeds: Vec<usize> =
+        (0..f.mesh.hexes.len()).into_par_iter().filter(|&h| scaled_jacobian(&hex_points(&f.mesh, h)) < below).collect();
+    if seeds.is_empty() {
+        return Vec::new();
+    }
+    let (hex_off, hex_list) = f.mesh.node_hexes();
+    let (nb_off, nb_list) = f.mesh.node_neighbours(&hex_off, &hex_list);
+    let hexes_of = |n: usize| &hex_list[hex_off[n] as usize..hex_off[n + 1] as usize];
+    let neighbours = |n: usize| &nb_list[nb_off[n] as usize..nb_off[n + 1] as usize];
+    let mut inside = vec![false; n_nodes];
+    let mut front: Vec<usize> = Vec::new();
+    for &h in &seeds {
+        for &n in &f.mesh.hexes[h] {
+            if !std::mem::replace(&mut inside[n as usize], true) {
+                front.push(n as usize);
+            }
+        }
+    }
+    for _ in 0..hops {
+        let mut next = Vec::new();
+        for &n in &front {
+            for &m in neighbours(n) {
+                if !std::mem::replace(&mut inside[m as usize], true) {
+                    next.push(m as usize);
+                }
+            }
+        }
+        front = next;
+    }
+    let mut out = Vec::new();
+    let mut seen = vec![false; n_nodes];
+    for start in 0..n_nodes {
+        if !inside[start] || std::mem::replace(&mut seen[start], true) {
+            continue;
+        }
+        let mut nodes = vec![start];
+        let mut i = 0;
+        while i < nodes.len() {
+            for &m in neighbours(nodes[i]) {
+                if inside[m as usize] && !std::mem::replace(&mut seen[m as usize], true) {
+                    nodes.push(m as usize);
+                }
+            }
+            i += 1;
+        }
+        nodes.sort_unstable();
+        let mut hexes: Vec<u32> = nodes.iter().flat_map(|&n| hexes_of(n).iter().copied()).collect();
+        hexes.sort_unstable();
+        hexes.dedup();
+        out.push(Place { nodes, hexes });
+    }
+    out
+}
+
+/// Take `b`'s nodes (positions, roles and surface triangles) into `a` at each of `places` where
+/// that makes the place's hexes better. `a` and `b` have the same hexes and differ only at the
+/// places' nodes. Returns the places taken.
+pub fn take_better(a: &mut Fitted, b: &Fitted, places: &[Place]) -> Vec<usize> {
+    debug_assert_eq!(a.mesh.hexes, b.mesh.hexes);
+    let mut taken = Vec::new();
+    for (i, place) in places.iter().enumerate() {
+        if Score::of(b, &place.hexes).better_than(Score::of(a, &place.hexes)) {
+            for &n in &place.nodes {
+                a.mesh.nodes[n] = b.mesh.nodes[n];
+                a.roles[n] = b.roles[n];
+                a.on_triangle[n] = b.on_triangle[n];
+            }
+            taken.push(i);
+        }
+    }
+    taken
+}
+
+/// What smoothing changes of a fitted mesh (it moves nodes and lets some go of their roles, never
+/// the hexes), kept to start places again from.
+struct Start {
+    nodes: Vec<DVec3>,
+    roles: Vec<Role>,
+    on_triangle: Vec<u32>,
+    later_on_curve: Vec<(u32, [u32; 2])>,
+}
+
+/// What the rounds did.
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
+pub struct ResmoothStats {
+    /// Rounds run (none where the first smoothing left no hex below the bar).
+    pub rounds: usize,
+    /// Places smoothed again, over all rounds.
+    pub places: usize,
+    /// Places taken from a later round, over all rounds.
+    pub taken: usize,
+}
+
+/// [`smooth`], then up to [`ORDERS`]`.len()` rounds of smoothing again at the places still poor.
+pub fn smooth_by_places(
+    f: Fitted,
+    projector: &Projector,
+    progress: &dyn Fn(&str),
+) -> Result<(Fitted, SmoothStats), CgalError> {
+    let start = Start {
+        nodes: f.mesh.nodes.clone(),
+        roles: f.roles.clone(),
+        on_triangle: f.on_triangle.clone(),
+        later_on_curve: f.later_on_curve.clone(),
+    };
+    let (mut best, mut stats) = smooth(f, projector, progress)?;
+    let mut rs = ResmoothStats::default();
+    for below in BARS {
+        for (round, &order) in ORDERS.iter().enumerate() {
+            let places = places(&best, below, HOPS + GROW_HOPS * round);
+            let nodes: usize = places.iter().map(|p| p.nodes.len()).sum();
+            if places.is_empty() || nodes as f64 > MAX_SHARE * best.mesh.nodes.len() as f64 {
+                break;
+            }
+            rs.places += places.len();
+            rs.rounds += 1;
+            let mut movable = vec![false; best.mesh.nodes.len()];
+            let mut again = best.clone();
+            for &n in places.iter().flat_map(|p| &p.nodes) {
+                movable[n] = true;
+                again.mesh.nodes[n] = start.nodes[n];
+                again.roles[n] = start.roles[n];
+                again.on_triangle[n] = start.on_triangle[n];
+            }
+            again.later_on_curve = start.later_on_curve.iter().copied().filter(|&(n, _)| movable[n as usize]).collect();
+            let (b, _) = smooth_only(again, projector, order, movable, &|_| {})?;
+            let taken = take_better(&mut best, &b, &places).len();
+            rs.taken += taken;
+            let what =
+                if below <= tolerance::FLAT_SJ { "inverted or flat".to_string() } else { format!("below {below}") };
+            progress(&format!(
+                "            smoothed again at {} places with hexes {what} ({nodes} nodes), in another order: {taken} better",
+                places.len(),
+            ));
+        }
+    }
+    stats.again = rs;
+    Ok((best, stats))
+}
