@@ -437,22 +437,18 @@ fn shortest_edge(f: &Fitted, topo: &Topology, n: usize) -> f64 {
 /// topology's [`SweepOrder`]; each class sorted.
 fn colour_classes(nodes: &[usize], f: &Fitted, topo: &Topology) -> Vec<Vec<usize>> {
     let sharing = |n: usize| topo.hexes(n).iter().flat_map(|&h| f.mesh.hexes[h as usize]);
-    match topo.order {
-        SweepOrder::Forward => crate::hex::colour_classes(nodes, f.mesh.nodes.len(), sharing),
-        SweepOrder::Reverse => {
-            let reversed: Vec<usize> = nodes.iter().rev().copied().collect();
-            let mut classes = crate::hex::colour_classes(&reversed, f.mesh.nodes.len(), sharing);
-            classes.iter_mut().for_each(|c| c.reverse());
-            classes
-        }
+    let ordered: std::borrow::Cow<[usize]> = match topo.order {
+        SweepOrder::Forward => nodes.into(),
+        SweepOrder::Reverse => nodes.iter().rev().copied().collect(),
         SweepOrder::Shuffled(seed) => {
-            let mut ordered = nodes.to_vec();
-            ordered.sort_by_key(|&n| (mix(n as u64 ^ mix(seed)), n));
-            let mut classes = crate::hex::colour_classes(&ordered, f.mesh.nodes.len(), sharing);
-            classes.iter_mut().for_each(|c| c.sort_unstable());
-            classes
+            let (mut ordered, salt) = (nodes.to_vec(), mix(seed));
+            ordered.sort_by_key(|&n| (mix(n as u64 ^ salt), n));
+            ordered.into()
         }
-    }
+    };
+    let mut classes = crate::hex::colour_classes(&ordered, f.mesh.nodes.len(), sharing);
+    classes.iter_mut().for_each(|c| c.sort_unstable());
+    classes
 }
 
 /// SplitMix64's finaliser: a well-spread 64-bit key for each 64-bit value.
