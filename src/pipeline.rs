@@ -586,6 +586,13 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
             )
         } else {
             String::new()
+        } + &if smoothing.again.off_role > 0 {
+            format!(
+                "; {} of {} nodes off their curve or surface put back, their places smoothed round them",
+                smoothing.again.back_on_role, smoothing.again.off_role
+            )
+        } else {
+            String::new()
         },
     );
 

@@ -46,8 +46,9 @@ fn smooth_parts_mesh_without_inverted_hexes() {
 /// boundary faces away from CAD curves and corners, edge-only boundary hexes) that `none` leaves,
 /// and the zip must remove some of them too. Where the pillow's curve chains leave no inverted
 /// hexes (smooth parts, the plate with holes and the through hole at this size), the default's
-/// minimum scaled Jacobian must also be at least `none`'s; on featuretype and on the L-block in an
-/// unaligned grid it is not yet (the chains' zigzags, see ARCHITECTURE.md).
+/// minimum scaled Jacobian must also be at least `none`'s; at this coarse size featuretype's
+/// features are one or two cells across and `none` can come out higher by leaving its edges (the
+/// comparison at the default size is the next test).
 #[test]
 fn every_boundary_mode_is_valid_and_the_default_removes_flattened_hexes() {
     use hexsculpt::grid::orient::FrameChoice;
@@ -102,6 +103,44 @@ fn every_boundary_mode_is_valid_and_the_default_removes_flattened_hexes() {
         );
         // The sculpted mesh is the same whatever comes after it.
         assert_eq!(none.sculpted_classes, collapse.sculpted_classes);
+    }
+}
+
+/// At the default size (about 50,000 hexes), the size the quality bar is set for, the default
+/// mode's minimum scaled Jacobian is at least `none`'s on every CAD part, and so is its curve
+/// capture. Measured: featuretype 0.300 against 0.093, the bracket 0.447 against 0.000, the gear
+/// 0.306 against 0.054, plate_holes 0.421 against 0.186, the cylinder on a plate 0.461 against
+/// 0.102, the plate with a hole 0.514 against 0.154. (At a few thousand cells `none` can come out
+/// higher, by leaving the CAD edges: see ARCHITECTURE.md.)
+#[test]
+fn at_the_default_size_the_default_mode_is_no_worse_than_none_on_every_cad_part() {
+    let parts = [
+        ("featuretype.stl", soup("featuretype.stl")),
+        ("bracket_holes_fillet.stl", soup("bracket_holes_fillet.stl")),
+        ("plate_holes.stl", soup("plate_holes.stl")),
+        ("gear", gear()),
+        ("boss", as_stored(hexsculpt::shapes::plate_with_circle(2.0, 0.6, 0.7, 48, Some(1.0)))),
+        ("hole", as_stored(hexsculpt::shapes::plate_with_circle(2.0, 0.8, 0.7, 48, None))),
+    ];
+    for (name, part) in parts {
+        let report = |boundary| {
+            let out = run(&part, &Params { boundary, ..Params::default() }, &|_| {})
+                .unwrap_or_else(|e| panic!("{name}: {e}"));
+            assert_valid(name, &out.fitted.mesh);
+            out.report
+        };
+        let (default, none) = (report(Params::default().boundary), report(Boundary::None));
+        let (d, n) = (&default.quality, &none.quality);
+        assert!(d.inverted <= n.inverted, "{name}: {} inverted against none's {}", d.inverted, n.inverted);
+        assert!(
+            d.min_scaled_jacobian >= n.min_scaled_jacobian,
+            "{name}: default min SJ {} below none's {}",
+            d.min_scaled_jacobian,
+            n.min_scaled_jacobian
+        );
+        let (dc, nc) = (default.features_captured.curve_capture, none.features_captured.curve_capture);
+        assert!(dc >= nc, "{name}: default captures {dc} of the curve samples, none {nc}");
+        assert_eq!(default.boundary_classes.flattened(), 0, "{name}: flattened hexes left");
     }
 }
 

@@ -67,7 +67,7 @@ fn plates_with_a_circular_rim_are_valid() {
 #[test]
 fn cad_parts_have_no_inverted_hexes() {
     // Measured: no inverted hex on any of them. featuretype at min SJ 0.300, none below 0.3, no
-    // sliver, every curve chained, 96.3 % of curve samples captured (0.229, 1 below 0.3 and
+    // sliver, every curve chained, 96.5 % of curve samples captured (0.229, 1 below 0.3 and
     // 96.5 % before rows along re-entrant curves by default and smoothing again by places; 0.225, 0, 16
     // and 96.4 % before the nodes around a poor hex could make room for it; 0.133, 2, 9 and
     // 96.7 % before re-entrant chains stopped running round three sides of a quad; 0.134, 17,
@@ -82,9 +82,9 @@ fn cad_parts_have_no_inverted_hexes() {
     // 0.421 (0.357 before pattern moves), none below 0.3, no sliver, its five holes open, 99.9 % of curve samples captured and
     // Hausdorff 0.11 % of the diagonal with columns of cells through its holes (0.462 with the
     // holes filled, 1.25 % and 82 %; 0.281 before; 0.026 and 20 below 0.2 without planes
-    // through its filleted bottom and sides); the gear at 0.306, none below 0.3, no sliver,
-    // every curve chained, 98.9 % of curve samples captured, Hausdorff 0.21 % of the diagonal
-    // (0.118, 98 below 0.2, 99.5 % and 0.19 % before its tooth roots' corners at the end faces
+    // through its filleted bottom and sides); the gear at 0.371 (below), none below 0.3, no sliver,
+    // every curve chained (0.306, 98.9 % of curve samples captured and Hausdorff 0.21 % of the diagonal
+    // before the corner copies went on their curves; 0.118, 98 below 0.2, 99.5 % and 0.19 % before its tooth roots' corners at the end faces
     // were split; 0.098 and 103 before pattern moves; 0.094, 117,
     // 12; 0.0017, 133 and 0.754 % with seven curves left out when open curves went first).
     let ft = Floor { name: "featuretype", min_sj: 0.27, mean_sj: 0.91, max_inverted: 0, max_poor: 0, max_slivers: 10 };
@@ -131,14 +131,25 @@ fn cad_parts_have_no_inverted_hexes() {
         "bracket: corners {}",
         report.features_captured.corner_capture
     );
+    // The gear: 0.371, every curve sample and corner captured, Hausdorff 0.105 % of the diagonal,
+    // with the side copies at its tooth roots' corners on both end faces put on their curves by
+    // smoothing their places round them (0.306, 98.9 % and 0.21 % with 20 of them left off the
+    // curve, each leaving the curve's first cell up to 0.4 h off).
     let gear = gear();
     let report = check(
         &gear,
-        &Floor { name: "gear", min_sj: 0.28, mean_sj: 0.92, max_inverted: 0, max_poor: 0, max_slivers: 4 },
+        &Floor { name: "gear", min_sj: 0.34, mean_sj: 0.92, max_inverted: 0, max_poor: 0, max_slivers: 4 },
     );
     assert!(report.assignment.as_ref().is_some_and(|a| a.curves_left_out.is_empty()), "gear: curves left out");
-    assert!(report.features_captured.curve_capture >= 0.98, "gear: curves {}", report.features_captured.curve_capture);
-    assert!(report.fidelity.hausdorff_rel <= 0.003, "gear: Hausdorff {}", report.fidelity.hausdorff_rel);
+    let again = report.smoothing.again;
+    assert!(again.off_role > 0 && again.back_on_role == again.off_role, "gear: {again:?}");
+    assert!(report.features_captured.curve_capture >= 0.995, "gear: curves {}", report.features_captured.curve_capture);
+    assert!(
+        report.features_captured.corner_capture >= 1.0,
+        "gear: corners {}",
+        report.features_captured.corner_capture
+    );
+    assert!(report.fidelity.hausdorff_rel <= 0.0013, "gear: Hausdorff {}", report.fidelity.hausdorff_rel);
 }
 
 #[test]

@@ -52,6 +52,11 @@ pub const BARS: [f64; 2] = [tolerance::FLAT_SJ, tolerance::FOCUS_BELOW_SJ];
 /// by 0.002-0.004 at two), in up to half as much time again.
 pub const ORDERS: [SweepOrder; 3] = [SweepOrder::Reverse, SweepOrder::Shuffled(1), SweepOrder::Shuffled(2)];
 
+/// The orders the places round nodes put back on their roles are smoothed in, until one serves
+/// (see [`back_on_roles`]). featuretype puts 15 of its 30 back in the first, 22 in two and 24 in
+/// four, each order a second or more of smoothing; the gear all of its 23 in the first.
+pub const BACK_ORDERS: [SweepOrder; 2] = [SweepOrder::Forward, SweepOrder::Reverse];
+
 /// How the hexes of a place compare: fewer inverted (scaled Jacobian at most 0) first, then the
 /// higher minimum.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -83,9 +88,15 @@ pub struct Place {
 /// The places around the hexes of `f` with a scaled Jacobian below `below`: their nodes grown by
 /// `hops` hops through shared hexes, split into connected sets, in order of their smallest node.
 pub fn places(f: &Fitted, below: f64, hops: usize) -> Vec<Place> {
-    let n_nodes = f.mesh.nodes.len();
     let seeds: Vec<usize> =
         (0..f.mesh.hexes.len()).into_par_iter().filter(|&h| scaled_jacobian(&hex_points(&f.mesh, h)) < below).collect();
+    places_round(f, &seeds, hops)
+}
+
+/// The places around the hexes `seeds` of `f`: their nodes grown by `hops` hops through shared
+/// hexes, split into connected sets, in order of their smallest node.
+pub fn places_round(f: &Fitted, seeds: &[usize], hops: usize) -> Vec<Place> {
+    let n_nodes = f.mesh.nodes.len();
     if seeds.is_empty() {
         return Vec::new();
     }
@@ -95,7 +106,7 @@ pub fn places(f: &Fitted, below: f64, hops: usize) -> Vec<Place> {
     let neighbours = |n: usize| &nb_list[nb_off[n] as usize..nb_off[n + 1] as usize];
     let mut inside = vec![false; n_nodes];
     let mut front: Vec<usize> = Vec::new();
-    for &h in &seeds {
+    for &h in seeds {
         for &n in &f.mesh.hexes[h] {
             if !std::mem::replace(&mut inside[n as usize], true) {
                 front.push(n as usize);
@@ -175,6 +186,12 @@ pub struct ResmoothStats {
     pub places: usize,
     /// Places taken from a later round, over all rounds.
     pub taken: usize,
+    /// Nodes that smoothing let go of their roles, or side copies at corners it left off their
+    /// re-entrant curve (where putting one on it would have dropped a hex below
+    /// [`tolerance::ON_CURVE_KEEP_SJ`]); and of them those put back with their place smoothed
+    /// round them (see [`back_on_roles`]).
+    pub off_role: usize,
+    pub back_on_role: usize,
 }
 
 /// [`smooth`], then up to [`ORDERS`]`.len()` rounds of smoothing again at the places still poor.
@@ -220,6 +237,90 @@ pub fn smooth_by_places(
             ));
         }
     }
+    // Where smoothing let nodes go of their roles, or left a corner's side copy off its curve,
+    // try them on again with their places smoothed round them.
+    let later = start.later_on_curve.iter().map(|&(n, pair)| (n, Role::Curve(pair)));
+    let mut target = start.roles.clone();
+    later.for_each(|(n, role)| target[n as usize] = role);
+    let off: Vec<(u32, Role)> = (0..best.mesh.nodes.len() as u32)
+        .filter(|&n| best.roles[n as usize] != target[n as usize])
+        .map(|n| (n, target[n as usize]))
+        .collect();
+    rs.off_role = off.len();
+    rs.back_on_role = back_on_roles(&mut best, &off, projector)?;
+    if !off.is_empty() {
+        progress(&format!(
+            "            {} of {} nodes left off their curve or surface put back, their places smoothed round them",
+            rs.back_on_role,
+            off.len()
+        ));
+    }
     stats.again = rs;
     Ok((best, stats))
+}
+
+/// Put the nodes `off` on their roles again (a patch, a curve, the surface), each place round
+/// them (grown [`HOPS`] hops) smoothed again with them held there, in each of [`BACK_ORDERS`]
+/// until one serves. A place is taken when more of its nodes end on their roles, no more of its hexes
+/// are inverted, and its minimum stays at least where it was or at
+/// [`tolerance::ON_CURVE_KEEP_SJ`]. They are the side copies at corners where two split chains
+/// meet a re-entrant curve that could not go onto it when smoothing ended (on the gear, whose
+/// tooth roots end at such corners on both end faces, each left the curve's first cell up to 0.4
+/// h off it), and the nodes smoothing let go of at hexes that stayed inverted. Returns how many
+/// went back.
+fn back_on_roles(best: &mut Fitted, off: &[(u32, Role)], projector: &Projector) -> Result<usize, CgalError> {
+    if off.is_empty() {
+        return Ok(0);
+    }
+    let (hex_off, hex_list) = best.mesh.node_hexes();
+    let mut seeds: Vec<usize> = off
+        .iter()
+        .flat_map(|&(n, _)| hex_list[hex_off[n as usize] as usize..hex_off[n as usize + 1] as usize].iter())
+        .map(|&h| h as usize)
+        .collect();
+    seeds.sort_unstable();
+    seeds.dedup();
+    let mut open = places_round(best, &seeds, HOPS);
+    let on = |f: &Fitted, place: &Place| {
+        off.iter()
+            .filter(|&&(n, role)| place.nodes.binary_search(&(n as usize)).is_ok() && f.roles[n as usize] == role)
+            .count()
+    };
+    let items: Vec<(Role, DVec3)> = off.iter().map(|&(n, role)| (role, best.mesh.nodes[n as usize])).collect();
+    let onto = projector.project(&items)?;
+    let mut put = 0;
+    for order in BACK_ORDERS {
+        if open.is_empty() {
+            break;
+        }
+        let mut movable = vec![false; best.mesh.nodes.len()];
+        open.iter().flat_map(|p| &p.nodes).for_each(|&n| movable[n] = true);
+        let mut again = best.clone();
+        again.later_on_curve = Vec::new();
+        for (&(n, role), &(p, t)) in off.iter().zip(&onto) {
+            let n = n as usize;
+            if movable[n] {
+                again.mesh.nodes[n] = p;
+                again.roles[n] = role;
+                again.on_triangle[n] = t;
+            }
+        }
+        let (b, _) = smooth_only(again, projector, order, movable, &|_| {})?;
+        open.retain(|place| {
+            let (was, now) = (Score::of(best, &place.hexes), Score::of(&b, &place.hexes));
+            let (before, after) = (on(best, place), on(&b, place));
+            let take =
+                after > before && now.inverted <= was.inverted && now.min >= was.min.min(tolerance::ON_CURVE_KEEP_SJ);
+            if take {
+                for &n in &place.nodes {
+                    best.mesh.nodes[n] = b.mesh.nodes[n];
+                    best.roles[n] = b.roles[n];
+                    best.on_triangle[n] = b.on_triangle[n];
+                }
+                put += after - before;
+            }
+            !take
+        });
+    }
+    Ok(put)
 }
