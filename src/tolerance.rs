@@ -157,8 +157,12 @@ pub const CIRCLE_ROUND_REL_R: f64 = 0.02;
 pub const CIRCLE_MIN_VERTICES: usize = 6;
 
 /// Circles of radius up to this many cells get a column of cells through them. A grid of cells no
-/// wider than about one cell always has one inside a circle of radius sqrt(2) cells.
-pub const CIRCLE_COLUMN_MAX_REL_H: f64 = 1.5;
+/// wider than about one cell always has one inside a circle of radius sqrt(2) cells; up to this
+/// radius the column also sets how many nodes go round the rim (see `grid::orient`): the bracket's
+/// small hole (radius 1.9 cells) had eight irregular ones, its wall up to 0.44 of a cell off the
+/// mesh, and has twelve with a column of three by three cells (Hausdorff 0.37 % of the diagonal to
+/// 0.17 %). Larger circles with columns of four by four came out worse (0.18 %, minimum 0.34).
+pub const CIRCLE_COLUMN_MAX_REL_H: f64 = 3.0;
 
 /// Half the width of that column, as a fraction of the circle's radius: its cells' corners lie at
 /// 0.85 of the radius from the centre, inside the circle.

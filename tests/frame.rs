@@ -125,11 +125,14 @@ fn small_holes_stay_open_through_a_column_of_cells() {
         );
         assert!(!r.summary().contains("Euler"), "{}", r.summary());
     }
-    // Coarser, with the holes under 0.8 cells of radius, they are closed: the summary says so.
+    // Coarser, with the holes under 0.8 cells of radius, they get no column of their own; the
+    // countersinks' columns (radius under 3 cells) keep four of them open, the counterbored one is
+    // closed (Euler characteristic -6), and the summary says so.
     let coarse = mesh(part, &params(20000));
     assert_ne!(coarse.report.mesh_euler, coarse.report.solid_euler);
+    assert!(coarse.report.quality.inverted == 0, "{} inverted", coarse.report.quality.inverted);
     assert!(
-        coarse.report.summary().contains("WARNING: the mesh's boundary has Euler characteristic 2"),
+        coarse.report.summary().contains("WARNING: the mesh's boundary has Euler characteristic -6"),
         "{}",
         coarse.report.summary()
     );

@@ -67,7 +67,8 @@ fn plates_with_a_circular_rim_are_valid() {
 #[test]
 fn cad_parts_have_no_inverted_hexes() {
     // Measured: no inverted hex on any of them. featuretype at min SJ 0.300, none below 0.3, no
-    // sliver, every curve chained, 96.5 % of curve samples captured (0.229, 1 below 0.3 and
+    // sliver, every curve chained, 97.9 % of curve samples captured (96.5 % before its small holes got
+    // columns of three by three cells; 0.229, 1 below 0.3 and
     // 96.5 % before rows along re-entrant curves by default and smoothing again by places; 0.225, 0, 16
     // and 96.4 % before the nodes around a poor hex could make room for it; 0.133, 2, 9 and
     // 96.7 % before re-entrant chains stopped running round three sides of a quad; 0.134, 17,
@@ -112,20 +113,23 @@ fn cad_parts_have_no_inverted_hexes() {
     );
     assert!(report.fidelity.hausdorff_rel <= 0.002, "plate_holes: Hausdorff {}", report.fidelity.hausdorff_rel);
     // The L-bracket with five holes (one counterbored) and a filleted inner corner, tessellated
-    // from an OpenCASCADE solid (scripts/make_bracket.py): 0.447, none below 0.3, 99.9 % of curve
-    // samples captured with rows along its counterbore's rim (see below; 0.296, 5 below 0.3 and
+    // from an OpenCASCADE solid (scripts/make_bracket.py): 0.379, none below 0.3, every curve
+    // sample captured and Hausdorff 0.17 % of the diagonal, its small hole with a column of three
+    // by three cells (0.447, 99.9 % and 0.37 % with eight irregular nodes round it); with rows
+    // along its counterbore's rim (see below; 0.296, 5 below 0.3 and
     // 99.8 % without; 0.204 and 6 before curve nodes at near-straight turns
     // over poor hexes were let go of; 0.227, 8 and 99.9 % before pattern moves and the passes
     // over hexes below 0.3).
-    let bracket = Floor { name: "bracket", min_sj: 0.4, mean_sj: 0.96, max_inverted: 0, max_poor: 0, max_slivers: 2 };
+    let bracket = Floor { name: "bracket", min_sj: 0.34, mean_sj: 0.96, max_inverted: 0, max_poor: 0, max_slivers: 2 };
     let report = check(&soup("bracket_holes_fillet.stl"), &bracket);
     assert_eq!(report.mesh_euler, report.solid_euler, "bracket: holes closed");
     assert_eq!(report.quality.below_0_3, 0, "bracket: hexes below 0.3");
     assert!(
-        report.features_captured.curve_capture >= 0.99,
+        report.features_captured.curve_capture >= 0.998,
         "bracket: curves {}",
         report.features_captured.curve_capture
     );
+    assert!(report.fidelity.hausdorff_rel <= 0.0022, "bracket: Hausdorff {}", report.fidelity.hausdorff_rel);
     assert!(
         report.features_captured.corner_capture >= 1.0,
         "bracket: corners {}",
@@ -155,12 +159,13 @@ fn cad_parts_have_no_inverted_hexes() {
 #[test]
 fn rows_along_reentrant_rims_lift_the_bracket_and_the_boss() {
     // By default the counterbore's rim of the bracket and the foot of the boss get a row of quads
-    // on either side: 0.447 and 0.461 measured (0.296 and 0.349 without), none below 0.3, every
+    // on either side: 0.379 and 0.461 measured (0.447 on the bracket before its small hole got a
+    // column) (0.296 and 0.349 without), none below 0.3, every
     // curve sample of the bracket within 0.1 h of a mesh edge. Every stage's `validate()` runs:
     // the pillowed sets keep the mesh conformal and closed.
     let params = Params { validate: true, ..Params::default() };
     let bracket =
-        Floor { name: "bracket (rows)", min_sj: 0.4, mean_sj: 0.96, max_inverted: 0, max_poor: 0, max_slivers: 2 };
+        Floor { name: "bracket (rows)", min_sj: 0.34, mean_sj: 0.96, max_inverted: 0, max_poor: 0, max_slivers: 2 };
     let report = check_with(&soup("bracket_holes_fillet.stl"), &bracket, &params);
     assert!(report.reentrant_row_hexes > 0, "bracket: no rows");
     assert_eq!(report.quality.below_0_3, 0, "bracket: hexes below 0.3");

@@ -244,12 +244,14 @@ fn flat_parts(out: &Surface, features: &FeatureModel, c: f64, h: f64) -> Vec<(us
     parts
 }
 
-/// Grid-plane offsets `(axis, offset)` that pass a column of two by two cells through every small
-/// circular CAD loop lying across a frame axis: three planes along each axis of the circle's
-/// plane, through its centre and at plus and minus [`tolerance::CIRCLE_COLUMN_HALF_REL_R`] of its
-/// radius. Across a hole narrower than about three cells an arbitrary grid may have no cell that
-/// misses the solid, and the "keep every cell that touches it" rule fills the hole; the column
-/// keeps it open, with eight boundary nodes round it for its curves' chains. Circles of radius up
+/// Grid-plane offsets `(axis, offset)` that pass a column of k by k cells through every small
+/// circular CAD loop lying across a frame axis: k + 1 planes along each axis of the circle's
+/// plane, evenly from minus to plus [`tolerance::CIRCLE_COLUMN_HALF_REL_R`] of its radius. Across
+/// a hole narrower than about three cells an arbitrary grid may have no cell that misses the
+/// solid, and the "keep every cell that touches it" rule fills the hole; the column keeps it
+/// open, with 4k boundary nodes round it for its curves' chains: k is the fewest (from 2) whose
+/// chords, spread evenly round the circle, lie within [`tolerance::CAPTURE_REL_H`] of it, as long
+/// as the cells stay [`tolerance::CIRCLE_COLUMN_MIN_CELL_REL_H`] wide. Circles of radius up
 /// to [`tolerance::CIRCLE_COLUMN_MAX_REL_H`] cells are taken, and none whose cells would be
 /// thinner than the thinnest cell. A larger circle round the same axis (a counterbore or a
 /// countersink above the hole), up to [`tolerance::CIRCLE_RING_MAX_REL_H`] cells, gets two
@@ -291,8 +293,17 @@ fn circle_columns(out: &Surface, features: &FeatureModel, h: f64) -> Vec<(usize,
                 continue;
             }
             (vec![-half, half], half)
-        } else if r <= tolerance::CIRCLE_COLUMN_MAX_REL_H * h && half >= tolerance::CIRCLE_COLUMN_MIN_CELL_REL_H * h {
-            (vec![-half, 0.0, half], half)
+        } else if r <= tolerance::CIRCLE_COLUMN_MAX_REL_H * h {
+            // k cells across: the fewest whose ring of 4k boundary nodes, spread evenly round the
+            // circle, keeps its chords within the capture tolerance of it, but no more than keep
+            // the cells at least the column's thinnest.
+            let widest = (2.0 * half / (tolerance::CIRCLE_COLUMN_MIN_CELL_REL_H * h)).floor() as usize;
+            if widest < 2 {
+                continue;
+            }
+            let sag = |k: usize| r * (1.0 - (std::f64::consts::PI / (4 * k) as f64).cos());
+            let k = (2..=widest).find(|&k| sag(k) <= tolerance::CAPTURE_REL_H * h).unwrap_or(widest);
+            ((0..=k).map(|i| -half + 2.0 * half * i as f64 / k as f64).collect(), half)
         } else {
             continue;
         };
