@@ -108,10 +108,10 @@ fn every_boundary_mode_is_valid_and_the_default_removes_flattened_hexes() {
 
 /// At the default size (about 50,000 hexes), the size the quality bar is set for, the default
 /// mode's minimum scaled Jacobian is at least `none`'s on every CAD part, and so is its curve
-/// capture. Measured: featuretype 0.300 against 0.093, the bracket 0.447 against 0.000, the gear
-/// 0.306 against 0.054, plate_holes 0.421 against 0.186, the cylinder on a plate 0.461 against
+/// capture. Measured: featuretype 0.300 against 0.121, the bracket 0.379 against 0.000, the gear
+/// 0.371 against 0.059, plate_holes 0.421 against 0.246, the cylinder on a plate 0.461 against
 /// 0.102, the plate with a hole 0.514 against 0.154. (At a few thousand cells `none` can come out
-/// higher, by leaving the CAD edges: see ARCHITECTURE.md.)
+/// higher, by leaving the CAD edges: see ARCHITECTURE.md.) Every mode's mesh is validated.
 #[test]
 fn at_the_default_size_the_default_mode_is_no_worse_than_none_on_every_cad_part() {
     let parts = [
@@ -130,6 +130,9 @@ fn at_the_default_size_the_default_mode_is_no_worse_than_none_on_every_cad_part(
             out.report
         };
         let (default, none) = (report(Params::default().boundary), report(Boundary::None));
+        // The other two modes keep the mesh all-hex, conformal and closed at this size too.
+        report(Boundary::Collapse);
+        report(Boundary::Both);
         let (d, n) = (&default.quality, &none.quality);
         assert!(d.inverted <= n.inverted, "{name}: {} inverted against none's {}", d.inverted, n.inverted);
         assert!(
