@@ -239,13 +239,17 @@ pub fn smooth_by_places(
     }
     // Where smoothing let nodes go of their roles, or left a corner's side copy off its curve,
     // try them on again with their places smoothed round them.
-    let later = start.later_on_curve.iter().map(|&(n, pair)| (n, Role::Curve(pair)));
-    let mut target = start.roles.clone();
-    later.for_each(|(n, role)| target[n as usize] = role);
+    let mut later: Vec<(u32, Role)> = start.later_on_curve.iter().map(|&(n, pair)| (n, Role::Curve(pair))).collect();
+    later.sort_unstable_by_key(|&(n, _)| n);
+    let target = |n: u32| match later.binary_search_by_key(&n, |&(m, _)| m) {
+        Ok(i) => later[i].1,
+        Err(_) => start.roles[n as usize],
+    };
     let off: Vec<(u32, Role)> = (0..best.mesh.nodes.len() as u32)
-        .filter(|&n| best.roles[n as usize] != target[n as usize])
-        .map(|n| (n, target[n as usize]))
+        .map(|n| (n, target(n)))
+        .filter(|&(n, role)| best.roles[n as usize] != role)
         .collect();
+    drop(start);
     rs.off_role = off.len();
     rs.back_on_role = back_on_roles(&mut best, &off, projector)?;
     if !off.is_empty() {
