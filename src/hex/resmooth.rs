@@ -157,15 +157,20 @@ pub fn take_better(a: &mut Fitted, b: &Fitted, places: &[Place]) -> Vec<usize> {
     let mut taken = Vec::new();
     for (i, place) in places.iter().enumerate() {
         if Score::of(b, &place.hexes).better_than(Score::of(a, &place.hexes)) {
-            for &n in &place.nodes {
-                a.mesh.nodes[n] = b.mesh.nodes[n];
-                a.roles[n] = b.roles[n];
-                a.on_triangle[n] = b.on_triangle[n];
-            }
+            take(a, b, place);
             taken.push(i);
         }
     }
     taken
+}
+
+/// Take `b`'s nodes at `place` (positions, roles and surface triangles) into `a`.
+fn take(a: &mut Fitted, b: &Fitted, place: &Place) {
+    for &n in &place.nodes {
+        a.mesh.nodes[n] = b.mesh.nodes[n];
+        a.roles[n] = b.roles[n];
+        a.on_triangle[n] = b.on_triangle[n];
+    }
 }
 
 /// What smoothing changes of a fitted mesh (it moves nodes and lets some go of their roles, never
@@ -313,17 +318,13 @@ fn back_on_roles(best: &mut Fitted, off: &[(u32, Role)], projector: &Projector) 
         open.retain(|place| {
             let (was, now) = (Score::of(best, &place.hexes), Score::of(&b, &place.hexes));
             let (before, after) = (on(best, place), on(&b, place));
-            let take =
+            let keep =
                 after > before && now.inverted <= was.inverted && now.min >= was.min.min(tolerance::ON_CURVE_KEEP_SJ);
-            if take {
-                for &n in &place.nodes {
-                    best.mesh.nodes[n] = b.mesh.nodes[n];
-                    best.roles[n] = b.roles[n];
-                    best.on_triangle[n] = b.on_triangle[n];
-                }
+            if keep {
+                take(best, &b, place);
                 put += after - before;
             }
-            !take
+            !keep
         });
     }
     Ok(put)
