@@ -116,7 +116,7 @@ struct MeshArgs {
     /// Pillow the hexes along each side of long re-entrant CAD edges once more, where the grid runs
     /// across them (a counterbore's rim, a boss's foot): each gets a row of quads on either side, so
     /// that no quad there has three nodes on the edge. On the bracket the minimum scaled Jacobian
-    /// goes from 0.31 to 0.38, on a cylinder standing on a plate from 0.35 to 0.46 (`off`: none).
+    /// goes from 0.30 to 0.38, on a cylinder standing on a plate from 0.35 to 0.46 (`off`: none).
     #[arg(long, value_parser = ["on", "off"], default_value = "on")]
     reentrant_rows: String,
     /// How the boundary is assigned to CAD corners, curves and faces before nodes move.

@@ -117,9 +117,19 @@ pub const POOR_SJ: f64 = 0.2;
 pub const BAR_SJ: f64 = 0.3;
 
 /// A CAD curve point or corner is captured when a mesh edge or node is within this fraction of
-/// `h` (the bar's measure); curves are sampled at the same spacing. The optimiser keeps a curve
-/// node's chords this close to their curve at their midpoints (or no farther than they were).
+/// `h` (the bar's measure); curves are sampled at the same spacing.
 pub const CAPTURE_REL_H: f64 = 0.1;
+
+/// The optimiser keeps a curve node's chords this close to their curve at their midpoints, as a
+/// fraction of `h` (or no farther than they were). Less than the capture tolerance: the chords
+/// of small arcs are shorter than a cell, and the bar is also read against the mesh's own edge
+/// length, which is shorter than `h` on such parts (featuretype's boundary edges: 0.85 h at the
+/// median). With the capture tolerance itself the optimiser let featuretype's chords round its
+/// pockets' rounded corners sag to just over that and captured 97.1 % of its curves at the
+/// default size (96.1-97.7 % over twelve sizes); with 0.06 h, 98.1 % (96.9-98.5 %), with the
+/// same minimum (0.300 at every size). 0.02 h captured no more and cost plate_holes its minimum
+/// (0.42 to 0.34), whose columns' eight-node rims sag 0.08 h.
+pub const CHORD_KEEP_REL_H: f64 = 0.06;
 
 /// Default feature angle, degrees: an edge is sharp when its two triangles' normals differ by
 /// more than this. CAD exporters tessellate fillets and cylinders with steps of a few degrees to

@@ -100,3 +100,29 @@ fn chains_capture_every_edge_of_a_box_in_a_grid_it_does_not_align_with() {
     assert!(c.curve_capture >= 0.99, "{c:?}");
     assert!(out.report.fidelity.hausdorff_rel < 1e-3, "{}", out.report.fidelity.hausdorff_rel);
 }
+
+#[test]
+fn chords_round_small_arcs_stay_close_enough_to_count_against_the_meshs_own_edge_length() {
+    // featuretype's pockets have corners rounded to about two cells; its boundary edges are 0.85
+    // of the cell size at the median. Read against that edge length, as a reader of the mesh
+    // file that knows no cell size would, 98.0 % of its curve samples lie within 0.1 of a mesh
+    // edge, and 29 boundary quads have a curve across them: the optimiser holds chords within
+    // 0.06 h. Held at the capture tolerance itself (0.1 h) the chords sagged to just over it:
+    // 96.8 % and 80 quads.
+    let s = soup("featuretype.stl");
+    let out = run(&s, &Params::default(), &|_| {}).unwrap();
+    let mesh = &out.fitted.mesh;
+    let quads = mesh.boundary_quads();
+    let mut edges: Vec<f64> = quads
+        .iter()
+        .flat_map(|q| (0..4).map(move |i| (mesh.nodes[q[i] as usize] - mesh.nodes[q[(i + 1) % 4] as usize]).length()))
+        .collect();
+    edges.sort_by(f64::total_cmp);
+    let median = edges[edges.len() / 2];
+    let h = out.report.grid.cell_size;
+    assert!(median < 0.9 * h, "median boundary edge {median} against h {h}");
+    let world = hexsculpt::surface::build_surface(&s).unwrap();
+    let features = hexsculpt::features::features(&world, hexsculpt::tolerance::FEATURE_ANGLE_DEG);
+    let c = hexsculpt::fidelity::feature_capture(mesh, &quads, &world, &features, median);
+    assert!(c.curve_capture >= 0.977 && c.straddling_quads <= 50, "{c:?}");
+}

@@ -67,7 +67,8 @@ fn plates_with_a_circular_rim_are_valid() {
 #[test]
 fn cad_parts_have_no_inverted_hexes() {
     // Measured: no inverted hex on any of them. featuretype at min SJ 0.300, none below 0.3, no
-    // sliver, every curve chained, 97.9 % of curve samples captured (96.5 % before its small holes got
+    // sliver, every curve chained, 98.1 % of curve samples captured (97.9 % before chords were
+    // held within 0.06 h, see tests/capture.rs; 96.5 % before its small holes got
     // columns of three by three cells; 0.229, 1 below 0.3 and
     // 96.5 % before rows along re-entrant curves by default and smoothing again by places; 0.225, 0, 16
     // and 96.4 % before the nodes around a poor hex could make room for it; 0.133, 2, 9 and
@@ -80,7 +81,7 @@ fn cad_parts_have_no_inverted_hexes() {
     // before the optimiser weighed poor hexes' shortfall and kept curve chords on their curve;
     // 1 inverted at -0.0001 and 1,139 slivers before slivers were kept out and untangling went by
     // raw corner determinants; 120 inverted at -0.244 before any untangling); plate_holes at
-    // 0.421 (0.357 before pattern moves), none below 0.3, no sliver, its five holes open, 99.9 % of curve samples captured and
+    // 0.422 (0.357 before pattern moves), none below 0.3, no sliver, its five holes open, 99.9 % of curve samples captured and
     // Hausdorff 0.11 % of the diagonal with columns of cells through its holes (0.462 with the
     // holes filled, 1.25 % and 82 %; 0.281 before; 0.026 and 20 below 0.2 without planes
     // through its filleted bottom and sides); the gear at 0.371 (below), none below 0.3, no sliver,
@@ -113,7 +114,7 @@ fn cad_parts_have_no_inverted_hexes() {
     );
     assert!(report.fidelity.hausdorff_rel <= 0.002, "plate_holes: Hausdorff {}", report.fidelity.hausdorff_rel);
     // The L-bracket with five holes (one counterbored) and a filleted inner corner, tessellated
-    // from an OpenCASCADE solid (scripts/make_bracket.py): 0.379, none below 0.3, every curve
+    // from an OpenCASCADE solid (scripts/make_bracket.py): 0.378, none below 0.3, every curve
     // sample captured and Hausdorff 0.17 % of the diagonal, its small hole with a column of three
     // by three cells (0.447, 99.9 % and 0.37 % with eight irregular nodes round it); with rows
     // along its counterbore's rim (see below; 0.296, 5 below 0.3 and
@@ -159,7 +160,7 @@ fn cad_parts_have_no_inverted_hexes() {
 #[test]
 fn rows_along_reentrant_rims_lift_the_bracket_and_the_boss() {
     // By default the counterbore's rim of the bracket and the foot of the boss get a row of quads
-    // on either side: 0.379 and 0.461 measured (0.447 on the bracket before its small hole got a
+    // on either side: 0.378 and 0.461 measured (0.447 on the bracket before its small hole got a
     // column) (0.296 and 0.349 without), none below 0.3, every
     // curve sample of the bracket within 0.1 h of a mesh edge. Every stage's `validate()` runs:
     // the pillowed sets keep the mesh conformal and closed.

@@ -31,9 +31,9 @@
 //! Hausdorff distance and curve capture is bounded.
 //!
 //! In 3, outside the untangling passes, a curve node's move may not take the midpoints of its
-//! chords (the mesh edges to its neighbours on its curve) farther from the curve than the capture
-//! tolerance [`tolerance::CAPTURE_REL_H`], unless they were already: the max-min alone spaces
-//! curve nodes unevenly and the long chords of small arcs leave the curve.
+//! chords (the mesh edges to its neighbours on its curve) farther from the curve than
+//! [`tolerance::CHORD_KEEP_REL_H`], unless they were already: the max-min alone spaces curve
+//! nodes unevenly and the long chords of small arcs leave the curve.
 //!
 //! In 2 and 3 no surface node may fold a boundary quad: bring a corner of its quads below a sine
 //! of [`tolerance::SKIN_FLOOR_SINE`] about the surface normal, unless it was lower already and
@@ -1096,11 +1096,11 @@ pub fn smooth_only(
                 }
             }
             let mut pick = None;
-            // Outside untangling, a curve node keeps its chords within the capture tolerance of
+            // Outside untangling, a curve node keeps its chords within the chord tolerance of
             // the curve (or no farther than they are).
             let keeps_chords = match f.roles[n] {
                 Role::Curve(pair) if !untangle => {
-                    let allowed = chord_sag(f, n, pair, here).max(tolerance::CAPTURE_REL_H * f.h);
+                    let allowed = chord_sag(f, n, pair, here).max(tolerance::CHORD_KEEP_REL_H * f.h);
                     Some((pair, allowed))
                 }
                 _ => None,
