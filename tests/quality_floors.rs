@@ -136,7 +136,7 @@ fn cad_parts_have_no_inverted_hexes() {
         "bracket: corners {}",
         report.features_captured.corner_capture
     );
-    // The gear: 0.371, every curve sample and corner captured, Hausdorff 0.105 % of the diagonal,
+    // The gear: 0.371, every curve sample and corner captured, Hausdorff 0.028 % of the diagonal,
     // with the side copies at its tooth roots' corners on both end faces put on their curves by
     // smoothing their places round them (0.306, 98.9 % and 0.21 % with 20 of them left off the
     // curve, each leaving the curve's first cell up to 0.4 h off).
@@ -161,7 +161,7 @@ fn cad_parts_have_no_inverted_hexes() {
 fn rows_along_reentrant_rims_lift_the_bracket_and_the_boss() {
     // By default the counterbore's rim of the bracket and the foot of the boss get a row of quads
     // on either side: 0.378 and 0.461 measured (0.447 on the bracket before its small hole got a
-    // column) (0.296 and 0.349 without), none below 0.3, every
+    // column) (0.301 and 0.349 without), none below 0.3, every
     // curve sample of the bracket within 0.1 h of a mesh edge. Every stage's `validate()` runs:
     // the pillowed sets keep the mesh conformal and closed.
     let params = Params { validate: true, ..Params::default() };
