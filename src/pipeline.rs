@@ -225,6 +225,8 @@ pub struct RunReport {
     pub sculpted_classes: fidelity::BoundaryClasses,
     pub boundary_classes: fidelity::BoundaryClasses,
     pub smoothing: hex::smooth::SmoothStats,
+    /// Boundary nodes slid nearer the surface after smoothing (see `hex::follow`).
+    pub follow: hex::follow::FollowStats,
     pub quality: QualityReport,
     pub fidelity: fidelity::Fidelity,
     /// Capture of the CAD curves and corners by the mesh boundary.
@@ -551,11 +553,24 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
     }
 
     // A captured boundary leaves a grid of bricks: nothing to smooth.
-    let (mut fitted, smoothing) = if captured || !params.smooth {
+    let (fitted, smoothing) = if captured || !params.smooth {
         (fitted, hex::smooth::SmoothStats::default())
     } else {
         hex::resmooth::smooth_by_places(fitted, &projector, progress)?
     };
+    let (mut fitted, follow) = if captured || !params.smooth {
+        (fitted, hex::follow::FollowStats::default())
+    } else {
+        hex::follow::follow(fitted, &projector, world.bbox.diagonal())?
+    };
+    if follow.moves > 0 {
+        progress(&format!(
+            "            {} boundary nodes slid along their patches: farthest sampled point of a boundary quad {:.3} -> {:.3} % of the diagonal",
+            follow.moves,
+            100.0 * follow.farthest_before,
+            100.0 * follow.farthest_after
+        ));
+    }
     check(v, "smooth", || fitted.mesh.validate())?;
     // Back to the input's coordinates.
     let back = rotation.transpose();
@@ -664,6 +679,7 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
         sculpted_classes,
         boundary_classes,
         smoothing,
+        follow,
         quality,
         fidelity,
         features_captured,

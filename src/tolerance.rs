@@ -183,6 +183,15 @@ pub const CIRCLE_COLUMN_HALF_REL_R: f64 = 0.6;
 /// is closed and the run says so.
 pub const CIRCLE_COLUMN_MIN_CELL_REL_H: f64 = 0.5;
 
+/// ... but a column of up to three by three cells may have cells down to this many cells wide,
+/// if that brings the chords round its circle within [`CIRCLE_COLUMN_SAG_REL_DIAG`] of the
+/// diagonal (evenly spread; smoothing spreads them up to half as far again). plate_holes' holes
+/// (radius 1.06 cells) have eight nodes round their walls with two by two cells, spread 34 to 51
+/// degrees apart, their walls up to 0.107 % of the diagonal off the mesh; with three by three
+/// cells twelve, 0.056 % off, the minimum 0.422 -> 0.393.
+pub const CIRCLE_COLUMN_MIN_FINE_CELL_REL_H: f64 = 0.4;
+pub const CIRCLE_COLUMN_SAG_REL_DIAG: f64 = 5.0e-4;
+
 /// A circle round a column's axis, larger than the column's circle, gets its own planes up to
 /// this many cells of radius.
 pub const CIRCLE_RING_MAX_REL_H: f64 = 2.5;
@@ -384,3 +393,17 @@ pub const REENTRANT_ROWS_MIN_LENGTH_REL_H: f64 = 25.0;
 /// towards the mean centre of the set's hexes at it (the bracket's minimum with rows: 0.285 at
 /// 0.3, 0.301 at 0.5, before the hexes under the rows joined the set).
 pub const PILLOW_SET_COPY_SHARE: f64 = 0.5;
+
+/// After smoothing, the patch nodes of the boundary quads whose middle or edge midpoints lie more
+/// than `FOLLOW_ABOVE_REL_DIAG` of the diagonal off the surface, and within `FOLLOW_NEAR_FARTHEST`
+/// of the farthest quad's, slide along their patch to bring them nearer (see `hex::follow`), in up
+/// to `FOLLOW_SWEEPS` sweeps; no hex of a node that moves may fall below `FOLLOW_KEEP_SJ` (or the
+/// mesh's minimum, if higher) unless it was already. Taking every quad over 0.06 % gave the same
+/// farthest quads on plate_holes and the bracket, but tried 12,000 nodes on featuretype (whose
+/// farthest, the tip of its freeform wall's cusp, does not move) and took 6 s there; near the
+/// farthest only, 30 nodes and 20 ms. With 0.5 for `FOLLOW_KEEP_SJ` the bracket's farthest quad
+/// went from 0.168 % to 0.157 %, with 0.35 to 0.133 % (its minimum, 0.378, held either way).
+pub const FOLLOW_ABOVE_REL_DIAG: f64 = 0.0006;
+pub const FOLLOW_NEAR_FARTHEST: f64 = 0.8;
+pub const FOLLOW_SWEEPS: usize = 30;
+pub const FOLLOW_KEEP_SJ: f64 = 0.35;

@@ -126,3 +126,20 @@ fn chords_round_small_arcs_stay_close_enough_to_count_against_the_meshs_own_edge
     let c = hexsculpt::fidelity::feature_capture(mesh, &quads, &world, &features, median);
     assert!(c.curve_capture >= 0.977 && c.straddling_quads <= 50, "{c:?}");
 }
+
+#[test]
+fn plate_holes_boundary_stays_within_a_thousandth_of_the_diagonal() {
+    // plate_holes' holes (radius 1.06 cells) get columns of three by three cells, twelve nodes
+    // round their walls (two by two, eight nodes 34 to 51 degrees apart, left their walls 0.107 %
+    // of the diagonal off the mesh); its corner fillets (radius two cells) had quads spanning 35
+    // degrees of arc next to ones of 12, and after smoothing their nodes slide along the fillet
+    // to bring the farthest quads nearer. Before both: 0.121 % by this measure.
+    let out = run(&soup("plate_holes.stl"), &Params::default(), &|_| {}).unwrap();
+    let r = &out.report;
+    // Three planes a hole and axis with two by two cells (30), four with three by three.
+    assert!(r.frame.column_planes >= 36, "{} column planes", r.frame.column_planes);
+    assert!(r.follow.moves > 0 && r.follow.farthest_after < 0.95 * r.follow.farthest_before, "{:?}", r.follow);
+    assert!(r.fidelity.hausdorff_rel <= 1e-3, "Hausdorff {}", r.fidelity.hausdorff_rel);
+    assert_eq!(r.quality.below_0_3, 0);
+    assert!(r.quality.min_scaled_jacobian >= 0.35, "{}", r.quality.min_scaled_jacobian);
+}

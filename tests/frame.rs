@@ -126,16 +126,14 @@ fn small_holes_stay_open_through_a_column_of_cells() {
         assert!(!r.summary().contains("Euler"), "{}", r.summary());
     }
     // Coarser, with the holes under 0.8 cells of radius, they get no column of their own; the
-    // countersinks' columns (radius under 3 cells) keep four of them open, the counterbored one is
-    // closed (Euler characteristic -6), and the summary says so.
+    // countersinks' columns (radius under 3 cells) keep them open: three by three cells, whose
+    // chords keep within 0.05 % of the diagonal, 0.4 cells wide. With two by two (cells at least
+    // half a cell wide) the counterbored hole was closed (Euler characteristic -6), and the
+    // summary said so.
     let coarse = mesh(part, &params(20000));
-    assert_ne!(coarse.report.mesh_euler, coarse.report.solid_euler);
+    assert_eq!(coarse.report.mesh_euler, coarse.report.solid_euler, "at 20000 cells a hole was closed");
     assert!(coarse.report.quality.inverted == 0, "{} inverted", coarse.report.quality.inverted);
-    assert!(
-        coarse.report.summary().contains("WARNING: the mesh's boundary has Euler characteristic -6"),
-        "{}",
-        coarse.report.summary()
-    );
+    assert!(!coarse.report.summary().contains("Euler"), "{}", coarse.report.summary());
 }
 
 #[test]

@@ -251,7 +251,9 @@ fn flat_parts(out: &Surface, features: &FeatureModel, c: f64, h: f64) -> Vec<(us
 /// solid, and the "keep every cell that touches it" rule fills the hole; the column keeps it
 /// open, with 4k boundary nodes round it for its curves' chains: k is the fewest (from 2) whose
 /// chords, spread evenly round the circle, lie within [`tolerance::CAPTURE_REL_H`] of it, as long
-/// as the cells stay [`tolerance::CIRCLE_COLUMN_MIN_CELL_REL_H`] wide. Circles of radius up
+/// as the cells stay [`tolerance::CIRCLE_COLUMN_MIN_CELL_REL_H`] wide, or up to three if their
+/// chords then lie within [`tolerance::CIRCLE_COLUMN_SAG_REL_DIAG`] of the diagonal, with cells
+/// down to [`tolerance::CIRCLE_COLUMN_MIN_FINE_CELL_REL_H`]. Circles of radius up
 /// to [`tolerance::CIRCLE_COLUMN_MAX_REL_H`] cells are taken, and none whose cells would be
 /// thinner than the thinnest cell. A larger circle round the same axis (a counterbore or a
 /// countersink above the hole), up to [`tolerance::CIRCLE_RING_MAX_REL_H`] cells, gets two
@@ -302,7 +304,12 @@ fn circle_columns(out: &Surface, features: &FeatureModel, h: f64) -> Vec<(usize,
                 continue;
             }
             let sag = |k: usize| r * (1.0 - (std::f64::consts::PI / (4 * k) as f64).cos());
-            let k = (2..=widest).find(|&k| sag(k) <= tolerance::CAPTURE_REL_H * h).unwrap_or(widest);
+            let fewest = |most: usize, within: f64| (2..=most).find(|&k| sag(k) <= within).unwrap_or(most);
+            // And, up to three by three with cells down to the finer width, the fewest whose
+            // chords keep within the share of the diagonal that the Hausdorff distance allows.
+            let finest = (2.0 * half / (tolerance::CIRCLE_COLUMN_MIN_FINE_CELL_REL_H * h)).floor() as usize;
+            let k = fewest(widest, tolerance::CAPTURE_REL_H * h)
+                .max(fewest(finest.min(3).max(2), tolerance::CIRCLE_COLUMN_SAG_REL_DIAG * out.bbox.diagonal()));
             ((0..=k).map(|i| -half + 2.0 * half * i as f64 / k as f64).collect(), half)
         } else {
             continue;

@@ -2,6 +2,7 @@
 pub mod assign;
 pub mod collapse;
 pub mod fit;
+pub mod follow;
 pub mod mesh;
 pub mod pillow;
 pub mod project;

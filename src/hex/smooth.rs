@@ -64,7 +64,7 @@ const BAND_LAYERS: usize = 4;
 
 /// Steps tried per surface node along each of [`AXIS_DIRECTIONS`] (then projected onto the
 /// surface), as fractions of the node's shortest edge.
-const SURFACE_STEPS: [f64; 2] = [0.2, 0.05];
+pub(crate) const SURFACE_STEPS: [f64; 2] = [0.2, 0.05];
 /// Pattern moves (Hooke and Jeeves): a node that moved in the last optimisation pass first tries
 /// the same step again, scaled by these. The pattern search alone creeps: at its 36th pass half
 /// the flagged nodes of featuretype still moved. Over featuretype, plate_holes and the gear at six
@@ -120,7 +120,7 @@ enum Release {
     ToFree,
 }
 
-struct Topology {
+pub(crate) struct Topology {
     hex_off: Vec<u32>,
     hex_list: Vec<u32>,
     nb_off: Vec<u32>,
@@ -131,6 +131,11 @@ struct Topology {
 }
 
 impl Topology {
+    pub(crate) fn of(f: &Fitted, order: SweepOrder, movable: Vec<bool>) -> Topology {
+        let (hex_off, hex_list) = f.mesh.node_hexes();
+        let (nb_off, nb_list) = f.mesh.node_neighbours(&hex_off, &hex_list);
+        Topology { hex_off, hex_list, nb_off, nb_list, order, movable }
+    }
     fn hexes(&self, n: usize) -> &[u32] {
         &self.hex_list[self.hex_off[n] as usize..self.hex_off[n + 1] as usize]
     }
@@ -145,14 +150,14 @@ impl Topology {
 /// Scaled Jacobians alone let a move fold a boundary quad when the hex under it shears along:
 /// the hex's worst corner gains while the quad turns into a triangle, and nothing later can make
 /// a sound pillow hex on it.
-struct Skin {
+pub(crate) struct Skin {
     /// Outward boundary quads and, for each, the other four nodes of its hex.
     quads: Vec<([u32; 4], [u32; 4])>,
     incidence: QuadIncidence,
 }
 
 impl Skin {
-    fn of(f: &Fitted) -> Skin {
+    pub(crate) fn of(f: &Fitted) -> Skin {
         let quads: Vec<([u32; 4], [u32; 4])> = f
             .mesh
             .boundary_faces()
@@ -184,7 +189,21 @@ impl Skin {
 
     /// Smallest sine of the corners of node `n`'s boundary quads that its position changes (its
     /// own and its two neighbours'), with `n` at `p`.
-    fn worst(&self, f: &Fitted, projector: &Projector, n: usize, p: DVec3) -> f64 {
+    /// The quads, in order.
+    pub(crate) fn quads(&self) -> impl Iterator<Item = &[u32; 4]> {
+        self.quads.iter().map(|(q, _)| q)
+    }
+
+    pub(crate) fn quad(&self, qi: usize) -> &[u32; 4] {
+        &self.quads[qi].0
+    }
+
+    /// Node `n`'s quads (indices into [`Skin::quads`]) and its position in each.
+    pub(crate) fn quads_of(&self, n: usize) -> impl Iterator<Item = (usize, u8)> + '_ {
+        self.incidence.of_node(n).iter().map(|&(_, qi, i)| (qi as usize, i))
+    }
+
+    pub(crate) fn worst(&self, f: &Fitted, projector: &Projector, n: usize, p: DVec3) -> f64 {
         let mut worst = f64::INFINITY;
         for &(_, qi, i) in self.incidence.of_node(n) {
             let (q, inner) = &self.quads[qi as usize];
@@ -204,7 +223,7 @@ impl Skin {
     }
 
     /// May node `n` move to `p`, its quads' worst corner being `now` where it is?
-    fn allows(&self, now: f64, f: &Fitted, projector: &Projector, n: usize, p: DVec3) -> bool {
+    pub(crate) fn allows(&self, now: f64, f: &Fitted, projector: &Projector, n: usize, p: DVec3) -> bool {
         self.worst(f, projector, n, p) >= now.min(tolerance::SKIN_FLOOR_SINE)
     }
 
@@ -225,9 +244,9 @@ fn local_min(f: &Fitted, topo: &Topology, n: usize, p: DVec3) -> f64 {
 /// a hex's value is its scaled Jacobian, capped for a sound hex by its shortest edge over
 /// [`tolerance::THIN_EDGE_REL_H`] `h`.
 #[derive(Debug, Clone, Copy)]
-struct Local {
-    inverted: usize,
-    worst: f64,
+pub(crate) struct Local {
+    pub(crate) inverted: usize,
+    pub(crate) worst: f64,
     sum: f64,
     /// Which of the node's hexes (an index into them) has the smallest value.
     worst_at: usize,
@@ -252,7 +271,7 @@ struct StarHex {
 /// an optimiser's candidates for the node differ only in the frames and edges at it (five of the
 /// nine frames of the scaled Jacobian and three of the twelve edges), so that a candidate costs
 /// about half a full evaluation. The values are exactly those of the hexes evaluated whole.
-struct Star {
+pub(crate) struct Star {
     hexes: Vec<StarHex>,
     tol2: f64,
     thin: f64,
@@ -263,7 +282,7 @@ struct Star {
 }
 
 impl Star {
-    fn of(f: &Fitted, topo: &Topology, n: usize) -> Star {
+    pub(crate) fn of(f: &Fitted, topo: &Topology, n: usize) -> Star {
         let hexes = topo
             .hexes(n)
             .iter()
@@ -354,7 +373,7 @@ impl Star {
         })
     }
 
-    fn quality(&self, p: DVec3) -> Local {
+    pub(crate) fn quality(&self, p: DVec3) -> Local {
         self.quality_above(p, f64::NEG_INFINITY, 0).expect("no floor")
     }
 
@@ -423,7 +442,7 @@ fn better_keeping(a: Local, b: Local, keep: f64) -> bool {
 
 /// The length the optimiser's steps are fractions of: the node's shortest edge, or its mean edge
 /// when the shortest has collapsed (the steps would vanish exactly where a node most needs to move).
-fn shortest_edge(f: &Fitted, topo: &Topology, n: usize) -> f64 {
+pub(crate) fn shortest_edge(f: &Fitted, topo: &Topology, n: usize) -> f64 {
     let p = f.mesh.nodes[n];
     let lengths: Vec<f64> = topo.neighbours(n).iter().map(|&m| (f.mesh.nodes[m as usize] - p).length()).collect();
     let shortest = lengths.iter().copied().fold(f64::INFINITY, f64::min);
@@ -435,7 +454,7 @@ fn shortest_edge(f: &Fitted, topo: &Topology, n: usize) -> f64 {
 
 /// Split `nodes` (sorted) into classes of which no two members share a hex: greedy, in the
 /// topology's [`SweepOrder`]; each class sorted.
-fn colour_classes(nodes: &[usize], f: &Fitted, topo: &Topology) -> Vec<Vec<usize>> {
+pub(crate) fn colour_classes(nodes: &[usize], f: &Fitted, topo: &Topology) -> Vec<Vec<usize>> {
     let sharing = |n: usize| topo.hexes(n).iter().flat_map(|&h| f.mesh.hexes[h as usize]);
     let ordered: std::borrow::Cow<[usize]> = match topo.order {
         SweepOrder::Forward => nodes.into(),
@@ -827,9 +846,7 @@ pub fn smooth_only(
     progress: &dyn Fn(&str),
 ) -> Result<(Fitted, SmoothStats), CgalError> {
     let mut stats = SmoothStats::default();
-    let (hex_off, hex_list) = f.mesh.node_hexes();
-    let (nb_off, nb_list) = f.mesh.node_neighbours(&hex_off, &hex_list);
-    let topo = Topology { hex_off, hex_list, nb_off, nb_list, order, movable };
+    let topo = Topology::of(&f, order, movable);
     let n_nodes = f.mesh.nodes.len();
 
     // Band of free nodes near the surface, by breadth-first hops.
