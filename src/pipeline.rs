@@ -558,23 +558,7 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
     } else {
         hex::resmooth::smooth_by_places(fitted, &projector, progress)?
     };
-    let (mut fitted, follow) = if captured || !params.smooth {
-        (fitted, hex::follow::FollowStats::default())
-    } else {
-        hex::follow::follow(fitted, &projector, world.bbox.diagonal())?
-    };
-    if follow.moves > 0 {
-        progress(&format!(
-            "            {} boundary nodes slid along their patches: farthest sampled point of a boundary quad {:.3} -> {:.3} % of the diagonal",
-            follow.moves,
-            100.0 * follow.farthest_before,
-            100.0 * follow.farthest_after
-        ));
-    }
     check(v, "smooth", || fitted.mesh.validate())?;
-    // Back to the input's coordinates.
-    let back = rotation.transpose();
-    fitted.mesh.nodes.iter_mut().for_each(|p| *p = back * *p);
     let let_go = smoothing.released_turn_nodes + smoothing.released_to_surface + smoothing.released_to_free;
     clock.done(
         "smooth",
@@ -609,6 +593,28 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
         } else {
             String::new()
         },
+    );
+
+    let (mut fitted, follow) = if captured || !params.smooth {
+        (fitted, hex::follow::FollowStats::default())
+    } else {
+        {
+            let planar: Vec<bool> = feature_model.patches.iter().map(|p| p.planar).collect();
+            hex::follow::follow(fitted, &projector, &solid, &planar, world.bbox.diagonal())?
+        }
+    };
+    check(v, "follow", || fitted.mesh.validate())?;
+    // Back to the input's coordinates.
+    let back = rotation.transpose();
+    fitted.mesh.nodes.iter_mut().for_each(|p| *p = back * *p);
+    clock.done(
+        "follow",
+        format!(
+            "{} boundary nodes slid along their patches: the boundary {:.3} -> {:.3} % of the diagonal from the surface at its farthest",
+            follow.moves,
+            100.0 * follow.farthest_before,
+            100.0 * follow.farthest_after
+        ),
     );
 
     let scaled_jacobian = quality::scaled_jacobians(&fitted.mesh);

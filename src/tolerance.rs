@@ -394,15 +394,15 @@ pub const REENTRANT_ROWS_MIN_LENGTH_REL_H: f64 = 25.0;
 /// 0.3, 0.301 at 0.5, before the hexes under the rows joined the set).
 pub const PILLOW_SET_COPY_SHARE: f64 = 0.5;
 
-/// After smoothing, the patch nodes of the boundary quads whose middle or edge midpoints lie more
-/// than `FOLLOW_ABOVE_REL_DIAG` of the diagonal off the surface, and within `FOLLOW_NEAR_FARTHEST`
-/// of the farthest quad's, slide along their patch to bring them nearer (see `hex::follow`), in up
-/// to `FOLLOW_SWEEPS` sweeps; no hex of a node that moves may fall below `FOLLOW_KEEP_SJ` (or the
-/// mesh's minimum, if higher) unless it was already. Taking every quad over 0.06 % gave the same
-/// farthest quads on plate_holes and the bracket, but tried 12,000 nodes on featuretype (whose
-/// farthest, the tip of its freeform wall's cusp, does not move) and took 6 s there; near the
-/// farthest only, 30 nodes and 20 ms. With 0.5 for `FOLLOW_KEEP_SJ` the bracket's farthest quad
-/// went from 0.168 % to 0.157 %, with 0.35 to 0.133 % (its minimum, 0.378, held either way).
+/// After smoothing, the patch nodes of the boundary quads that stray more than
+/// `FOLLOW_ABOVE_REL_DIAG` of the diagonal from the surface, and within `FOLLOW_NEAR_FARTHEST` of
+/// the farthest, slide along their patch to bring them nearer (see `hex::follow`), in up to
+/// `FOLLOW_SWEEPS` sweeps; no hex of a node that moves may fall below `FOLLOW_KEEP_SJ` (or the
+/// mesh's minimum, if higher) unless it was already. Taking every quad over 0.06 % tried 12,000
+/// nodes on featuretype (whose farthest, the tip of its freeform wall's cusp, does not move) and
+/// took 6 s there; near the farthest only, 20 ms. At 0.6 instead of 0.8 of the farthest,
+/// plate_holes came out farther (0.106 % against 0.099 %, with two by two columns) in twice the
+/// time.
 pub const FOLLOW_ABOVE_REL_DIAG: f64 = 0.0006;
 pub const FOLLOW_NEAR_FARTHEST: f64 = 0.8;
 pub const FOLLOW_SWEEPS: usize = 30;

@@ -131,9 +131,9 @@ fn chords_round_small_arcs_stay_close_enough_to_count_against_the_meshs_own_edge
 fn plate_holes_boundary_stays_within_a_thousandth_of_the_diagonal() {
     // plate_holes' holes (radius 1.06 cells) get columns of three by three cells, twelve nodes
     // round their walls (two by two, eight nodes 34 to 51 degrees apart, left their walls 0.107 %
-    // of the diagonal off the mesh); its corner fillets (radius two cells) had quads spanning 35
-    // degrees of arc next to ones of 12, and after smoothing their nodes slide along the fillet
-    // to bring the farthest quads nearer. Before both: 0.121 % by this measure.
+    // of the diagonal off the mesh); its corner fillets (radius two cells) had quads spanning 12 to
+    // 48 degrees of arc, and after smoothing their nodes slide along the fillet to bring the
+    // farthest quads nearer. By this measure 0.062 % now, 0.121 % before both.
     let out = run(&soup("plate_holes.stl"), &Params::default(), &|_| {}).unwrap();
     let r = &out.report;
     // Three planes a hole and axis with two by two cells (30), four with three by three.

@@ -81,8 +81,8 @@ fn cad_parts_have_no_inverted_hexes() {
     // before the optimiser weighed poor hexes' shortfall and kept curve chords on their curve;
     // 1 inverted at -0.0001 and 1,139 slivers before slivers were kept out and untangling went by
     // raw corner determinants; 120 inverted at -0.244 before any untangling); plate_holes at
-    // 0.422 (0.357 before pattern moves), none below 0.3, no sliver, its five holes open, 99.9 % of curve samples captured and
-    // Hausdorff 0.11 % of the diagonal with columns of cells through its holes (0.462 with the
+    // 0.393 (0.422 with columns of two by two cells through its holes, 0.357 before pattern moves), none below 0.3, no sliver,
+    // its five holes open, 100 % of curve samples captured and Hausdorff 0.062 % of the diagonal with columns of cells through its holes (0.462 with the
     // holes filled, 1.25 % and 82 %; 0.281 before; 0.026 and 20 below 0.2 without planes
     // through its filleted bottom and sides); the gear at 0.371 (below), none below 0.3, no sliver,
     // every curve chained (0.306, 98.9 % of curve samples captured and Hausdorff 0.21 % of the diagonal
@@ -115,7 +115,8 @@ fn cad_parts_have_no_inverted_hexes() {
     assert!(report.fidelity.hausdorff_rel <= 0.002, "plate_holes: Hausdorff {}", report.fidelity.hausdorff_rel);
     // The L-bracket with five holes (one counterbored) and a filleted inner corner, tessellated
     // from an OpenCASCADE solid (scripts/make_bracket.py): 0.378, none below 0.3, every curve
-    // sample captured and Hausdorff 0.17 % of the diagonal, its small hole with a column of three
+    // sample captured and Hausdorff 0.137 % of the diagonal (0.170 % before boundary nodes slid
+    // along their patches after smoothing), its small hole with a column of three
     // by three cells (0.447, 99.9 % and 0.37 % with eight irregular nodes round it); with rows
     // along its counterbore's rim (see below; 0.296, 5 below 0.3 and
     // 99.8 % without; 0.204 and 6 before curve nodes at near-straight turns

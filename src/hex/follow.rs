@@ -3,46 +3,111 @@
 //!
 //! Smoothing places the boundary nodes for the hexes' quality: on a curved patch it may leave them
 //! spread unevenly (plate_holes' corner fillets, radius two cells, are spanned by quads of 12 to
-//! 48 degrees of arc), and the quads across the wide gaps sag farthest from the surface. Here each
-//! patch node of a boundary quad whose middle or edge midpoints lie more than
-//! [`tolerance::FOLLOW_ABOVE_REL_DIAG`] of the diagonal off the surface, and within
-//! [`tolerance::FOLLOW_NEAR_FARTHEST`] of the farthest quad's, tries the optimiser's
-//! steps along its patch (the frame's axes, projected back) and takes the one that brings its
-//! quads' farthest sampled point nearest the surface. A move may not take the worst of the node's
-//! hexes below where it is or [`tolerance::FOLLOW_KEEP_SJ`] (or the mesh's minimum, if higher), nor
-//! fold a boundary quad (see `smooth::Skin`). Curve and corner nodes stay: their chords are held by
-//! smoothing. Nodes move in colour classes, a class in parallel, so the result does not depend on
-//! the number of threads.
-use crate::cgal::CgalError;
-use crate::hex::fit::{quad_from, Fitted};
+//! 48 degrees of arc; the bracket's holes' walls by quads of 23 degrees next to their rims, 15
+//! elsewhere), and the quads across the wide gaps stray farthest from the surface. How far a quad
+//! strays is read both ways, as the Hausdorff distance is: the farthest from the surface of its
+//! edges' and diagonals' midpoints (a reader may split it along either diagonal), and the farthest
+//! from it (split either way, the farther) of the input's vertices and edge midpoints that it is
+//! the nearest boundary quad to. Each patch node of a quad that strays more than
+//! [`tolerance::FOLLOW_ABOVE_REL_DIAG`] of the diagonal, and within
+//! [`tolerance::FOLLOW_NEAR_FARTHEST`] of the farthest quad, tries steps along the frame's axes,
+//! projected back onto its patch, and takes the one that brings its quads' worst nearest. A move
+//! may not take the scaled Jacobian of any hex of the node below where it was or
+//! [`tolerance::FOLLOW_KEEP_SJ`] (or the
+//! mesh's minimum, if higher), whichever is lower, nor fold a boundary quad (see `smooth::Skin`). Curve and
+//! corner nodes stay: smoothing holds their chords. Nodes move in colour classes, a class in
+//! parallel, so the result does not depend on the number of threads. Quads with every corner on
+//! one planar patch lie in its plane: their samples are not queried.
+//!
+//! Not guaranteed: that the farthest point ends within any bound. A move is judged by the quads of
+//! its node only, so the greedy descent stops where evening out a row of nodes needs several to
+//! move at once.
+use crate::cgal::{CgalError, SurfaceQuery};
+use crate::hex::fit::{quad_from, Fitted, QuadIncidence};
 use crate::hex::project::{Projector, Role};
-use crate::hex::smooth::{colour_classes, shortest_edge, Skin, Star, SweepOrder, Topology, SURFACE_STEPS};
+use crate::hex::smooth::{colour_classes, shortest_edge, Skin, SweepOrder, Topology};
 use crate::hex::AXIS_DIRECTIONS;
+use crate::quality::{hex_points, scaled_jacobian};
+use crate::surface::Surface;
 use crate::tolerance;
 use glam::DVec3;
 use rayon::prelude::*;
+
+/// Steps tried along each of [`AXIS_DIRECTIONS`] (then projected onto the patch), as fractions of
+/// the node's shortest edge.
+const STEPS: [f64; 4] = [0.4, 0.2, 0.1, 0.05];
 
 #[derive(Debug, Clone, Default, serde::Serialize)]
 pub struct FollowStats {
     /// Nodes that tried to move, over all sweeps.
     pub tried: usize,
     pub moves: usize,
-    /// Farthest sampled point of the boundary quads from the surface, relative to the diagonal,
-    /// before and after.
+    /// How far the boundary quads stray from the surface (see the module), relative to the
+    /// diagonal, before and after (with the input's points kept on the quads they were nearest to
+    /// at the start).
     pub farthest_before: f64,
     pub farthest_after: f64,
 }
 
-/// The points of a quad (corners in order) sampled for its distance from the surface: its middle
-/// and its edges' midpoints.
-fn samples(q: &[DVec3; 4]) -> [DVec3; 5] {
+/// How many points of a quad [`samples`] takes.
+const SAMPLES: usize = 6;
+
+/// The points of a quad (corners in order) sampled for its distance from the surface: its edges'
+/// midpoints, and the midpoint of each diagonal and the centroids of the two triangles on either
+/// side of it. A reader of the mesh may split a quad along either diagonal, and a quad that is not
+/// flat is two different pairs of triangles then.
+fn samples(q: &[DVec3; 4]) -> [DVec3; SAMPLES] {
     [
-        (q[0] + q[1] + q[2] + q[3]) * 0.25,
         (q[0] + q[1]) * 0.5,
         (q[1] + q[2]) * 0.5,
         (q[2] + q[3]) * 0.5,
         (q[3] + q[0]) * 0.5,
+        (q[0] + q[2]) * 0.5,
+        (q[1] + q[3]) * 0.5,
     ]
+}
+
+/// The closest point to `p` of triangle `abc` (Ericson, Real-Time Collision Detection, 5.1.5).
+fn closest_on_triangle(p: DVec3, a: DVec3, b: DVec3, c: DVec3) -> DVec3 {
+    let (ab, ac, ap) = (b - a, c - a, p - a);
+    let (d1, d2) = (ab.dot(ap), ac.dot(ap));
+    if d1 <= 0.0 && d2 <= 0.0 {
+        return a;
+    }
+    let bp = p - b;
+    let (d3, d4) = (ab.dot(bp), ac.dot(bp));
+    if d3 >= 0.0 && d4 <= d3 {
+        return b;
+    }
+    let vc = d1 * d4 - d3 * d2;
+    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
+        return a + ab * (d1 / (d1 - d3));
+    }
+    let cp = p - c;
+    let (d5, d6) = (ab.dot(cp), ac.dot(cp));
+    if d6 >= 0.0 && d5 <= d6 {
+        return c;
+    }
+    let vb = d5 * d2 - d1 * d6;
+    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
+        return a + ac * (d2 / (d2 - d6));
+    }
+    let va = d3 * d6 - d5 * d4;
+    if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
+        return b + (c - b) * ((d4 - d3) / ((d4 - d3) + (d5 - d6)));
+    }
+    let denom = va + vb + vc;
+    if denom.abs() < f64::MIN_POSITIVE {
+        return a;
+    }
+    a + ab * (vb / denom) + ac * (vc / denom)
+}
+
+/// The distance from `p` to a quad: to the farther of its two splits into triangles (along either
+/// diagonal).
+fn off_quad(p: DVec3, q: &[DVec3; 4]) -> f64 {
+    let to = |a: usize, b: usize, c: usize| (closest_on_triangle(p, q[a], q[b], q[c]) - p).length();
+    (to(0, 1, 2).min(to(0, 2, 3))).max(to(0, 1, 3).min(to(1, 2, 3)))
 }
 
 /// The distance of each of `points` from the surface, one batched query.
@@ -51,40 +116,121 @@ fn distances(projector: &Projector, points: &[DVec3]) -> Result<Vec<f64>, CgalEr
     Ok(projector.project(&asked)?.iter().zip(points).map(|((q, _), p)| (*q - *p).length()).collect())
 }
 
-/// The distances of the [`samples`] of each quad `qis` of `skin` from the surface.
-fn quad_distances(f: &Fitted, skin: &Skin, projector: &Projector, qis: &[usize]) -> Result<Vec<[f64; 5]>, CgalError> {
-    let pts: Vec<DVec3> =
-        qis.iter().flat_map(|&qi| samples(&skin.quad(qi).map(|m| f.mesh.nodes[m as usize]))).collect();
-    Ok(distances(projector, &pts)?.chunks(5).map(|c| [c[0], c[1], c[2], c[3], c[4]]).collect())
+/// The distances from the surface of the [`samples`] of each of `quads` (`SAMPLES` a quad, in
+/// order; one batched query), zero for a quad marked flat: its corners on one planar patch, it
+/// lies in that plane.
+fn sample_distances(projector: &Projector, quads: &[(bool, [DVec3; 4])]) -> Result<Vec<f64>, CgalError> {
+    let pts: Vec<DVec3> = quads.iter().filter(|(flat, _)| !flat).flat_map(|(_, q)| samples(q)).collect();
+    let mut d = distances(projector, &pts)?.into_iter();
+    let mut out = Vec::with_capacity(quads.len() * SAMPLES);
+    for (flat, _) in quads {
+        if *flat {
+            out.extend([0.0; SAMPLES]);
+        } else {
+            out.extend(d.by_ref().take(SAMPLES));
+        }
+    }
+    Ok(out)
 }
 
-fn farthest(d: &[f64; 5]) -> f64 {
-    d.iter().copied().fold(0.0, f64::max)
+/// The input's points each boundary quad is the nearest to (its vertices and edges' midpoints),
+/// through one query on the quads as the fidelity measure triangulates them.
+fn nearest_quads(f: &Fitted, quads: &Quads, points: &[DVec3]) -> Result<Vec<Vec<u32>>, CgalError> {
+    let mut verts = f.mesh.nodes.clone();
+    let mut tris = Vec::with_capacity(4 * quads.list.len());
+    for q in &quads.list {
+        verts.push(q.iter().map(|&m| f.mesh.nodes[m as usize]).sum::<DVec3>() * 0.25);
+        let c = (verts.len() - 1) as u32;
+        (0..4).for_each(|i| tris.push([q[i], q[(i + 1) % 4], c]));
+    }
+    let mut near = vec![Vec::new(); quads.list.len()];
+    if tris.is_empty() {
+        return Ok(near);
+    }
+    let query = SurfaceQuery::new(&verts, &tris, false)?;
+    for (i, (_, t)) in query.closest_points(points)?.into_iter().enumerate() {
+        near[t as usize / 4].push(i as u32);
+    }
+    Ok(near)
 }
 
-/// Slide the patch nodes of the quads farthest from the surface (see the module), `diag` the
-/// input's diagonal.
-pub fn follow(mut f: Fitted, projector: &Projector, diag: f64) -> Result<(Fitted, FollowStats), CgalError> {
+/// The mesh's boundary quads and which of them each node is in.
+struct Quads {
+    list: Vec<[u32; 4]>,
+    incidence: QuadIncidence,
+}
+
+impl Quads {
+    /// Node `n`'s quads and its position in each.
+    fn of(&self, n: usize) -> impl Iterator<Item = (usize, u8)> + '_ {
+        self.incidence.of_node(n).iter().map(|&(_, qi, i)| (qi as usize, i))
+    }
+}
+
+/// How far quad `q` (corners `pts`) strays: the farthest of its samples' distances `d` from the
+/// surface, and of its input points `near` from it.
+fn stray(d: &[f64], pts: &[DVec3; 4], near: &[u32], points: &[DVec3]) -> f64 {
+    near.iter().map(|&i| off_quad(points[i as usize], pts)).chain(d.iter().copied()).fold(0.0, f64::max)
+}
+
+/// Slide the patch nodes of the quads farthest from the surface (see the module); `solid` is the
+/// surface the mesh was fitted to, `diag` the input's diagonal.
+pub fn follow(
+    mut f: Fitted,
+    projector: &Projector,
+    solid: &Surface,
+    planar: &[bool],
+    diag: f64,
+) -> Result<(Fitted, FollowStats), CgalError> {
     let mut stats = FollowStats::default();
     let topo = Topology::of(&f, SweepOrder::Forward, vec![true; f.mesh.nodes.len()]);
     let skin = Skin::of(&f);
+    let list = f.mesh.boundary_quads();
+    let incidence = QuadIncidence::of(list.iter(), f.mesh.nodes.len());
+    let quads = Quads { list, incidence };
+    let n_quads = quads.list.len();
     let above = tolerance::FOLLOW_ABOVE_REL_DIAG * diag;
     let floor = crate::quality::scaled_jacobians(&f.mesh)
         .into_iter()
         .fold(f64::INFINITY, f64::min)
         .max(tolerance::FOLLOW_KEEP_SJ);
-    let every: Vec<usize> = (0..skin.quads().count()).collect();
-    let mut dist = quad_distances(&f, &skin, projector, &every)?;
-    stats.farthest_before = dist.iter().map(farthest).fold(0.0, f64::max) / diag;
+    // The input's points the surface-to-mesh distance is read at.
+    let mut points = solid.vertices.clone();
+    for t in 0..solid.triangles.len() {
+        let [a, b, c] = solid.triangle(t);
+        points.extend([(a + b) * 0.5, (b + c) * 0.5, (c + a) * 0.5]);
+    }
+    let corners = |f: &Fitted, qi: usize| quads.list[qi].map(|m| f.mesh.nodes[m as usize]);
+    // Each quad's samples' distances from the surface, and how far it strays.
+    // A quad whose corners are all on one planar patch lies in its plane, as it does wherever its
+    // nodes slide on it.
+    let flat: Vec<bool> = quads
+        .list
+        .iter()
+        .map(|q| match f.roles[q[0] as usize] {
+            Role::Patch(k) if planar[k as usize] => q.iter().all(|&m| f.roles[m as usize] == Role::Patch(k)),
+            _ => false,
+        })
+        .collect();
+    let measure = |f: &Fitted, qis: &[usize], near: &[Vec<u32>]| -> Result<Vec<f64>, CgalError> {
+        let asked: Vec<(bool, [DVec3; 4])> = qis.iter().map(|&qi| (flat[qi], corners(f, qi))).collect();
+        let d = sample_distances(projector, &asked)?;
+        Ok(qis.iter().zip(d.chunks(SAMPLES)).map(|(&qi, d)| stray(d, &corners(f, qi), &near[qi], &points)).collect())
+    };
+    let every: Vec<usize> = (0..n_quads).collect();
+    let near = nearest_quads(&f, &quads, &points)?;
+    let mut error = measure(&f, &every, &near)?;
+    stats.farthest_before = error.iter().copied().fold(0.0, f64::max) / diag;
     let slides = |n: usize| matches!(f.roles[n], Role::Patch(_) | Role::Surface);
     // Nodes whose quads changed since they were last tried (all, at first).
     let mut dirty = vec![true; f.mesh.nodes.len()];
     for _ in 0..tolerance::FOLLOW_SWEEPS {
-        let worst_now = dist.iter().map(farthest).fold(0.0, f64::max);
-        let mut active: Vec<usize> = skin
-            .quads()
-            .zip(&dist)
-            .filter(|(_, d)| farthest(d) > above.max(tolerance::FOLLOW_NEAR_FARTHEST * worst_now))
+        let worst_now = error.iter().copied().fold(0.0, f64::max);
+        let mut active: Vec<usize> = quads
+            .list
+            .iter()
+            .zip(&error)
+            .filter(|(_, &e)| e > above.max(tolerance::FOLLOW_NEAR_FARTHEST * worst_now))
             .flat_map(|(q, _)| q.map(|m| m as usize))
             .filter(|&n| slides(n) && dirty[n])
             .collect();
@@ -98,62 +244,67 @@ pub fn follow(mut f: Fitted, projector: &Projector, diag: f64) -> Result<(Fitted
         let mut moved = 0;
         for class in colour_classes(&active, &f, &topo) {
             // Candidates along the patch, projected by role in one batch.
-            let per_node = AXIS_DIRECTIONS.len() * SURFACE_STEPS.len();
+            let per_node = AXIS_DIRECTIONS.len() * STEPS.len();
             let cands: Vec<(Role, DVec3)> = class
                 .iter()
                 .flat_map(|&n| {
                     let (p, l, role) = (f.mesh.nodes[n], shortest_edge(&f, &topo, n), f.roles[n]);
-                    SURFACE_STEPS
-                        .into_iter()
-                        .flat_map(move |s| AXIS_DIRECTIONS.iter().map(move |d| (role, p + *d * (s * l))))
+                    STEPS.into_iter().flat_map(move |s| AXIS_DIRECTIONS.iter().map(move |d| (role, p + *d * (s * l))))
                 })
                 .collect();
             let proj = projector.project(&cands)?;
-            // The candidates each node may take: no hex of it below where it is or the floor, no
+            // The candidates each node may take: no hex of it below where it was or the floor, no
             // boundary quad folded.
             let admissible: Vec<Vec<(DVec3, u32)>> = class
                 .par_iter()
                 .enumerate()
                 .map(|(i, &n)| {
                     let here = f.mesh.nodes[n];
-                    let star = Star::of(&f, &topo, n);
-                    let worst = star.quality(here).worst;
+                    let hexes = topo.hexes(n);
+                    let before: Vec<f64> =
+                        hexes.iter().map(|&h| scaled_jacobian(&hex_points(&f.mesh, h as usize))).collect();
+                    // Every hex keeps its scaled Jacobian or the floor, whichever is lower.
+                    let keeps = |p: DVec3| {
+                        hexes.iter().zip(&before).all(|(&h, &b)| {
+                            let pts = f.mesh.hexes[h as usize].map(|m| {
+                                if m as usize == n {
+                                    p
+                                } else {
+                                    f.mesh.nodes[m as usize]
+                                }
+                            });
+                            scaled_jacobian(&pts) >= b.min(floor)
+                        })
+                    };
                     let skin_now = skin.worst(&f, projector, n, here);
                     proj[i * per_node..(i + 1) * per_node]
                         .iter()
                         .copied()
-                        .filter(|&(p, _)| {
-                            let v = star.quality(p);
-                            p != here
-                                && v.inverted == 0
-                                && v.worst >= worst.min(floor)
-                                && skin.allows(skin_now, &f, projector, n, p)
-                        })
+                        .filter(|&(p, _)| p != here && keeps(p) && skin.allows(skin_now, &f, projector, n, p))
                         .collect()
                 })
                 .collect();
-            // With the node at a candidate, the samples of its quads that move: each quad's middle
-            // and its two edges at the node; one batch.
-            let (skin, nodes) = (&skin, &f.mesh.nodes);
-            let moving = move |n: usize, p: DVec3| {
-                skin.quads_of(n).flat_map(move |(qi, k)| {
-                    let q = quad_from(skin.quad(qi), k, n, p, nodes);
-                    [(q[0] + q[1] + q[2] + q[3]) * 0.25, (q[0] + q[1]) * 0.5, (q[3] + q[0]) * 0.5]
-                })
+            // With the node at a candidate, the samples of its quads; one batch.
+            let (quads, nodes) = (&quads, &f.mesh.nodes);
+            let moved_quads = move |n: usize, p: DVec3| {
+                quads.of(n).map(move |(qi, k)| (qi, quad_from(&quads.list[qi], k, n, p, nodes)))
             };
-            let pts: Vec<DVec3> = class
+            let flat = &flat;
+            let asked: Vec<(bool, [DVec3; 4])> = class
                 .iter()
                 .zip(&admissible)
-                .flat_map(|(&n, cands)| cands.iter().flat_map(move |&(p, _)| moving(n, p)))
+                .flat_map(|(&n, cands)| {
+                    cands.iter().flat_map(move |&(p, _)| moved_quads(n, p).map(|(qi, q)| (flat[qi], q)))
+                })
                 .collect();
-            let d = distances(projector, &pts)?;
+            let d = sample_distances(projector, &asked)?;
             let mut at = 0;
             let offsets: Vec<usize> = class
                 .iter()
                 .zip(&admissible)
                 .map(|(&n, cands)| {
                     let o = at;
-                    at += cands.len() * 3 * skin.quads_of(n).count();
+                    at += cands.len() * SAMPLES * quads.of(n).count();
                     o
                 })
                 .collect();
@@ -162,18 +313,15 @@ pub fn follow(mut f: Fitted, projector: &Projector, diag: f64) -> Result<(Fitted
                 .zip(&admissible)
                 .zip(&offsets)
                 .filter_map(|((&n, cands), &o)| {
-                    let quads: Vec<(usize, u8)> = skin.quads_of(n).collect();
-                    let now = quads.iter().map(|&(qi, _)| farthest(&dist[qi])).fold(0.0, f64::max);
+                    let k = quads.of(n).count();
+                    let now = quads.of(n).map(|(qi, _)| error[qi]).fold(0.0, f64::max);
                     let mut best: Option<(f64, (DVec3, u32))> = None;
                     for (c, &m) in cands.iter().enumerate() {
-                        let base = o + c * 3 * quads.len();
-                        // Each quad's farthest sample: the three that move, and its other two edges'.
-                        let far = quads
-                            .iter()
+                        let base = o + c * SAMPLES * k;
+                        let far = moved_quads(n, m.0)
                             .enumerate()
-                            .map(|(j, &(qi, k))| {
-                                let fixed = dist[qi][1 + (k as usize + 1) % 4].max(dist[qi][1 + (k as usize + 2) % 4]);
-                                d[base + 3 * j..base + 3 * j + 3].iter().copied().fold(fixed, f64::max)
+                            .map(|(j, (qi, q))| {
+                                stray(&d[base + SAMPLES * j..base + SAMPLES * (j + 1)], &q, &near[qi], &points)
                             })
                             .fold(0.0, f64::max);
                         if far < best.map_or(now, |b| b.0) {
@@ -188,13 +336,13 @@ pub fn follow(mut f: Fitted, projector: &Projector, diag: f64) -> Result<(Fitted
             for (n, (p, t)) in moves {
                 f.mesh.nodes[n] = p;
                 f.on_triangle[n] = t;
-                touched.extend(skin.quads_of(n).map(|(qi, _)| qi));
+                touched.extend(quads.of(n).map(|(qi, _)| qi));
             }
             touched.sort_unstable();
             touched.dedup();
-            for (&qi, d) in touched.iter().zip(quad_distances(&f, &skin, projector, &touched)?) {
-                dist[qi] = d;
-                skin.quad(qi).iter().for_each(|&m| dirty[m as usize] = true);
+            for (&qi, e) in touched.iter().zip(measure(&f, &touched, &near)?) {
+                error[qi] = e;
+                quads.list[qi].iter().for_each(|&m| dirty[m as usize] = true);
             }
         }
         stats.moves += moved;
@@ -202,6 +350,6 @@ pub fn follow(mut f: Fitted, projector: &Projector, diag: f64) -> Result<(Fitted
             break;
         }
     }
-    stats.farthest_after = dist.iter().map(farthest).fold(0.0, f64::max) / diag;
+    stats.farthest_after = error.iter().copied().fold(0.0, f64::max) / diag;
     Ok((f, stats))
 }

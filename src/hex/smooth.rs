@@ -136,7 +136,7 @@ impl Topology {
         let (nb_off, nb_list) = f.mesh.node_neighbours(&hex_off, &hex_list);
         Topology { hex_off, hex_list, nb_off, nb_list, order, movable }
     }
-    fn hexes(&self, n: usize) -> &[u32] {
+    pub(crate) fn hexes(&self, n: usize) -> &[u32] {
         &self.hex_list[self.hex_off[n] as usize..self.hex_off[n + 1] as usize]
     }
     fn neighbours(&self, n: usize) -> &[u32] {
@@ -189,20 +189,6 @@ impl Skin {
 
     /// Smallest sine of the corners of node `n`'s boundary quads that its position changes (its
     /// own and its two neighbours'), with `n` at `p`.
-    /// The quads, in order.
-    pub(crate) fn quads(&self) -> impl Iterator<Item = &[u32; 4]> {
-        self.quads.iter().map(|(q, _)| q)
-    }
-
-    pub(crate) fn quad(&self, qi: usize) -> &[u32; 4] {
-        &self.quads[qi].0
-    }
-
-    /// Node `n`'s quads (indices into [`Skin::quads`]) and its position in each.
-    pub(crate) fn quads_of(&self, n: usize) -> impl Iterator<Item = (usize, u8)> + '_ {
-        self.incidence.of_node(n).iter().map(|&(_, qi, i)| (qi as usize, i))
-    }
-
     pub(crate) fn worst(&self, f: &Fitted, projector: &Projector, n: usize, p: DVec3) -> f64 {
         let mut worst = f64::INFINITY;
         for &(_, qi, i) in self.incidence.of_node(n) {
@@ -244,9 +230,9 @@ fn local_min(f: &Fitted, topo: &Topology, n: usize, p: DVec3) -> f64 {
 /// a hex's value is its scaled Jacobian, capped for a sound hex by its shortest edge over
 /// [`tolerance::THIN_EDGE_REL_H`] `h`.
 #[derive(Debug, Clone, Copy)]
-pub(crate) struct Local {
-    pub(crate) inverted: usize,
-    pub(crate) worst: f64,
+struct Local {
+    inverted: usize,
+    worst: f64,
     sum: f64,
     /// Which of the node's hexes (an index into them) has the smallest value.
     worst_at: usize,
@@ -271,7 +257,7 @@ struct StarHex {
 /// an optimiser's candidates for the node differ only in the frames and edges at it (five of the
 /// nine frames of the scaled Jacobian and three of the twelve edges), so that a candidate costs
 /// about half a full evaluation. The values are exactly those of the hexes evaluated whole.
-pub(crate) struct Star {
+struct Star {
     hexes: Vec<StarHex>,
     tol2: f64,
     thin: f64,
@@ -282,7 +268,7 @@ pub(crate) struct Star {
 }
 
 impl Star {
-    pub(crate) fn of(f: &Fitted, topo: &Topology, n: usize) -> Star {
+    fn of(f: &Fitted, topo: &Topology, n: usize) -> Star {
         let hexes = topo
             .hexes(n)
             .iter()
@@ -373,7 +359,7 @@ impl Star {
         })
     }
 
-    pub(crate) fn quality(&self, p: DVec3) -> Local {
+    fn quality(&self, p: DVec3) -> Local {
         self.quality_above(p, f64::NEG_INFINITY, 0).expect("no floor")
     }
 
