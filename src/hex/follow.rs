@@ -353,3 +353,51 @@ pub fn follow(
     stats.farthest_after = error.iter().copied().fold(0.0, f64::max) / diag;
     Ok((f, stats))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A fixed sequence of points in [-2, 2)^3.
+    fn points(n: usize) -> Vec<DVec3> {
+        let mut x = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x >> 11) as f64 / (1u64 << 53) as f64 * 4.0 - 2.0
+        };
+        (0..n).map(|_| DVec3::new(next(), next(), next())).collect()
+    }
+
+    #[test]
+    fn closest_point_on_a_triangle_agrees_with_cgal() {
+        let tri = [DVec3::new(0.0, 0.0, 0.0), DVec3::new(1.3, 0.1, -0.2), DVec3::new(0.2, 0.9, 0.4)];
+        let query = SurfaceQuery::new(&tri, &[[0, 1, 2]], false).unwrap();
+        let pts = points(2000);
+        for (p, (q, _)) in pts.iter().zip(query.closest_points(&pts).unwrap()) {
+            let ours = closest_on_triangle(*p, tri[0], tri[1], tri[2]);
+            assert!((ours - q).length() <= 1e-12, "{p:?}: {ours:?} against {q:?}");
+        }
+    }
+
+    #[test]
+    fn a_quad_that_is_not_flat_is_as_far_as_its_farther_split() {
+        // Corners 0 and 2 down, 1 and 3 up: split along 0-2 it is a valley, along 1-3 a ridge.
+        let q = [
+            DVec3::new(0.0, 0.0, 0.0),
+            DVec3::new(1.0, 0.0, 1.0),
+            DVec3::new(1.0, 1.0, 0.0),
+            DVec3::new(0.0, 1.0, 1.0),
+        ];
+        let to = |p: DVec3, [a, b, c]: [usize; 3]| (closest_on_triangle(p, q[a], q[b], q[c]) - p).length();
+        let above = DVec3::new(0.5, 0.5, 2.0);
+        let valley = to(above, [0, 1, 2]).min(to(above, [0, 2, 3]));
+        let ridge = to(above, [0, 1, 3]).min(to(above, [1, 2, 3]));
+        // The ridge's top is 1 below the point; the valley's sides' planes are 2 / sqrt(3) away.
+        assert!(ridge <= 1.0 + 1e-12 && valley > 1.15, "{ridge} {valley}");
+        assert_eq!(off_quad(above, &q), valley);
+        // A corner is on both splits.
+        assert!(off_quad(q[1], &q) < 1e-12);
+    }
+}
