@@ -609,12 +609,20 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
     fitted.mesh.nodes.iter_mut().for_each(|p| *p = back * *p);
     clock.done(
         "follow",
-        format!(
-            "{} boundary nodes slid along their patches: the boundary {:.3} -> {:.3} % of the diagonal from the surface at its farthest",
-            follow.moves,
-            100.0 * follow.farthest_before,
-            100.0 * follow.farthest_after
-        ),
+        if follow.farthest_before > tolerance::FOLLOW_WITHIN_REL_DIAG {
+            format!(
+                "not run: the boundary is {:.3} % of the diagonal from the surface at its farthest, more than {} %",
+                100.0 * follow.farthest_before,
+                100.0 * tolerance::FOLLOW_WITHIN_REL_DIAG
+            )
+        } else {
+            format!(
+                "{} boundary nodes slid along their patches: the boundary {:.3} -> {:.3} % of the diagonal from the surface at its farthest",
+                follow.moves,
+                100.0 * follow.farthest_before,
+                100.0 * follow.farthest_after
+            )
+        },
     );
 
     let scaled_jacobian = quality::scaled_jacobians(&fitted.mesh);

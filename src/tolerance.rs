@@ -402,8 +402,16 @@ pub const PILLOW_SET_COPY_SHARE: f64 = 0.5;
 /// nodes on featuretype (whose farthest, the tip of its freeform wall's cusp, does not move) and
 /// took 6 s there; near the farthest only, 20 ms. At 0.6 instead of 0.8 of the farthest,
 /// plate_holes came out farther (0.106 % against 0.099 %, with two by two columns) in twice the
-/// time.
+/// time. Without `FOLLOW_MIN_GAIN` the last sweeps moved one node each by the smallest step.
 pub const FOLLOW_ABOVE_REL_DIAG: f64 = 0.0006;
+/// The stage runs only where the farthest quad strays no more than this share of the diagonal
+/// (twice the Hausdorff bar): farther than that the cause is a feature the cells do not resolve
+/// or cells too coarse for the part, which sliding nodes by a fraction of an edge does not mend.
+/// featuretype (1.98 %, its freeform wall's cusp) gained 0.04 %; a 500-triangle part meshed at
+/// 300 cells (0.51 %) took four times as long as the rest of its run, for 0.36 %.
+pub const FOLLOW_WITHIN_REL_DIAG: f64 = 0.002;
 pub const FOLLOW_NEAR_FARTHEST: f64 = 0.8;
 pub const FOLLOW_SWEEPS: usize = 30;
+/// ... and stops after a sweep that brought the farthest quad in by less than this share of it.
+pub const FOLLOW_MIN_GAIN: f64 = 0.002;
 pub const FOLLOW_KEEP_SJ: f64 = 0.35;

@@ -97,6 +97,12 @@ fn cad_parts_have_no_inverted_hexes() {
     let far = report.fidelity.farthest;
     assert!((far[0] - 2.05).abs() < 0.1 && (far[1] - 0.14).abs() < 0.1, "farthest at {far:?}");
     assert!(report.summary().contains("cells apart near"), "{}", report.summary());
+    // That far off (1.98 % of the diagonal), sliding boundary nodes after smoothing does not run.
+    assert!(
+        report.follow.moves == 0 && report.follow.farthest_before > hexsculpt::tolerance::FOLLOW_WITHIN_REL_DIAG,
+        "{:?}",
+        report.follow
+    );
     assert!(report.assignment.as_ref().is_some_and(|a| a.curves_left_out.is_empty()), "featuretype: curves left out");
     assert!(
         report.features_captured.curve_capture >= 0.95,

@@ -19,6 +19,9 @@
 //! parallel, so the result does not depend on the number of threads. Quads with every corner on
 //! one planar patch lie in its plane: their samples are not queried.
 //!
+//! The stage runs only where the farthest quad strays at most [`tolerance::FOLLOW_WITHIN_REL_DIAG`]
+//! of the diagonal, and stops after a sweep that gains less than [`tolerance::FOLLOW_MIN_GAIN`].
+//!
 //! Not guaranteed: that the farthest point ends within any bound. A move is judged by the quads of
 //! its node only, so the greedy descent stops where evening out a row of nodes needs several to
 //! move at once.
@@ -35,7 +38,7 @@ use rayon::prelude::*;
 
 /// Steps tried along each of [`AXIS_DIRECTIONS`] (then projected onto the patch), as fractions of
 /// the node's shortest edge.
-const STEPS: [f64; 4] = [0.4, 0.2, 0.1, 0.05];
+const STEPS: [f64; 3] = [0.4, 0.2, 0.1];
 
 #[derive(Debug, Clone, Default, serde::Serialize)]
 pub struct FollowStats {
@@ -221,11 +224,22 @@ pub fn follow(
     let near = nearest_quads(&f, &quads, &points)?;
     let mut error = measure(&f, &every, &near)?;
     stats.farthest_before = error.iter().copied().fold(0.0, f64::max) / diag;
+    stats.farthest_after = stats.farthest_before;
+    if stats.farthest_before > tolerance::FOLLOW_WITHIN_REL_DIAG {
+        return Ok((f, stats));
+    }
     let slides = |n: usize| matches!(f.roles[n], Role::Patch(_) | Role::Surface);
     // Nodes whose quads changed since they were last tried (all, at first).
     let mut dirty = vec![true; f.mesh.nodes.len()];
+    let mut last = f64::INFINITY;
     for _ in 0..tolerance::FOLLOW_SWEEPS {
         let worst_now = error.iter().copied().fold(0.0, f64::max);
+        // A sweep that brought the farthest quad in by less than this share ends the stage: the
+        // last few nodes creep by the smallest step.
+        if worst_now > last * (1.0 - tolerance::FOLLOW_MIN_GAIN) {
+            break;
+        }
+        last = worst_now;
         let mut active: Vec<usize> = quads
             .list
             .iter()
