@@ -317,6 +317,19 @@ fn max_distance(query: &SurfaceQuery, pts: &[DVec3]) -> Result<(f64, DVec3), Cga
         .fold((0.0, DVec3::ZERO), |a, b| if b.0 > a.0 { b } else { a }))
 }
 
+/// `quads` as triangles for distance queries: four round each quad's middle. The vertices are
+/// `nodes` followed by one middle a quad, in order; quad `k`'s triangles are `4k..4k + 4`.
+pub(crate) fn quad_fan(nodes: &[DVec3], quads: &[[u32; 4]]) -> (Vec<DVec3>, Vec<[u32; 3]>) {
+    let mut verts = nodes.to_vec();
+    let mut tris = Vec::with_capacity(quads.len() * 4);
+    for q in quads {
+        verts.push(q.iter().map(|&n| nodes[n as usize]).sum::<DVec3>() * 0.25);
+        let c = (verts.len() - 1) as u32;
+        (0..4).for_each(|i| tris.push([q[i], q[(i + 1) % 4], c]));
+    }
+    (verts, tris)
+}
+
 /// `quads`: the mesh's outward boundary quads.
 pub fn fidelity(
     mesh: &HexMesh,
@@ -324,19 +337,14 @@ pub fn fidelity(
     surface: &Surface,
     query: &SurfaceQuery,
 ) -> Result<Fidelity, CgalError> {
-    let mut mesh_pts = Vec::with_capacity(quads.len() * 6);
-    let mut verts = mesh.nodes.clone();
-    let mut tris = Vec::with_capacity(quads.len() * 4);
-    for q in quads {
+    let (verts, tris) = quad_fan(&mesh.nodes, quads);
+    let mut mesh_pts = Vec::with_capacity(quads.len() * 9);
+    for (k, q) in quads.iter().enumerate() {
         let p = q.map(|n| mesh.nodes[n as usize]);
-        let c = (p[0] + p[1] + p[2] + p[3]) * 0.25;
-        verts.push(c);
-        let ci = (verts.len() - 1) as u32;
-        mesh_pts.push(c);
+        mesh_pts.push(verts[mesh.nodes.len() + k]);
         for i in 0..4 {
             mesh_pts.push(p[i]);
             mesh_pts.push((p[i] + p[(i + 1) % 4]) * 0.5);
-            tris.push([q[i], q[(i + 1) % 4], ci]);
         }
     }
     let (mesh_to_surface, far_mesh) = max_distance(query, &mesh_pts)?;

@@ -598,10 +598,8 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
     let (mut fitted, follow) = if captured || !params.smooth {
         (fitted, hex::follow::FollowStats::default())
     } else {
-        {
-            let planar: Vec<bool> = feature_model.patches.iter().map(|p| p.planar).collect();
-            hex::follow::follow(fitted, &projector, &solid, &planar, world.bbox.diagonal())?
-        }
+        let planar: Vec<bool> = feature_model.patches.iter().map(|p| p.planar).collect();
+        hex::follow::follow(fitted, &projector, &solid, &planar, world.bbox.diagonal())?
     };
     check(v, "follow", || fitted.mesh.validate())?;
     // Back to the input's coordinates.

@@ -13,9 +13,8 @@
 //! [`tolerance::FOLLOW_NEAR_FARTHEST`] of the farthest quad, tries steps along the frame's axes,
 //! projected back onto its patch, and takes the one that brings its quads' worst nearest. A move
 //! may not take the scaled Jacobian of any hex of the node below where it was or
-//! [`tolerance::FOLLOW_KEEP_SJ`] (or the
-//! mesh's minimum, if higher), whichever is lower, nor fold a boundary quad (see `smooth::Skin`). Curve and
-//! corner nodes stay: smoothing holds their chords. Nodes move in colour classes, a class in
+//! [`tolerance::FOLLOW_KEEP_SJ`] (or the mesh's minimum, if higher), whichever is lower, nor fold
+//! a boundary quad (see `smooth::Skin`). Curve and corner nodes stay: smoothing holds their chords. Nodes move in colour classes, a class in
 //! parallel, so the result does not depend on the number of threads. Quads with every corner on
 //! one planar patch lie in its plane: their samples are not queried.
 //!
@@ -56,9 +55,8 @@ pub struct FollowStats {
 const SAMPLES: usize = 6;
 
 /// The points of a quad (corners in order) sampled for its distance from the surface: its edges'
-/// midpoints, and the midpoint of each diagonal and the centroids of the two triangles on either
-/// side of it. A reader of the mesh may split a quad along either diagonal, and a quad that is not
-/// flat is two different pairs of triangles then.
+/// midpoints and its diagonals' midpoints. A reader of the mesh may split a quad along either
+/// diagonal, and a quad that is not flat is two different pairs of triangles then.
 fn samples(q: &[DVec3; 4]) -> [DVec3; SAMPLES] {
     [
         (q[0] + q[1]) * 0.5,
@@ -139,17 +137,11 @@ fn sample_distances(projector: &Projector, quads: &[(bool, [DVec3; 4])]) -> Resu
 /// The input's points each boundary quad is the nearest to (its vertices and edges' midpoints),
 /// through one query on the quads as the fidelity measure triangulates them.
 fn nearest_quads(f: &Fitted, quads: &Quads, points: &[DVec3]) -> Result<Vec<Vec<u32>>, CgalError> {
-    let mut verts = f.mesh.nodes.clone();
-    let mut tris = Vec::with_capacity(4 * quads.list.len());
-    for q in &quads.list {
-        verts.push(q.iter().map(|&m| f.mesh.nodes[m as usize]).sum::<DVec3>() * 0.25);
-        let c = (verts.len() - 1) as u32;
-        (0..4).for_each(|i| tris.push([q[i], q[(i + 1) % 4], c]));
-    }
     let mut near = vec![Vec::new(); quads.list.len()];
-    if tris.is_empty() {
+    if quads.list.is_empty() {
         return Ok(near);
     }
+    let (verts, tris) = crate::fidelity::quad_fan(&f.mesh.nodes, &quads.list);
     let query = SurfaceQuery::new(&verts, &tris, false)?;
     for (i, (_, t)) in query.closest_points(points)?.into_iter().enumerate() {
         near[t as usize / 4].push(i as u32);
@@ -204,7 +196,6 @@ pub fn follow(
         points.extend([(a + b) * 0.5, (b + c) * 0.5, (c + a) * 0.5]);
     }
     let corners = |f: &Fitted, qi: usize| quads.list[qi].map(|m| f.mesh.nodes[m as usize]);
-    // Each quad's samples' distances from the surface, and how far it strays.
     // A quad whose corners are all on one planar patch lies in its plane, as it does wherever its
     // nodes slide on it.
     let flat: Vec<bool> = quads
@@ -215,6 +206,7 @@ pub fn follow(
             _ => false,
         })
         .collect();
+    // How far each of quads `qis` strays.
     let measure = |f: &Fitted, qis: &[usize], near: &[Vec<u32>]| -> Result<Vec<f64>, CgalError> {
         let asked: Vec<(bool, [DVec3; 4])> = qis.iter().map(|&qi| (flat[qi], corners(f, qi))).collect();
         let d = sample_distances(projector, &asked)?;

@@ -64,7 +64,7 @@ const BAND_LAYERS: usize = 4;
 
 /// Steps tried per surface node along each of [`AXIS_DIRECTIONS`] (then projected onto the
 /// surface), as fractions of the node's shortest edge.
-pub(crate) const SURFACE_STEPS: [f64; 2] = [0.2, 0.05];
+const SURFACE_STEPS: [f64; 2] = [0.2, 0.05];
 /// Pattern moves (Hooke and Jeeves): a node that moved in the last optimisation pass first tries
 /// the same step again, scaled by these. The pattern search alone creeps: at its 36th pass half
 /// the flagged nodes of featuretype still moved. Over featuretype, plate_holes and the gear at six
