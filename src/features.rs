@@ -4,7 +4,9 @@
 //! - **Patches**: maximal sets of triangles connected across edges that are not sharp; each knows
 //!   its area, whether it is planar and (if so) its normal.
 //! - **Corners**: vertices with three or more sharp edges, with exactly one (a curve ends
-//!   there), or with two that turn by more than the feature angle or separate different patches.
+//!   there), or with two that turn by more than the feature angle or separate different patches;
+//!   and, once the cell size is known, the tight turns of convex curves (rounded tips far smaller
+//!   than a cell, [`FeatureModel::with_tight_turns`]).
 //! - **Curves**: maximal chains of sharp edges between corners; chains with no corner are closed
 //!   loops. Each curve knows its two patches and whether it is straight.
 //!
@@ -59,6 +61,59 @@ pub struct FeatureModel {
     pub sharp: Vec<SharpEdge>,
 }
 
+impl FeatureModel {
+    /// The model with a corner at each tight turn of an open convex curve: where the curve turns
+    /// by more than the feature angle between the chords that reach `window` along it on either
+    /// side (a rounded tip whose radius is well under a cell, tessellated by edges that each turn
+    /// a little). Such a tip is a corner of the part at the scale of the cells: a chain of mesh
+    /// edges with no node there cuts across it. The sharpest turn wins; no new corner comes closer
+    /// than `spacing` along its curve to another one or to the curve's ends. Re-entrant curves are
+    /// left whole: cut at such a tip, the chain of one of their halves could not be found on
+    /// featuretype, and the boundary round it went to the nearest patches.
+    pub fn with_tight_turns(self, s: &Surface, window: f64, spacing: f64) -> FeatureModel {
+        let cos_limit = self.feature_angle_deg.to_radians().cos();
+        let mut turns: Vec<u32> = Vec::new();
+        for c in self.curves.iter().filter(|c| c.convex && !c.closed && c.vertices.len() >= 3) {
+            let pts: Vec<DVec3> = c.vertices.iter().map(|&v| s.vertices[v as usize]).collect();
+            let mut arc = vec![0.0f64; pts.len()];
+            for i in 1..pts.len() {
+                arc[i] = arc[i - 1] + (pts[i] - pts[i - 1]).length();
+            }
+            let total = arc[pts.len() - 1];
+            let at = |t: f64| {
+                let t = t.clamp(0.0, total);
+                let i = arc.partition_point(|&a| a <= t).clamp(1, pts.len() - 1);
+                let len = arc[i] - arc[i - 1];
+                let f = if len > 0.0 { (t - arc[i - 1]) / len } else { 0.0 };
+                pts[i - 1].lerp(pts[i], f)
+            };
+            // The cosine of the turn at each inner vertex far enough from the ends.
+            let mut cand: Vec<(f64, usize)> = (1..pts.len() - 1)
+                .filter(|&i| arc[i] >= spacing && total - arc[i] >= spacing)
+                .filter_map(|i| {
+                    let d0 = (pts[i] - at(arc[i] - window)).normalize_or_zero();
+                    let d1 = (at(arc[i] + window) - pts[i]).normalize_or_zero();
+                    let cos = d0.dot(d1);
+                    (cos < cos_limit).then_some((cos, i))
+                })
+                .collect();
+            cand.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+            let mut chosen: Vec<usize> = Vec::new();
+            for (_, i) in cand {
+                if chosen.iter().all(|&j| (arc[i] - arc[j]).abs() >= spacing) {
+                    chosen.push(i);
+                }
+            }
+            turns.extend(chosen.into_iter().map(|i| c.vertices[i]));
+        }
+        if turns.is_empty() {
+            return self;
+        }
+        turns.sort_unstable();
+        features_with(s, self.feature_angle_deg, &turns)
+    }
+}
+
 /// A sharp triangle edge: its vertices, the patches on its two sides (sorted), and whether the
 /// solid's angle there is below 180 degrees (convex, like a box edge) or above (re-entrant).
 #[derive(Debug, Clone, Copy)]
@@ -110,6 +165,11 @@ struct Edge {
 }
 
 pub fn features(s: &Surface, feature_angle_deg: f64) -> FeatureModel {
+    features_with(s, feature_angle_deg, &[])
+}
+
+/// [`features`] with the vertices of `extra` (sorted) made corners as well.
+fn features_with(s: &Surface, feature_angle_deg: f64, extra: &[u32]) -> FeatureModel {
     let cos_limit = feature_angle_deg.to_radians().cos();
     // Undirected edges with their two triangles (the surface guarantees exactly two).
     let mut half: Vec<((u32, u32), u32)> = Vec::with_capacity(s.triangles.len() * 3);
@@ -207,6 +267,7 @@ pub fn features(s: &Surface, feature_angle_deg: f64) -> FeatureModel {
     let is_corner: Vec<bool> = (0..s.vertices.len())
         .map(|v| match at_vertex[v].len() {
             0 => false,
+            2 if extra.binary_search(&(v as u32)).is_ok() => true,
             2 => {
                 let (e0, e1) = (&edges[at_vertex[v][0] as usize], &edges[at_vertex[v][1] as usize]);
                 let p = s.vertices[v];

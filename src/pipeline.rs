@@ -383,6 +383,9 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
         }
     }
     let (solid, planes) = orient::to_frame(&world, &feature_model, rotation, h, &mut frame_report);
+    // At the scale of the cells, rounded tips much smaller than a cell are corners.
+    let feature_model =
+        feature_model.with_tight_turns(&world, tolerance::TURN_WINDOW_REL_H * h, tolerance::CORNER_SPACING_REL_H * h);
     frame::check_thickness(&solid.bbox, h)?;
     let frame = GridFrame::through_planes(&solid.bbox, h, &planes)?;
     frame::check_fits(&solid, &frame, params.memory_limit.unwrap_or_else(frame::available_memory))?;
@@ -409,11 +412,20 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
             format!("{} frame (no planar faces)", frame_report.kind)
         },
     );
-    let classes = grid::classify(&solid, &frame, &query, params.blocks)?;
+    let mut classes = grid::classify(&solid, &frame, &query, params.blocks)?;
+    // A slot opened is a gap one cell wide: a pillow layer fills it with hexes along both walls,
+    // while projecting its sides onto them squeezes the cells between (the gear's minimum under
+    // `collapse` went from 0.397 to 0.059, featuretype's under `none` from 0.121 to 0.061).
+    if matches!(params.boundary, Boundary::Pillow | Boundary::Both) {
+        grid::classify::open_slots(&mut classes, &frame, &query, &frame_report.circles)?;
+    }
     check(v, "classify", || classes.validate(&frame))?;
     clock.done(
         "classify",
-        format!("h = {h:.6}, {} nodes, {} cells kept", classes.stats.nodes, classes.stats.cells_kept),
+        format!(
+            "h = {h:.6}, {} nodes, {} cells kept ({} in slots narrower than a cell dropped)",
+            classes.stats.nodes, classes.stats.cells_kept, classes.stats.cells_opened
+        ),
     );
 
     let sculpted = hex::sculpt::sculpt(&classes, &frame);

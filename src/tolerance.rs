@@ -20,6 +20,23 @@ pub const WELD_REL_DIAG: f64 = 1.0e-5;
 /// a cell within 1e-9 h of the surface may be kept, which is harmless).
 pub const TOUCH_MARGIN_REL_H: f64 = 1.0e-9;
 
+/// Slots narrower than the cells: a kept cell whose centre is outside the solid is dropped when,
+/// along exactly one axis, a grid line through one of its edges leaves the solid and comes back
+/// within this many nodes beyond the cell on either side (`grid::classify::open_slots`). The
+/// "touches the solid" rule fills such a gap: featuretype's pocket ends in a cusp whose last 1.8
+/// cells were filled (its farthest point from the mesh, 1.98 % of the diagonal). With 2, 27 cells
+/// go, the cusp's among them, and its farthest point comes to 0.9 cells (1.1 %); the gear's tooth
+/// roots lose cells too and come out better (0.371 to 0.394). Counting only the nodes strictly
+/// inside as the solid (not those on it) took the bracket to 0.300; asking every line through the
+/// cell's edges to come back left the cusp filled (1.94 %) and the gear at 0.307.
+pub const SLOT_REACH_NODES: usize = 2;
+
+/// Cells within this many cells of a round CAD loop, across its axis, are not taken for slots:
+/// a grid line near a hole's wall crosses the hole along a chord shorter than the reach, and
+/// small holes have their column of cells (`grid::orient`). Without it the bracket's two wide
+/// holes lost 80 cells and its Hausdorff distance went from 0.137 % to 0.170 % of the diagonal.
+pub const SLOT_CIRCLE_MARGIN_REL_H: f64 = 2.0;
+
 /// Default target hex count when neither `--size` nor `--cells` is given: about what an analyst
 /// runs a first linear-static check on, and what the quality bar of the project is stated at.
 pub const DEFAULT_TARGET_HEXES: usize = 50_000;
@@ -317,6 +334,13 @@ pub const CHAIN_ACROSS_WEIGHT: f64 = 4.0;
 /// Capture by chains: a CAD corner closer than this many cells to another one gets no node (and
 /// its curves no chain): the grid cannot resolve the feature between them.
 pub const CORNER_SPACING_REL_H: f64 = 1.0;
+
+/// Tight turns of convex curves made corners (`FeatureModel::with_tight_turns`): the turn is read
+/// between the chords reaching this many cells along the curve either side of a vertex. At 0.25,
+/// featuretype's pocket gets corners at the two rounded tips of its top edge, and 99.1 % of its
+/// curve samples are captured within 0.1 h instead of 98.1 % with none (its slots opened either
+/// way); 0.1 finds only the sharper tip (98.8 %).
+pub const TURN_WINDOW_REL_H: f64 = 0.25;
 
 /// Hanging nodes: a node within this fraction of a boundary edge's length of the edge, and that
 /// far from its ends, lies on it.

@@ -136,6 +136,30 @@ fn small_holes_stay_open_through_a_column_of_cells() {
     assert!(!coarse.report.summary().contains("Euler"), "{}", coarse.report.summary());
 }
 
+/// A block with a V-notch 0.6 wide at its top and 1.4 deep, its walls slanted to the grid.
+fn v_notch_block() -> Vec<Tri> {
+    let poly = [(0.0, 0.0), (4.0, 0.0), (4.0, 2.0), (2.3, 2.0), (2.0, 0.6), (1.7, 2.0), (0.0, 2.0)];
+    shapes::extrude(&poly, 1.0)
+}
+
+#[test]
+fn slots_narrower_than_a_cell_are_opened_where_the_boundary_is_pillowed() {
+    // Where the notch is narrower than about two cells, every cell across it touches a wall and
+    // was kept: its tip, at (2, 0.6), came out 5.1 cells from the mesh. The cells in it whose
+    // centre is outside are dropped (84) and the tip comes to 2.2 cells. (The last two cells of
+    // the notch, their centres inside a wall, are still filled.)
+    let out = mesh(v_notch_block(), &params(30000));
+    let r = &out.report;
+    assert!(r.grid.classify.cells_opened > 0, "no cell opened");
+    assert_eq!(r.quality.inverted, 0);
+    let far = r.fidelity.hausdorff / r.grid.cell_size;
+    assert!(far < 3.0, "the notch's tip {far} cells from the mesh, at {:?}", r.fidelity.farthest);
+    // Projected onto the walls instead of pillowed, a slot one cell wide would squeeze its cells:
+    // no cell is opened then.
+    let none = mesh(v_notch_block(), &Params { boundary: hexsculpt::pipeline::Boundary::None, ..params(8000) });
+    assert_eq!(none.report.grid.classify.cells_opened, 0);
+}
+
 #[test]
 fn sub_blocks_save_half_the_containment_queries_on_a_ring() {
     let ring = soup("thin_ring.stl").triangles;

@@ -67,7 +67,8 @@ fn plates_with_a_circular_rim_are_valid() {
 #[test]
 fn cad_parts_have_no_inverted_hexes() {
     // Measured: no inverted hex on any of them. featuretype at min SJ 0.300, none below 0.3, no
-    // sliver, every curve chained, 98.1 % of curve samples captured (97.9 % before chords were
+    // sliver, every curve chained, 99.1 % of curve samples captured (98.1 % before slots narrower than a
+    // cell were opened and the rounded tips of its pocket's top edge were made corners; 97.9 % before chords were
     // held within 0.06 h, see tests/capture.rs; 96.5 % before its small holes got
     // columns of three by three cells; 0.229, 1 below 0.3 and
     // 96.5 % before rows along re-entrant curves by default and smoothing again by places; 0.225, 0, 16
@@ -84,7 +85,7 @@ fn cad_parts_have_no_inverted_hexes() {
     // 0.393 (0.422 with columns of two by two cells through its holes, 0.357 before pattern moves), none below 0.3, no sliver,
     // its five holes open, 100 % of curve samples captured and Hausdorff 0.062 % of the diagonal with columns of cells through its holes (0.462 with the
     // holes filled, 1.25 % and 82 %; 0.281 before; 0.026 and 20 below 0.2 without planes
-    // through its filleted bottom and sides); the gear at 0.371 (below), none below 0.3, no sliver,
+    // through its filleted bottom and sides); the gear at 0.394 (below), none below 0.3, no sliver,
     // every curve chained (0.306, 98.9 % of curve samples captured and Hausdorff 0.21 % of the diagonal
     // before the corner copies went on their curves; 0.118, 98 below 0.2, 99.5 % and 0.19 % before its tooth roots' corners at the end faces
     // were split; 0.098 and 103 before pattern moves; 0.094, 117,
@@ -92,20 +93,29 @@ fn cad_parts_have_no_inverted_hexes() {
     let ft = Floor { name: "featuretype", min_sj: 0.27, mean_sj: 0.91, max_inverted: 0, max_poor: 0, max_slivers: 10 };
     let report = check(&soup("featuretype.stl"), &ft);
     assert!(report.quality.below_0_3 <= 2, "featuretype: {} hexes below 0.3", report.quality.below_0_3);
-    // The tip of its freeform wall's cusp, thinner than a cell, is 1.44 cells from the mesh: the
-    // summary says so, and where.
+    // The tip of its pocket's cusp, thinner than a cell, is the farthest place from the mesh: 0.87
+    // cells and 1.1 % of the diagonal since slots narrower than a cell are opened (27 cells), 1.44
+    // cells and 1.98 % before.
     let far = report.fidelity.farthest;
     assert!((far[0] - 2.05).abs() < 0.1 && (far[1] - 0.14).abs() < 0.1, "farthest at {far:?}");
-    assert!(report.summary().contains("cells apart near"), "{}", report.summary());
-    // That far off (1.98 % of the diagonal), sliding boundary nodes after smoothing does not run.
+    assert!(report.grid.classify.cells_opened > 0, "featuretype: no slot opened");
+    assert!(
+        report.fidelity.hausdorff_rel <= 0.015 && !report.summary().contains("cells apart near"),
+        "featuretype: Hausdorff {}: {}",
+        report.fidelity.hausdorff_rel,
+        report.summary()
+    );
+    // That far off, sliding boundary nodes after smoothing does not run.
     assert!(
         report.follow.moves == 0 && report.follow.farthest_before > hexsculpt::tolerance::FOLLOW_WITHIN_REL_DIAG,
         "{:?}",
         report.follow
     );
     assert!(report.assignment.as_ref().is_some_and(|a| a.curves_left_out.is_empty()), "featuretype: curves left out");
+    // 99.1 % of curve samples captured (98.1 % before slots were opened and the rounded tips of
+    // the pocket's top edge were made corners).
     assert!(
-        report.features_captured.curve_capture >= 0.95,
+        report.features_captured.curve_capture >= 0.99,
         "featuretype: curves {}",
         report.features_captured.curve_capture
     );
@@ -143,7 +153,7 @@ fn cad_parts_have_no_inverted_hexes() {
         "bracket: corners {}",
         report.features_captured.corner_capture
     );
-    // The gear: 0.371, every curve sample and corner captured, Hausdorff 0.028 % of the diagonal,
+    // The gear: 0.394 (0.371 before slots narrower than a cell were opened at its tooth roots), every curve sample and corner captured, Hausdorff 0.024 % of the diagonal,
     // with the side copies at its tooth roots' corners on both end faces put on their curves by
     // smoothing their places round them (0.306, 98.9 % and 0.21 % with 20 of them left off the
     // curve, each leaving the curve's first cell up to 0.4 h off).

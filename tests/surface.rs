@@ -51,6 +51,50 @@ fn feature_counts_of_the_cad_parts() {
     assert_eq!(s.shells[0].genus, 9);
 }
 
+/// A prism over a triangle-like outline from (0, 0) to (2, 0) to a tip near (1, 1.5), the tip
+/// rounded with `radius` in `n` facets (so that no edge of it turns by the feature angle).
+fn rounded_tip_prism(radius: f64, n: usize) -> Vec<Tri> {
+    let tip = DVec3::new(1.0, 1.5, 0.0);
+    let (d0, d1) = ((tip - DVec3::new(2.0, 0.0, 0.0)).normalize(), (DVec3::ZERO - tip).normalize());
+    // The arc's centre sits inside the tip, `radius` from both sides.
+    let half = d0.angle_between(-d1) * 0.5;
+    let centre = tip + (-d0 + d1).normalize() * (radius / half.sin());
+    let a0 = d0.y.atan2(d0.x) - std::f64::consts::FRAC_PI_2;
+    let a1 = d1.y.atan2(d1.x) - std::f64::consts::FRAC_PI_2;
+    // Counter-clockwise round the tip, from the tangent point on one side to the other's.
+    let a1 = if a1 < a0 { a1 + std::f64::consts::TAU } else { a1 };
+    let mut poly = vec![(0.0, 0.0), (2.0, 0.0)];
+    for i in 0..=n {
+        let a = a0 + (a1 - a0) * i as f64 / n as f64;
+        poly.push((centre.x + radius * a.cos(), centre.y + radius * a.sin()));
+    }
+    shapes::extrude(&poly, 0.5)
+}
+
+#[test]
+fn rounded_tips_far_smaller_than_a_cell_become_corners() {
+    let s = build_surface(&soup_of(rounded_tip_prism(0.01, 12))).unwrap();
+    let f = features(&s, FEATURE_ANGLE_DEG);
+    // The two bottom and two top corners; the tip's edges each turn by less than the feature angle.
+    assert_eq!((f.curves.len(), f.corners.len()), (6, 4));
+    // At cells of 0.1 the tip, a fifth of a cell across, is a corner of the top and bottom edges.
+    let h = 0.1;
+    let t = f.clone().with_tight_turns(&s, hexsculpt::tolerance::TURN_WINDOW_REL_H * h, h);
+    t.validate().unwrap();
+    assert_eq!((t.curves.len(), t.corners.len()), (8, 6));
+    for k in t.corners.iter().filter(|k| !f.corners.iter().any(|o| o.vertex == k.vertex)) {
+        let p = DVec3::from_array(k.position);
+        assert!((p.truncate() - glam::DVec2::new(1.0, 1.5)).length() < 0.03, "new corner at {p}");
+    }
+    // At cells of 0.01 the same tip is round: no corner.
+    let fine = f.clone().with_tight_turns(&s, hexsculpt::tolerance::TURN_WINDOW_REL_H * 0.01, 0.01);
+    assert_eq!(fine.corners.len(), 4);
+    // A gentle bend (a tip of radius 0.3 at cells of 0.1) is no corner either.
+    let s = build_surface(&soup_of(rounded_tip_prism(0.3, 12))).unwrap();
+    let gentle = features(&s, FEATURE_ANGLE_DEG).with_tight_turns(&s, hexsculpt::tolerance::TURN_WINDOW_REL_H * h, h);
+    assert_eq!(gentle.corners.len(), 4);
+}
+
 /// A deterministic shuffle (Fisher-Yates with a fixed LCG).
 fn shuffle<T>(v: &mut [T], mut seed: u64) {
     for i in (1..v.len()).rev() {

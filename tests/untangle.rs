@@ -67,19 +67,20 @@ fn thrown_inner_nodes_are_untangled() {
     assert_eq!(held, boundary);
 }
 
-/// The gear at 65,000 hexes: two free nodes of the layer under its pillow, in a fold at a tooth
-/// root, close onto each other while the smallest corner Jacobian is raised (each node's best is
-/// where it is once the fold is flat), and one hex stays flat (scaled Jacobian -0.000001) through
-/// every phase. The corner deficit moves them apart.
 /// The gear meshed at about `cells` hexes.
 fn gear_at(cells: usize) -> hexsculpt::pipeline::RunReport {
     let params = hexsculpt::pipeline::Params { size: hexsculpt::pipeline::Size::Cells(cells), ..Default::default() };
     hexsculpt::pipeline::run(&gear(), &params, &|_| {}).unwrap().report
 }
 
+/// The gear at 22,000 cells: hexes of the layer under its pillow stay inverted or flat through
+/// every phase that raises the smallest corner Jacobian (each node's best is where it is once a
+/// fold is flat); the corner deficit moves them apart. (This was the gear at 65,000 hexes, with
+/// one hex flat at -0.000001 in a fold at a tooth root, until slots narrower than a cell were
+/// opened there.)
 #[test]
 fn a_flat_fold_the_smallest_corner_cannot_undo_is_undone_by_the_deficit() {
-    let r = &gear_at(65_000);
+    let r = &gear_at(22_000);
     assert!(r.smoothing.deficit_moves > 0, "the fold is no longer there to undo: {:?}", r.smoothing);
     assert_eq!(r.quality.inverted, 0, "{:?}", r.quality.worst.first());
     assert!(r.quality.min_scaled_jacobian >= 0.25, "min SJ {}", r.quality.min_scaled_jacobian);
@@ -180,11 +181,12 @@ fn smoothing_only_some_nodes_leaves_the_others_where_they_are() {
     assert!(worst > 0.3, "min SJ {worst}");
 }
 
-/// The gear at 20,000 cells (teeth about two cells wide): the first smoothing leaves hexes
-/// inverted or poor at tooth tips; smoothing those places again in other orders mends them.
+/// The gear at 22,000 cells (teeth about two cells wide): the first smoothing leaves hexes
+/// inverted or poor at tooth tips; smoothing those places again in other orders mends them (at
+/// 20,000 cells, since slots narrower than a cell are opened at its tooth roots, none is left).
 #[test]
 fn hexes_left_poor_are_smoothed_again_place_by_place() {
-    let r = &gear_at(20_000);
+    let r = &gear_at(22_000);
     let again = r.smoothing.again;
     assert!(again.rounds > 0 && again.taken > 0, "nothing smoothed again: {again:?}");
     assert_eq!(r.quality.inverted, 0, "{:?}", r.quality.worst.first());

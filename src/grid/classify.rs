@@ -13,6 +13,9 @@
 //! separating-axis test on a cell shrunk by [`tolerance::TOUCH_MARGIN_REL_H`]), or, for the
 //! rare cells with corners only on the boundary or outside and no triangle through them, when
 //! CGAL finds the cell centre inside. A cell that meets the solid only on its faces is dropped.
+//!
+//! Slots: [`open_slots`] then drops the kept cells that lie in a gap of the solid narrower than the
+//! cells along one axis, with their centre off the solid, which the rule above would fill.
 use super::frame::GridFrame;
 use crate::cgal::{CgalError, Side, SurfaceQuery};
 use crate::predicates::{self, across};
@@ -40,6 +43,8 @@ pub struct ClassifyStats {
     pub cells_kept_by_overlap: u64,
     /// Cell centres that had to be asked of CGAL.
     pub centre_queries: u64,
+    /// Kept cells dropped again because they lie in a slot narrower than the cells ([`open_slots`]).
+    pub cells_opened: u64,
     pub row_crossings: u64,
     /// Sub-blocks of the grid, and those decided as a whole (no triangle near them).
     pub blocks: u64,
@@ -52,7 +57,7 @@ pub struct ClassifyStats {
 
 pub struct CellClasses {
     pub nodes: Vec<NodeClass>,
-    /// Per cell, x fastest: does it touch the solid?
+    /// Per cell, x fastest: is it kept (it touches the solid, and fills no slot narrower than a cell)?
     pub keep: Vec<bool>,
     pub stats: ClassifyStats,
 }
@@ -395,6 +400,90 @@ pub fn classify(
     stats.cells_kept = keep.iter().filter(|&&k| k).count() as u64;
     stats.row_crossings = crossings.len() as u64;
     Ok(CellClasses { nodes, keep, stats })
+}
+
+/// A round CAD loop in the grid's frame: the axis it lies across, its centre and radius.
+#[derive(Debug, Clone, Copy)]
+pub struct Circle {
+    pub axis: usize,
+    pub centre: DVec3,
+    pub radius: f64,
+}
+
+/// Drop the kept cells that fill a slot narrower than the cells: a cell whose centre CGAL finds
+/// outside the solid, and across which, along exactly one axis, a grid line through one of its
+/// edges runs from the solid (inside or on it) to a node off it and back within
+/// [`tolerance::SLOT_REACH_NODES`] nodes beyond the cell on either side. Such a cell is kept by
+/// "touches the solid" only because both walls of the slot pass through it or its neighbours; once
+/// dropped, the nodes round it move out onto the walls. Gaps narrow along two axes (a small hole)
+/// are left, and so are cells near a round hole ([`tolerance::SLOT_CIRCLE_MARGIN_REL_H`]), where
+/// a line near the wall crosses the hole along a short chord, and which a column of cells keeps
+/// open its own way when it is small. Cells are dropped from the kept set as it was, so the
+/// result does not depend on their order.
+pub fn open_slots(
+    classes: &mut CellClasses,
+    frame: &GridFrame,
+    query: &SurfaceQuery,
+    circles: &[Circle],
+) -> Result<(), CgalError> {
+    let [nx, ny, nz] = frame.node_dims();
+    let [cx, cy, _] = frame.cell_dims();
+    let dims = [nx, ny, nz];
+    let nodes = &classes.nodes;
+    let solid = |n: [usize; 3]| nodes[n[0] + nx * (n[1] + ny * n[2])] != NodeClass::Outside;
+    let cell = |c: usize| [c % cx, (c / cx) % cy, c / (cx * cy)];
+    let centre =
+        |ijk: [usize; 3]| (frame.node(ijk[0], ijk[1], ijk[2]) + frame.node(ijk[0] + 1, ijk[1] + 1, ijk[2] + 1)) * 0.5;
+    let margin = tolerance::SLOT_CIRCLE_MARGIN_REL_H * frame.h;
+    let reach = tolerance::SLOT_REACH_NODES;
+    // Along axis `a`: does a line through an edge of the cell leave the solid and come back?
+    let thin = |ijk: [usize; 3], a: usize| {
+        let (u, v) = ((a + 1) % 3, (a + 2) % 3);
+        let at = |ia: usize, du: usize, dv: usize| {
+            let mut n = [0usize; 3];
+            n[a] = ia;
+            n[u] = ijk[u] + du;
+            n[v] = ijk[v] + dv;
+            solid(n)
+        };
+        (0..4).any(|e| {
+            let (du, dv) = (e & 1, e >> 1);
+            // Nearest solid node at or below the cell's low face, and at or above its high face.
+            let below = (0..=reach).take_while(|&d| d <= ijk[a]).find(|&d| at(ijk[a] - d, du, dv));
+            let above = (0..=reach).take_while(|&d| ijk[a] + 1 + d < dims[a]).find(|&d| at(ijk[a] + 1 + d, du, dv));
+            matches!((below, above), (Some(b), Some(t)) if b + t >= 1)
+        })
+    };
+    let candidates: Vec<usize> = (0..classes.keep.len())
+        .into_par_iter()
+        .filter(|&c| {
+            if !classes.keep[c] {
+                return false;
+            }
+            let ijk = cell(c);
+            let p = centre(ijk);
+            if circles.iter().any(|k| {
+                let mut d = p - k.centre;
+                d[k.axis] = 0.0;
+                d.length() <= k.radius + margin
+            }) {
+                return false;
+            }
+            (0..3).filter(|&a| thin(ijk, a)).count() == 1
+        })
+        .collect();
+    let points: Vec<DVec3> = candidates.iter().map(|&c| centre(cell(c))).collect();
+    let sides = query.side_of(&points)?;
+    let mut opened = 0;
+    for (&c, side) in candidates.iter().zip(sides) {
+        if side == Side::Outside {
+            classes.keep[c] = false;
+            opened += 1;
+        }
+    }
+    classes.stats.cells_opened = opened;
+    classes.stats.cells_kept -= opened;
+    Ok(())
 }
 
 /// Separating-axis test (Akenine-Möller) of a triangle against an axis-aligned box. Touching

@@ -16,6 +16,7 @@
 //! exact classification sees the nodes there as on the boundary.
 use crate::cgal::{box_edges, oriented_bounding_box, CgalError};
 use crate::features::FeatureModel;
+use crate::grid::classify::Circle;
 use crate::surface::{Aabb, Surface};
 use crate::tolerance;
 use glam::{DMat3, DVec3};
@@ -52,6 +53,9 @@ pub struct FrameReport {
     pub max_snap: f64,
     /// Grid planes placed to pass a column of cells through a small circle (see `circle_columns`).
     pub column_planes: usize,
+    /// Every round CAD loop (the circles columns are offered to), in the grid's frame.
+    #[serde(skip)]
+    pub circles: Vec<Circle>,
 }
 
 /// Rotation `world -> frame` (rows are the frame axes).
@@ -184,6 +188,7 @@ pub fn choose(s: &Surface, features: &FeatureModel, choice: FrameChoice) -> Resu
         flat_parts: 0,
         merged_offsets: 0,
         column_planes: 0,
+        circles: Vec::new(),
         snapped_vertices: 0,
         max_snap: 0.0,
     };
@@ -259,7 +264,7 @@ fn flat_parts(out: &Surface, features: &FeatureModel, c: f64, h: f64) -> Vec<(us
 /// countersink above the hole), up to [`tolerance::CIRCLE_RING_MAX_REL_H`] cells, gets two
 /// planes more, the thinnest cell outside the column's but inside its own circle, so that the
 /// cells between them open up to it as well.
-fn circle_columns(out: &Surface, features: &FeatureModel, h: f64) -> Vec<(usize, f64)> {
+fn circle_columns(out: &Surface, features: &FeatureModel, h: f64) -> (Vec<(usize, f64)>, Vec<Circle>) {
     let min_gap = tolerance::MIN_CELL_REL_H * h;
     // (axis, centre, radius) of every round loop, smallest first.
     let mut circles: Vec<(usize, DVec3, f64)> = Vec::new();
@@ -319,7 +324,7 @@ fn circle_columns(out: &Surface, features: &FeatureModel, h: f64) -> Vec<(usize,
             cols.extend(offsets.iter().map(|&d| (k, centre[k] + d)));
         }
     }
-    cols
+    (cols, circles.iter().map(|&(axis, centre, radius)| Circle { axis, centre, radius }).collect())
 }
 
 /// The length of `d` across axis `a` (its component along `a` dropped).
@@ -370,9 +375,11 @@ pub fn to_frame(
     // Columns through small circles come last (area 0): a plane through a face wins any conflict.
     let column_face = faces.len();
     faces.push(Vec::new());
-    for (a, off) in circle_columns(&out, features, h) {
+    let (columns, circles) = circle_columns(&out, features, h);
+    for (a, off) in columns {
         offsets[a].push((0.0, off, column_face));
     }
+    report.circles = circles;
     let min_gap = tolerance::MIN_CELL_REL_H * h;
     let mut planes: [Vec<f64>; 3] = Default::default();
     for a in 0..3 {
