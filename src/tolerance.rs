@@ -286,8 +286,12 @@ pub const CHAIN_BAND_WIDE_REL_H: f64 = 3.0;
 /// 0.83 cells, `CIRCLE_COLUMN_MIN_CELL_REL_H`, 5.2 round) has eight nodes round its rims.
 pub const MIN_LOOP_REL_H: f64 = 5.25;
 
-/// A region that its chains name as one patch keeps that patch only if at least this share of its
-/// quads lie nearest that patch (otherwise a patch inside it lost its curves).
+/// A region that its chains name as one patch, where a curve beside a patch its quads lie nearest
+/// was left out, keeps that patch only if at least this share of its quads lie nearest it
+/// (otherwise a patch inside it lost its curves). Asked of every region, it sent the gear's
+/// tooth tips at 80,000 and 83,000 cells quad by quad: the staircase between a tip's chains has
+/// as many risers nearer the flank beyond, and those went there, past the chain, folding the
+/// boundary along the tip's edges (21 and 31 hanging nodes, one hex inverted).
 pub const REGION_MIN_SHARE: f64 = 0.5;
 
 /// A region no chain names takes its most common nearest patch only if that holds this share.

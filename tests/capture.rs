@@ -143,3 +143,22 @@ fn plate_holes_boundary_stays_within_a_thousandth_of_the_diagonal() {
     assert_eq!(r.quality.below_0_3, 0);
     assert!(r.quality.min_scaled_jacobian >= 0.35, "{}", r.quality.min_scaled_jacobian);
 }
+
+/// The gear at 80,000 and 83,000 cells, teeth about three cells wide at the tip: the staircase
+/// between a tip's two chains has as many risers nearer the flank beyond as quads nearer the tip.
+/// Sent quad by quad to their nearest patch, those risers went past the chain onto the flank and
+/// folded the boundary along the tip's edges (21 and 31 nodes inside boundary edges, one hex
+/// inverted at 83,000). Every curve is chained, so each region takes the patch its chains name.
+#[test]
+fn regions_take_the_patch_their_chains_name_where_every_curve_is_chained() {
+    for cells in [80_000, 83_000] {
+        let p = Params { size: Size::Cells(cells), ..Params::default() };
+        let r = run(&gear(), &p, &|_| {}).unwrap().report;
+        let a = r.assignment.as_ref().unwrap();
+        assert!(a.curves_left_out.is_empty(), "{cells}: {a:?}");
+        assert_eq!(a.regions_by_nearest_patch, 0, "{cells}: {a:?}");
+        assert_eq!(r.quality.hanging_nodes, 0, "{cells}: the boundary folds");
+        assert_eq!(r.quality.inverted, 0, "{cells}");
+        assert!(r.quality.min_scaled_jacobian >= 0.28, "{cells}: min SJ {}", r.quality.min_scaled_jacobian);
+    }
+}

@@ -109,7 +109,7 @@ fn every_boundary_mode_is_valid_and_the_default_removes_flattened_hexes() {
 /// At the default size (about 50,000 hexes), the size the quality bar is set for, the default
 /// mode's minimum scaled Jacobian is at least `none`'s on every CAD part, and so is its curve
 /// capture. Measured: featuretype 0.300 against 0.121, the bracket 0.378 against 0.000, the gear
-/// 0.394 against 0.059, plate_holes 0.393 against 0.230, the cylinder on a plate 0.461 against
+/// 0.301 against 0.059, plate_holes 0.393 against 0.230, the cylinder on a plate 0.461 against
 /// 0.102, the plate with a hole 0.514 against 0.154. (At a few thousand cells `none` can come out
 /// higher, by leaving the CAD edges: see ARCHITECTURE.md.) Every mode's mesh is validated.
 #[test]

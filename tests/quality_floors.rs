@@ -85,7 +85,7 @@ fn cad_parts_have_no_inverted_hexes() {
     // 0.393 (0.422 with columns of two by two cells through its holes, 0.357 before pattern moves), none below 0.3, no sliver,
     // its five holes open, 100 % of curve samples captured and Hausdorff 0.062 % of the diagonal with columns of cells through its holes (0.462 with the
     // holes filled, 1.25 % and 82 %; 0.281 before; 0.026 and 20 below 0.2 without planes
-    // through its filleted bottom and sides); the gear at 0.394 (below), none below 0.3, no sliver,
+    // through its filleted bottom and sides); the gear at 0.301 (below), none below 0.3, no sliver,
     // every curve chained (0.306, 98.9 % of curve samples captured and Hausdorff 0.21 % of the diagonal
     // before the corner copies went on their curves; 0.118, 98 below 0.2, 99.5 % and 0.19 % before its tooth roots' corners at the end faces
     // were split; 0.098 and 103 before pattern moves; 0.094, 117,
@@ -153,14 +153,17 @@ fn cad_parts_have_no_inverted_hexes() {
         "bracket: corners {}",
         report.features_captured.corner_capture
     );
-    // The gear: 0.394 (0.371 before slots narrower than a cell were opened at its tooth roots), every curve sample and corner captured, Hausdorff 0.024 % of the diagonal,
+    // The gear: 0.301 with every region of its boundary on the patch its chains name (0.394 with
+    // one tooth root's region sent quad by quad to its nearest patches, which folded the boundary
+    // along two tooth tips at 80,000 cells, tests/capture.rs; 0.371 before slots narrower than a
+    // cell were opened at its tooth roots), every curve sample and corner captured, Hausdorff 0.024 % of the diagonal,
     // with the side copies at its tooth roots' corners on both end faces put on their curves by
     // smoothing their places round them (0.306, 98.9 % and 0.21 % with 20 of them left off the
     // curve, each leaving the curve's first cell up to 0.4 h off).
     let gear = gear();
     let report = check(
         &gear,
-        &Floor { name: "gear", min_sj: 0.34, mean_sj: 0.92, max_inverted: 0, max_poor: 0, max_slivers: 4 },
+        &Floor { name: "gear", min_sj: 0.28, mean_sj: 0.92, max_inverted: 0, max_poor: 0, max_slivers: 4 },
     );
     assert!(report.assignment.as_ref().is_some_and(|a| a.curves_left_out.is_empty()), "gear: curves left out");
     let again = report.smoothing.again;

@@ -577,8 +577,12 @@ pub fn assign(
     // narrower than the cells it is sculpted from, filled in): its curves lose their chains and
     // the regions are found again.
     let quad_patch = loop {
+        // The patches beside the curves left out: only a region whose quads lie near one of them
+        // can hold a patch that lost its curves.
+        let lost: BTreeSet<u32> =
+            stats.curves_left_out.iter().flat_map(|&(c, _)| features.curves[c as usize].patches).collect();
         let (quad_patch, region_of_patch, n_regions, by_nearest) =
-            label_regions(quads, &graph.edge_quad, &chain_edge, &labelled, nearest_patch);
+            label_regions(quads, &graph.edge_quad, &chain_edge, &labelled, nearest_patch, &lost);
         stats.regions = n_regions;
         stats.regions_by_nearest_patch = by_nearest;
         let split: Vec<u32> = region_of_patch.iter().filter(|(_, rs)| rs.len() > 1).map(|(&p, _)| p).collect();
@@ -603,7 +607,8 @@ pub fn assign(
 
 /// Regions of `quads` across the edges that are not chain edges, and the patch of every quad:
 /// a region takes the one patch its chains name (the quad left of a directed chain edge gets the
-/// curve's left patch) if at least `REGION_MIN_SHARE` of its quads lie nearest that patch; a
+/// curve's left patch) if no curve beside a patch its quads lie nearest was left out (`lost`), or
+/// else if at least `REGION_MIN_SHARE` of its quads lie nearest that patch; a
 /// region no chain names takes its most common nearest patch if that has
 /// `REGION_UNLABELLED_SHARE`; any other region is assigned quad by quad. Returns the patches, the
 /// regions each patch was given to (by their first quad), the number of regions and how many were
@@ -615,6 +620,7 @@ fn label_regions(
     chain_edge: &HashMap<(u32, u32), u32>,
     labelled: &[((u32, u32), [u32; 2], u32)],
     nearest_patch: &[u32],
+    lost: &BTreeSet<u32>,
 ) -> (Vec<u32>, BTreeMap<u32, Vec<u32>>, usize, usize) {
     let mut parent: Vec<u32> = (0..quads.len() as u32).collect();
     fn find(p: &mut [u32], mut x: u32) -> u32 {
@@ -664,8 +670,11 @@ fn label_regions(
             Some(l) if l.len() == 1 => {
                 let p = *l.keys().next().unwrap();
                 // A region whose quads mostly lie nearer another patch holds a patch whose
-                // curves were left out: keep it quad by quad.
-                (share(p) >= tolerance::REGION_MIN_SHARE).then_some(p)
+                // curves were left out: keep it quad by quad. With every curve round the patches
+                // its quads lie near chained, the chains name it: a staircase between two chains
+                // has risers nearer the patch across the curve, which must not go there.
+                let trusted = votes.keys().all(|q| !lost.contains(q));
+                (trusted || share(p) >= tolerance::REGION_MIN_SHARE).then_some(p)
             }
             Some(_) => None,
             None => {
