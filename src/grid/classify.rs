@@ -375,13 +375,7 @@ pub fn classify(
         .filter(|&c| !keep[c] && corner_ids(c).iter().any(|&n| nodes[n] == NodeClass::Boundary))
         .collect();
     if !doubtful.is_empty() {
-        let centres: Vec<DVec3> = doubtful
-            .iter()
-            .map(|&c| {
-                let (i, j, k) = (c % cx, (c / cx) % cy, c / (cx * cy));
-                (frame.node(i, j, k) + frame.node(i + 1, j + 1, k + 1)) * 0.5
-            })
-            .collect();
+        let centres: Vec<DVec3> = doubtful.iter().map(|&c| frame.cell_centre(frame.cell_ijk(c))).collect();
         for (c, side) in doubtful.iter().zip(query.side_of(&centres)?) {
             if side == Side::Inside {
                 keep[*c] = true;
@@ -427,13 +421,9 @@ pub fn open_slots(
     circles: &[Circle],
 ) -> Result<(), CgalError> {
     let [nx, ny, nz] = frame.node_dims();
-    let [cx, cy, _] = frame.cell_dims();
     let dims = [nx, ny, nz];
     let nodes = &classes.nodes;
     let solid = |n: [usize; 3]| nodes[n[0] + nx * (n[1] + ny * n[2])] != NodeClass::Outside;
-    let cell = |c: usize| [c % cx, (c / cx) % cy, c / (cx * cy)];
-    let centre =
-        |ijk: [usize; 3]| (frame.node(ijk[0], ijk[1], ijk[2]) + frame.node(ijk[0] + 1, ijk[1] + 1, ijk[2] + 1)) * 0.5;
     let margin = tolerance::SLOT_CIRCLE_MARGIN_REL_H * frame.h;
     let reach = tolerance::SLOT_REACH_NODES;
     // Along axis `a`: does a line through an edge of the cell leave the solid and come back?
@@ -454,25 +444,20 @@ pub fn open_slots(
             matches!((below, above), (Some(b), Some(t)) if b + t >= 1)
         })
     };
-    let candidates: Vec<usize> = (0..classes.keep.len())
+    let (candidates, points): (Vec<usize>, Vec<DVec3>) = (0..classes.keep.len())
         .into_par_iter()
-        .filter(|&c| {
+        .filter_map(|c| {
             if !classes.keep[c] {
-                return false;
+                return None;
             }
-            let ijk = cell(c);
-            let p = centre(ijk);
-            if circles.iter().any(|k| {
-                let mut d = p - k.centre;
-                d[k.axis] = 0.0;
-                d.length() <= k.radius + margin
-            }) {
-                return false;
+            let ijk = frame.cell_ijk(c);
+            let p = frame.cell_centre(ijk);
+            if circles.iter().any(|k| super::orient::across(p - k.centre, k.axis) <= k.radius + margin) {
+                return None;
             }
-            (0..3).filter(|&a| thin(ijk, a)).count() == 1
+            ((0..3).filter(|&a| thin(ijk, a)).count() == 1).then_some((c, p))
         })
-        .collect();
-    let points: Vec<DVec3> = candidates.iter().map(|&c| centre(cell(c))).collect();
+        .unzip();
     let sides = query.side_of(&points)?;
     let mut opened = 0;
     for (&c, side) in candidates.iter().zip(sides) {

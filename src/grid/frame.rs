@@ -94,6 +94,17 @@ impl GridFrame {
     pub fn node(&self, i: usize, j: usize, k: usize) -> DVec3 {
         DVec3::new(self.coords[0][i], self.coords[1][j], self.coords[2][k])
     }
+
+    /// The `(i, j, k)` of cell `c` (cells numbered x fastest).
+    pub fn cell_ijk(&self, c: usize) -> [usize; 3] {
+        let [cx, cy, _] = self.cell_dims();
+        [c % cx, (c / cx) % cy, c / (cx * cy)]
+    }
+
+    /// Frame coordinates of the centre of cell `[i, j, k]`.
+    pub fn cell_centre(&self, [i, j, k]: [usize; 3]) -> DVec3 {
+        (self.node(i, j, k) + self.node(i + 1, j + 1, k + 1)) * 0.5
+    }
 }
 
 /// Rough hex count of the sculpted mesh of `surface` at cell size `h`: the cells of the volume

@@ -328,7 +328,7 @@ fn circle_columns(out: &Surface, features: &FeatureModel, h: f64) -> (Vec<(usize
 }
 
 /// The length of `d` across axis `a` (its component along `a` dropped).
-fn across(mut d: DVec3, a: usize) -> f64 {
+pub(crate) fn across(mut d: DVec3, a: usize) -> f64 {
     d[a] = 0.0;
     d.length()
 }
