@@ -63,9 +63,11 @@ fn frame_choice_with_and_without_planar_faces() {
 #[test]
 fn featuretype_faces_lie_on_grid_planes_at_any_rotation_and_scale() {
     let part = soup("featuretype.stl").triangles;
-    // With either capture: the chains are chosen in the frame's order, not the input's.
+    // With either capture: the chains are chosen in the frame's order, not the input's. The
+    // frame, the grid and the hexes are all settled before smoothing, which is left out: at this
+    // coarse size it spends a minute and a half on a mesh whose features are not resolved.
     for capture in [Capture::Chains, Capture::Nearest] {
-        let params = |cells| Params { capture, ..params(cells) };
+        let params = |cells| Params { capture, smooth: false, ..params(cells) };
         let base = mesh(part.clone(), &params(8000));
         // 95.6 % of its planar area is axis-aligned in its own frame, 9 + 8 + 9 distinct face planes.
         assert_eq!(base.report.frame.planes, [8, 8, 9]);

@@ -111,7 +111,8 @@ fn every_boundary_mode_is_valid_and_the_default_removes_flattened_hexes() {
 /// capture. Measured: featuretype 0.300 against 0.121, the bracket 0.378 against 0.000, the gear
 /// 0.301 against 0.059, plate_holes 0.393 against 0.230, the cylinder on a plate 0.461 against
 /// 0.102, the plate with a hole 0.514 against 0.154. (At a few thousand cells `none` can come out
-/// higher, by leaving the CAD edges: see ARCHITECTURE.md.) Every mode's mesh is validated.
+/// higher, by leaving the CAD edges: see ARCHITECTURE.md.) Both meshes are validated; the other
+/// two modes are, on five parts at a coarser size, by the test before.
 #[test]
 fn at_the_default_size_the_default_mode_is_no_worse_than_none_on_every_cad_part() {
     let parts = [
@@ -130,9 +131,6 @@ fn at_the_default_size_the_default_mode_is_no_worse_than_none_on_every_cad_part(
             out.report
         };
         let (default, none) = (report(Params::default().boundary), report(Boundary::None));
-        // The other two modes keep the mesh all-hex, conformal and closed at this size too.
-        report(Boundary::Collapse);
-        report(Boundary::Both);
         let (d, n) = (&default.quality, &none.quality);
         assert!(d.inverted <= n.inverted, "{name}: {} inverted against none's {}", d.inverted, n.inverted);
         assert!(
@@ -149,9 +147,10 @@ fn at_the_default_size_the_default_mode_is_no_worse_than_none_on_every_cad_part(
 
 #[test]
 fn one_and_two_threads_give_identical_meshes() {
-    for name in ["torus.stl", "featuretype.stl"] {
-        let a = with_threads(1, || mesh(name, &params(5000)));
-        let b = with_threads(2, || mesh(name, &params(5000)));
+    // (featuretype at a few thousand cells has its features unresolved and smooths twice as long.)
+    for (name, cells) in [("torus.stl", 5000), ("featuretype.stl", 35000)] {
+        let a = with_threads(1, || mesh(name, &params(cells)));
+        let b = with_threads(2, || mesh(name, &params(cells)));
         assert!(a.fitted.mesh == b.fitted.mesh, "{name}: the meshes differ");
         assert!(a.fitted.on_triangle == b.fitted.on_triangle, "{name}: the node-to-triangle maps differ");
     }

@@ -1,4 +1,4 @@
-//! Property tests over the whole pipeline at coarse sizes (fixed seed, stated case counts).
+//! Property tests over the whole pipeline below the default size (fixed seed, stated case counts).
 mod common;
 use common::*;
 use glam::DVec3;
@@ -10,6 +10,11 @@ use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
 
 fn mesh(tris: Vec<Tri>, cells: usize) -> RunOutput {
     run(&soup_of(tris), &Params { size: Size::Cells(cells), ..Params::default() }, &|_| {}).unwrap()
+}
+
+/// The mesh as fitted, not smoothed: where only the grid and the hexes are asserted.
+fn fitted(tris: Vec<Tri>, cells: usize) -> RunOutput {
+    run(&soup_of(tris), &Params { size: Size::Cells(cells), smooth: false, ..Params::default() }, &|_| {}).unwrap()
 }
 
 fn runner(cases: u32) -> TestRunner {
@@ -52,14 +57,14 @@ fn rigid_motions_and_scales_change_nothing_on_capturable_parts() {
 /// motion (same planes, same dimensions). Grid nodes that lie on a curved or slanted face only to
 /// round-off may fall either side of it, so the kept cells and the pillow layer may differ by a
 /// few boundary cells (asserted within 2 %); the smoothing of the poor hexes is not stable under
-/// round-off either, so quality is not asserted.
+/// round-off either, so quality is not asserted and the meshes are not smoothed.
 #[test]
 fn rigid_motions_keep_the_grid_of_a_cad_part() {
     let part = soup("featuretype.stl").triangles;
-    let base = mesh(part.clone(), 3000);
+    let base = fitted(part.clone(), 3000);
     runner(8)
         .run(&motion(), |(a, b, c, _, t)| {
-            let out = mesh(shapes::transform(&part, shapes::rotation(a, b, c), DVec3::from_array(t)), 3000);
+            let out = fitted(shapes::transform(&part, shapes::rotation(a, b, c), DVec3::from_array(t)), 3000);
             prop_assert_eq!(out.report.grid.cells, base.report.grid.cells);
             prop_assert_eq!(out.report.frame.planes, base.report.frame.planes);
             let (a, b) = (out.report.quality.hexes as f64, base.report.quality.hexes as f64);
@@ -81,12 +86,14 @@ fn vtu_bytes(out: &RunOutput, path: &std::path::Path) -> Vec<u8> {
 }
 
 /// 6 cases: any order of the triangles, any whole-shell winding, 1 or 2 threads: the same file.
+/// (At 35,000 cells: at a few thousand, featuretype's features are not resolved and its
+/// smoothing takes twice as long.)
 #[test]
 fn order_winding_and_threads_give_byte_identical_files() {
     let part = soup("featuretype.stl").triangles;
     let dir = std::env::temp_dir().join(format!("hexsculpt-prop-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let reference = vtu_bytes(&with_threads(1, || mesh(part.clone(), 3000)), &dir.join("ref.vtu"));
+    let reference = vtu_bytes(&with_threads(1, || mesh(part.clone(), 35000)), &dir.join("ref.vtu"));
     runner(6)
         .run(&(any::<u64>(), any::<bool>(), 1usize..=2), |(seed, flip, threads)| {
             let mut tris = part.clone();
@@ -100,7 +107,7 @@ fn order_winding_and_threads_give_byte_identical_files() {
             if flip {
                 tris.iter_mut().for_each(|t| t.swap(1, 2));
             }
-            let out = with_threads(threads, || mesh(tris, 3000));
+            let out = with_threads(threads, || mesh(tris, 35000));
             let bytes = vtu_bytes(&out, &dir.join(format!("case{seed}.vtu")));
             prop_assert!(bytes == reference, "seed {}, flip {}, {} threads: different file", seed, flip, threads);
             Ok(())
