@@ -8,13 +8,17 @@ use hexsculpt::shapes::{self, Tri};
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
 
+fn mesh_with(tris: Vec<Tri>, cells: usize, smooth: bool) -> RunOutput {
+    run(&soup_of(tris), &Params { size: Size::Cells(cells), smooth, ..Params::default() }, &|_| {}).unwrap()
+}
+
 fn mesh(tris: Vec<Tri>, cells: usize) -> RunOutput {
-    run(&soup_of(tris), &Params { size: Size::Cells(cells), ..Params::default() }, &|_| {}).unwrap()
+    mesh_with(tris, cells, true)
 }
 
 /// The mesh as fitted, not smoothed: where only the grid and the hexes are asserted.
 fn fitted(tris: Vec<Tri>, cells: usize) -> RunOutput {
-    run(&soup_of(tris), &Params { size: Size::Cells(cells), smooth: false, ..Params::default() }, &|_| {}).unwrap()
+    mesh_with(tris, cells, false)
 }
 
 fn runner(cases: u32) -> TestRunner {
@@ -90,10 +94,10 @@ fn vtu_bytes(out: &RunOutput, path: &std::path::Path) -> Vec<u8> {
 /// smoothing takes twice as long.)
 #[test]
 fn order_winding_and_threads_give_byte_identical_files() {
-    let part = soup("featuretype.stl").triangles;
+    let (part, cells) = (soup("featuretype.stl").triangles, 35_000);
     let dir = std::env::temp_dir().join(format!("hexsculpt-prop-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let reference = vtu_bytes(&with_threads(1, || mesh(part.clone(), 35000)), &dir.join("ref.vtu"));
+    let reference = vtu_bytes(&with_threads(1, || mesh(part.clone(), cells)), &dir.join("ref.vtu"));
     runner(6)
         .run(&(any::<u64>(), any::<bool>(), 1usize..=2), |(seed, flip, threads)| {
             let mut tris = part.clone();
@@ -107,7 +111,7 @@ fn order_winding_and_threads_give_byte_identical_files() {
             if flip {
                 tris.iter_mut().for_each(|t| t.swap(1, 2));
             }
-            let out = with_threads(threads, || mesh(tris, 35000));
+            let out = with_threads(threads, || mesh(tris, cells));
             let bytes = vtu_bytes(&out, &dir.join(format!("case{seed}.vtu")));
             prop_assert!(bytes == reference, "seed {}, flip {}, {} threads: different file", seed, flip, threads);
             Ok(())
