@@ -604,6 +604,13 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
             )
         } else {
             String::new()
+        } + &if smoothing.regularised.passes > 0 {
+            format!(
+                "; mean scaled Jacobian {:.3} to {:.3} towards the hexes' best-fitting boxes ({} passes)",
+                smoothing.regularised.mean_before, smoothing.regularised.mean_after, smoothing.regularised.passes
+            )
+        } else {
+            String::new()
         },
     );
 

@@ -122,6 +122,18 @@ pub const FOCUS_BELOW_SJ: f64 = 0.3;
 /// own nodes raises.
 pub const FOCUS_KEEP_SJ: f64 = 0.35;
 
+/// After smoothing, the nodes of the hexes below this go towards their hexes' best-fitting cubes
+/// (see [`crate::hex::regularise`]), at most [`REGULARISE_PASSES`] times, a node's worst hex
+/// falling no lower than [`REGULARISE_KEEP_SJ`] (nor than it was).
+pub const REGULARISE_BELOW_SJ: f64 = 0.97;
+pub const REGULARISE_KEEP_SJ: f64 = 0.6;
+pub const REGULARISE_PASSES: usize = 8;
+/// The passes stop once the mean scaled Jacobian reaches this, or gains less than
+/// [`REGULARISE_MIN_GAIN`] in a pass. A mean this high is left as it is: on the 1M-hex torus
+/// (0.956) eight passes took 13 s, half the run, for 0.008 more.
+pub const REGULARISE_UNTIL_MEAN_SJ: f64 = 0.95;
+pub const REGULARISE_MIN_GAIN: f64 = 5.0e-4;
+
 /// Quality optimisation: pattern-search step lengths, as fractions of the node's shortest
 /// incident edge (coarse to fine).
 pub const OPTIMISE_STEPS: [f64; 4] = [0.25, 0.1, 0.04, 0.015];

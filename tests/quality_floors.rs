@@ -34,8 +34,20 @@ fn check_with(soup: &hexsculpt::io::stl::TriangleSoup, f: &Floor, params: &Param
 
 #[test]
 fn smooth_parts_stay_above_half() {
+    // Means of 0.938, 0.926, 0.961 and 0.905 measured (0.922, 0.908, 0.961 and 0.884 before
+    // nodes went towards their hexes' best-fitting boxes; the cylinder's, above 0.95, is left).
     for name in ["sphere.stl", "torus.stl", "cylinder.stl", "thin_ring.stl"] {
-        check(&soup(name), &Floor { name, min_sj: 0.55, mean_sj: 0.87, max_inverted: 0, max_poor: 0, max_slivers: 0 });
+        let report = check(
+            &soup(name),
+            &Floor { name, min_sj: 0.55, mean_sj: 0.9, max_inverted: 0, max_poor: 0, max_slivers: 0 },
+        );
+        let r = &report.smoothing.regularised;
+        if name == "thin_ring.stl" {
+            assert!(r.passes > 0 && r.mean_after >= r.mean_before + 0.015, "{name}: {r:?}");
+        }
+        if name == "cylinder.stl" {
+            assert!(r.passes == 0 && r.mean_before >= 0.95, "{name}: {r:?}");
+        }
     }
 }
 
@@ -90,7 +102,8 @@ fn cad_parts_have_no_inverted_hexes() {
     // before the corner copies went on their curves; 0.118, 98 below 0.2, 99.5 % and 0.19 % before its tooth roots' corners at the end faces
     // were split; 0.098 and 103 before pattern moves; 0.094, 117,
     // 12; 0.0017, 133 and 0.754 % with seven curves left out when open curves went first).
-    let ft = Floor { name: "featuretype", min_sj: 0.27, mean_sj: 0.91, max_inverted: 0, max_poor: 0, max_slivers: 10 };
+    // Mean 0.945 (0.927 before nodes went towards their hexes' best-fitting boxes).
+    let ft = Floor { name: "featuretype", min_sj: 0.27, mean_sj: 0.93, max_inverted: 0, max_poor: 0, max_slivers: 10 };
     let report = check(&soup("featuretype.stl"), &ft);
     assert!(report.quality.below_0_3 <= 2, "featuretype: {} hexes below 0.3", report.quality.below_0_3);
     // The tip of its pocket's cusp, thinner than a cell, is the farthest place from the mesh: 0.87
@@ -153,7 +166,8 @@ fn cad_parts_have_no_inverted_hexes() {
         "bracket: corners {}",
         report.features_captured.corner_capture
     );
-    // The gear: 0.301 with every region of its boundary on the patch its chains name (0.394 with
+    // The gear: 0.402 and a mean of 0.947 since nodes go towards their hexes' best-fitting boxes
+    // after smoothing (0.301 and 0.930 before), 0.301 with every region of its boundary on the patch its chains name (0.394 with
     // one tooth root's region sent quad by quad to its nearest patches, which folded the boundary
     // along two tooth tips at 80,000 cells, tests/capture.rs; 0.371 before slots narrower than a
     // cell were opened at its tooth roots), every curve sample and corner captured, Hausdorff 0.024 % of the diagonal,
@@ -163,7 +177,7 @@ fn cad_parts_have_no_inverted_hexes() {
     let gear = gear();
     let report = check(
         &gear,
-        &Floor { name: "gear", min_sj: 0.28, mean_sj: 0.92, max_inverted: 0, max_poor: 0, max_slivers: 4 },
+        &Floor { name: "gear", min_sj: 0.36, mean_sj: 0.93, max_inverted: 0, max_poor: 0, max_slivers: 4 },
     );
     assert!(report.assignment.as_ref().is_some_and(|a| a.curves_left_out.is_empty()), "gear: curves left out");
     let again = report.smoothing.again;

@@ -350,8 +350,7 @@ pub fn untangle_boundary(
             })
             .collect();
         let proj = projector.project(&cands)?;
-        let mut slot = vec![u32::MAX; n_nodes];
-        flagged.iter().enumerate().for_each(|(i, &n)| slot[n] = i as u32);
+        let slot = crate::hex::slots(&flagged, n_nodes);
         // Nodes that share a quad move in different classes.
         let classes =
             colour_classes(&flagged, n_nodes, |n| quads_of(n).iter().flat_map(|&(_, qi, _)| quads[qi as usize]));

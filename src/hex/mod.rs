@@ -6,6 +6,7 @@ pub mod follow;
 pub mod mesh;
 pub mod pillow;
 pub mod project;
+pub mod regularise;
 pub mod resmooth;
 pub mod sculpt;
 pub mod smooth;
@@ -44,4 +45,11 @@ pub fn colour_classes<I: IntoIterator<Item = u32>>(
         classes[c].push(n);
     }
     classes
+}
+
+/// Each of `n_nodes` nodes' index in `nodes`, or `u32::MAX` for a node not in it.
+pub(crate) fn slots(nodes: &[usize], n_nodes: usize) -> Vec<u32> {
+    let mut slot = vec![u32::MAX; n_nodes];
+    nodes.iter().enumerate().for_each(|(i, &n)| slot[n] = i as u32);
+    slot
 }

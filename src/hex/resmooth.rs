@@ -257,6 +257,9 @@ pub fn smooth_by_places(
     drop(start);
     rs.off_role = off.len();
     rs.back_on_role = back_on_roles(&mut best, &off, projector)?;
+    // The nodes still off their roles stay where smoothing left them.
+    let mut held = vec![false; best.mesh.nodes.len()];
+    off.iter().filter(|&&(n, role)| best.roles[n as usize] != role).for_each(|&(n, _)| held[n as usize] = true);
     if !off.is_empty() {
         progress(&format!(
             "            {} of {} nodes left off their curve or surface put back, their places smoothed round them",
@@ -265,6 +268,8 @@ pub fn smooth_by_places(
         ));
     }
     stats.again = rs;
+    let (best, regularised) = crate::hex::regularise::regularise(best, &held, projector, progress)?;
+    stats.regularised = regularised;
     Ok((best, stats))
 }
 

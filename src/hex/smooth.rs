@@ -91,6 +91,8 @@ pub struct SmoothStats {
     pub deficit_moves: usize,
     /// Smoothing again where hexes were left poor (see [`crate::hex::resmooth`]).
     pub again: crate::hex::resmooth::ResmoothStats,
+    /// Nodes moved towards their hexes' best-fitting cubes (see [`crate::hex::regularise`]).
+    pub regularised: crate::hex::regularise::RegulariseStats,
 }
 
 /// The order in which the greedy colouring takes the nodes, and so the classes the sweeps visit
@@ -127,7 +129,7 @@ pub(crate) struct Topology {
     nb_list: Vec<u32>,
     order: SweepOrder,
     /// The nodes smoothing may move; the others stay where they are, with their roles.
-    movable: Vec<bool>,
+    pub(crate) movable: Vec<bool>,
 }
 
 impl Topology {
@@ -466,7 +468,7 @@ fn mix(mut x: u64) -> u64 {
 
 /// Move each node of each class (in parallel within a class) to what `propose` says, if anything.
 /// Returns how many nodes moved.
-fn sweep_classes<F>(f: &mut Fitted, classes: &[Vec<usize>], propose: F) -> usize
+pub(crate) fn sweep_classes<F>(f: &mut Fitted, classes: &[Vec<usize>], propose: F) -> usize
 where
     F: Fn(&Fitted, usize) -> Option<(DVec3, u32)> + Sync,
 {
@@ -930,8 +932,7 @@ pub fn smooth_only(
             })
             .collect();
         let projected = projector.project(&targets)?;
-        let mut slot = vec![u32::MAX; n_nodes];
-        surface_nodes.iter().enumerate().for_each(|(i, &n)| slot[n] = i as u32);
+        let slot = crate::hex::slots(&surface_nodes, n_nodes);
         stats.surface_moves_kept += sweep_classes(&mut f, &surface_classes, |f, n| {
             let (p, t) = projected[slot[n] as usize];
             let here = f.mesh.nodes[n];
@@ -1077,8 +1078,7 @@ pub fn smooth_only(
             })
             .collect();
         let proj = projector.project(&cands)?;
-        let mut slot = vec![u32::MAX; n_nodes];
-        surf.iter().enumerate().for_each(|(i, &n)| slot[n] = i as u32);
+        let slot = crate::hex::slots(&surf, n_nodes);
         let classes = colour_classes(&surf, &f, &topo);
         let mut moves = sweep_classes(&mut f, &classes, |f, n| {
             let i = slot[n] as usize;
