@@ -246,7 +246,9 @@ pub fn follow(
             break;
         }
         stats.tried += active.len();
-        dirty.iter_mut().for_each(|d| *d = false);
+        // Only the nodes tried now are clean: one not tried yet (its quads below the bar) still
+        // has to be, once the bar falls to it.
+        active.iter().for_each(|&n| dirty[n] = false);
         let mut moved = 0;
         for class in colour_classes(&active, &f, &topo) {
             // Candidates along the patch, projected by role in one batch.
