@@ -122,7 +122,7 @@ pub const FOCUS_BELOW_SJ: f64 = 0.3;
 /// own nodes raises.
 pub const FOCUS_KEEP_SJ: f64 = 0.35;
 
-/// After smoothing, the nodes of the hexes below this go towards their hexes' best-fitting cubes
+/// After smoothing, the nodes of the hexes below this go towards their hexes' best-fitting boxes
 /// (see [`crate::hex::regularise`]), at most [`REGULARISE_PASSES`] times, a node's worst hex
 /// falling no lower than [`REGULARISE_KEEP_SJ`] (nor than it was).
 pub const REGULARISE_BELOW_SJ: f64 = 0.97;

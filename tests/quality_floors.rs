@@ -167,7 +167,8 @@ fn cad_parts_have_no_inverted_hexes() {
         report.features_captured.corner_capture
     );
     // The gear: 0.402 and a mean of 0.947 since nodes go towards their hexes' best-fitting boxes
-    // after smoothing (0.301 and 0.930 before), 0.301 with every region of its boundary on the patch its chains name (0.394 with
+    // after smoothing (0.301 and 0.930 before); 0.301 with every region of its boundary on the
+    // patch its chains name (0.394 with
     // one tooth root's region sent quad by quad to its nearest patches, which folded the boundary
     // along two tooth tips at 80,000 cells, tests/capture.rs; 0.371 before slots narrower than a
     // cell were opened at its tooth roots), every curve sample and corner captured, Hausdorff 0.024 % of the diagonal,

@@ -40,6 +40,8 @@ const STEPS: [f64; 4] = [1.5, 1.0, 0.5, 0.25];
 const WEIGHT_FLOOR: f64 = 1.0e-3;
 /// Iterations of the polar decomposition (Newton's, quadratic): far more than a hex needs.
 const POLAR_ITERATIONS: usize = 12;
+/// The iteration has converged when no entry changes by more than this: the iterates tend to a
+/// rotation, whose entries are at most 1 whatever the hex's size.
 const POLAR_CONVERGED: f64 = 1.0e-12;
 
 #[derive(Debug, Clone, Default, serde::Serialize)]
@@ -81,6 +83,15 @@ fn best_box(pts: &[DVec3; 8]) -> Option<(DVec3, DMat3)> {
     Some((c, r * DMat3::from_diagonal(DVec3::new(p.x_axis.x, p.y_axis.y, p.z_axis.z))))
 }
 
+/// The corner of `hex` that node `n` is, `None` if it is two (a degenerate hex) or none.
+fn corner_of(hex: &[u32; 8], n: usize) -> Option<usize> {
+    let mut at = (0..8).filter(|&i| hex[i] as usize == n);
+    match (at.next(), at.next()) {
+        (Some(k), None) => Some(k),
+        _ => None,
+    }
+}
+
 /// The best-fitting boxes (see [`best_box`]) of the hexes round the nodes a pass moves, worked
 /// out once at its start, with each hex's weight in its nodes' targets: how far its scaled
 /// Jacobian is below 1, plus [`WEIGHT_FLOOR`], so that the poor hexes pull hardest.
@@ -92,19 +103,17 @@ struct Boxes {
 
 impl Boxes {
     fn of(f: &Fitted, topo: &Topology, nodes: &[usize], sj: &[f64]) -> Boxes {
-        let mut hexes: Vec<u32> = nodes.iter().flat_map(|&n| topo.hexes(n).iter().copied()).collect();
+        let mut hexes: Vec<usize> = nodes.iter().flat_map(|&n| topo.hexes(n).iter().map(|&h| h as usize)).collect();
         hexes.sort_unstable();
         hexes.dedup();
-        let mut slot = vec![u32::MAX; f.mesh.hexes.len()];
-        hexes.iter().enumerate().for_each(|(i, &h)| slot[h as usize] = i as u32);
         let boxes = hexes
             .par_iter()
             .map(|&h| {
-                let (c, m) = best_box(&crate::quality::hex_points(&f.mesh, h as usize))?;
-                Some((c, m, (1.0 - sj[h as usize]).max(0.0) + WEIGHT_FLOOR))
+                let (c, m) = best_box(&crate::quality::hex_points(&f.mesh, h))?;
+                Some((c, m, (1.0 - sj[h]).max(0.0) + WEIGHT_FLOOR))
             })
             .collect();
-        Boxes { slot, boxes }
+        Boxes { slot: crate::hex::slots(&hexes, f.mesh.hexes.len()), boxes }
     }
 
     /// Where node `n`'s hexes, each made its best-fitting box, would put it: the weighted mean
@@ -112,11 +121,7 @@ impl Boxes {
     fn target(&self, f: &Fitted, topo: &Topology, n: usize) -> Option<DVec3> {
         let (mut sum, mut weights) = (DVec3::ZERO, 0.0);
         for &h in topo.hexes(n) {
-            let hex = &f.mesh.hexes[h as usize];
-            let mut at = (0..8).filter(|&i| hex[i] as usize == n);
-            let (Some(k), None) = (at.next(), at.next()) else {
-                return None;
-            };
+            let k = corner_of(&f.mesh.hexes[h as usize], n)?;
             let (c, m, w) = (*self.boxes.get(self.slot[h as usize] as usize)?)?;
             sum += (c + m * CUBE[k]) * w;
             weights += w;
@@ -140,10 +145,7 @@ impl Around {
             .iter()
             .map(|&h| {
                 let hex = &f.mesh.hexes[h as usize];
-                let mut at = (0..8).filter(|&i| hex[i] as usize == n);
-                let (Some(k), None) = (at.next(), at.next()) else {
-                    return None;
-                };
+                let k = corner_of(hex, n)?;
                 let pts = hex.map(|m| f.mesh.nodes[m as usize]);
                 let fixed = (0..9)
                     .filter(|&i| hex_frame_corners(i) & (1 << k) == 0)
@@ -186,13 +188,13 @@ fn gains(a: Star, b: Star, thin: f64) -> bool {
         && b.sum > a.sum + tolerance::OPTIMISE_MIN_GAIN
 }
 
-fn mean_sj(f: &Fitted) -> f64 {
-    let sj = crate::quality::scaled_jacobians(&f.mesh);
+fn mean(sj: &[f64]) -> f64 {
     sj.iter().sum::<f64>() / sj.len().max(1) as f64
 }
 
-/// The nodes that may move: free nodes inside the mesh and surface nodes off the curves, of those `held` leaves
-/// free (smoothing let go of some nodes' roles to untangle; they stay where it left them).
+/// The nodes that may move: free nodes inside the mesh and surface nodes off the curves, of
+/// those `held` leaves free (smoothing let go of some nodes' roles to untangle; they stay where
+/// it left them).
 fn movable(f: &Fitted, held: &[bool]) -> Vec<bool> {
     let mut on_boundary = vec![false; f.mesh.nodes.len()];
     for q in f.mesh.boundary_quads() {
@@ -218,7 +220,8 @@ pub fn regularise(
     projector: &Projector,
     progress: &dyn Fn(&str),
 ) -> Result<(Fitted, RegulariseStats), CgalError> {
-    let mut stats = RegulariseStats { mean_before: mean_sj(&f), ..Default::default() };
+    let mut sj = crate::quality::scaled_jacobians(&f.mesh);
+    let mut stats = RegulariseStats { mean_before: mean(&sj), ..Default::default() };
     stats.mean_after = stats.mean_before;
     if stats.mean_before >= tolerance::REGULARISE_UNTIL_MEAN_SJ {
         return Ok((f, stats));
@@ -230,9 +233,7 @@ pub fn regularise(
     let thin = tolerance::THIN_EDGE_REL_H * f.h;
     // Nodes whose hexes changed since they were last tried (all, at first).
     let mut dirty = vec![true; n_nodes];
-    let mut mean = stats.mean_before;
     for pass in 0..tolerance::REGULARISE_PASSES {
-        let sj = crate::quality::scaled_jacobians(&f.mesh);
         let mut nodes: Vec<usize> = sj
             .iter()
             .enumerate()
@@ -300,12 +301,14 @@ pub fn regularise(
             nodes.len(),
             tolerance::REGULARISE_BELOW_SJ
         ));
-        let last = std::mem::replace(&mut mean, mean_sj(&f));
-        if mean - last < tolerance::REGULARISE_MIN_GAIN || mean >= tolerance::REGULARISE_UNTIL_MEAN_SJ {
+        sj = crate::quality::scaled_jacobians(&f.mesh);
+        let last = std::mem::replace(&mut stats.mean_after, mean(&sj));
+        if stats.mean_after - last < tolerance::REGULARISE_MIN_GAIN
+            || stats.mean_after >= tolerance::REGULARISE_UNTIL_MEAN_SJ
+        {
             break;
         }
     }
-    stats.mean_after = mean;
     Ok((f, stats))
 }
 

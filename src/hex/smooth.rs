@@ -91,7 +91,7 @@ pub struct SmoothStats {
     pub deficit_moves: usize,
     /// Smoothing again where hexes were left poor (see [`crate::hex::resmooth`]).
     pub again: crate::hex::resmooth::ResmoothStats,
-    /// Nodes moved towards their hexes' best-fitting cubes (see [`crate::hex::regularise`]).
+    /// Nodes moved towards their hexes' best-fitting boxes (see [`crate::hex::regularise`]).
     pub regularised: crate::hex::regularise::RegulariseStats,
 }
 
