@@ -200,8 +200,23 @@ pub const CIRCLE_MIN_VERTICES: usize = 6;
 /// radius the column also sets how many nodes go round the rim (see `grid::orient`): the bracket's
 /// small hole (radius 1.9 cells) had eight irregular ones, its wall up to 0.44 of a cell off the
 /// mesh, and has twelve with a column of three by three cells (Hausdorff 0.37 % of the diagonal to
-/// 0.17 %). Larger circles with columns of four by four came out worse (0.18 %, minimum 0.34).
+/// 0.17 %). Larger circles with columns of four by four came out worse (0.18 %, minimum 0.34); larger
+/// ones get columns of more cells ([`CIRCLE_EVEN_MAX_REL_H`]).
 pub const CIRCLE_COLUMN_MAX_REL_H: f64 = 3.0;
+
+/// Circles of radius up to this many cells, larger than [`CIRCLE_COLUMN_MAX_REL_H`], get a column
+/// too, of the fewest cells across that keep the chords between its 4k boundary nodes, evenly
+/// spread, within [`CIRCLE_COLUMN_SAG_REL_DIAG`] of the diagonal, its cells at most one wide and
+/// at least [`CIRCLE_COLUMN_MIN_CELL_REL_H`]. Such a hole stays open without, but the staircase of
+/// the cells round it spreads its boundary nodes unevenly: the bracket's holes (radius 3.75
+/// cells) had quads of up to 24 degrees of arc round their walls next to ones of 8, which lay up
+/// to 0.135 % of the diagonal off the mesh; with columns of six by six cells the bracket is
+/// 0.114 % off at its farthest (its small hole's wall now), and at cell sizes of 1.2, 1.45 and
+/// 1.6 0.110, 0.128 and 0.120 % instead of 0.121, 0.216 and 0.263 %. It holds for bosses too:
+/// the cylinder on a plate and the plate with a hole at cell size 0.16 (radius 4.4 cells), and
+/// the cylinder at 0.25 (4 cells), are 0.063, 0.088 and 0.065 % off instead of 0.106, 0.240 and
+/// 0.141 %, with 20 to 120 % more hexes (3,100 to 7,600).
+pub const CIRCLE_EVEN_MAX_REL_H: f64 = 5.0;
 
 /// Half the width of that column, as a fraction of the circle's radius: its cells' corners lie at
 /// 0.85 of the radius from the centre, inside the circle.

@@ -89,6 +89,24 @@ fn through_hole_rims_are_captured_by_chains() {
 }
 
 #[test]
+fn a_hole_four_cells_across_gets_a_column_that_spreads_its_rim_evenly() {
+    // The same hole at cell size 0.16: radius 4.4 cells, open without a column, but the staircase
+    // of the cells round it spread its nodes unevenly and its wall lay 0.240 % of the diagonal
+    // off the mesh. With a column of cells no wider than the rest, its 4k nodes evenly spread
+    // (chords within 0.05 % of the diagonal), 0.088 %.
+    let hole = shapes::plate_with_circle(2.0, 0.8, 0.7, 48, None);
+    let p = Params { size: Size::Absolute(0.16), validate: true, ..Params::default() };
+    let out = run(&soup_of(hole), &p, &|_| {}).unwrap();
+    let r = &out.report;
+    // k + 1 planes along each of the two axes across the hole, k cells of at least half a cell.
+    assert!(r.frame.column_planes >= 2 * 6, "{} column planes", r.frame.column_planes);
+    assert_eq!(r.mesh_euler, r.solid_euler);
+    assert_eq!(r.quality.inverted, 0);
+    assert!(r.features_captured.curve_capture >= 0.99, "{:?}", r.features_captured);
+    assert!(r.fidelity.hausdorff_rel <= 0.0013, "Hausdorff {}", r.fidelity.hausdorff_rel);
+}
+
+#[test]
 fn chains_capture_every_edge_of_a_box_in_a_grid_it_does_not_align_with() {
     // The input's axes, not the box's: no grid plane through any face, and every edge and
     // corner is captured by the assignment alone.

@@ -144,8 +144,9 @@ fn cad_parts_have_no_inverted_hexes() {
     assert!(report.fidelity.hausdorff_rel <= 0.002, "plate_holes: Hausdorff {}", report.fidelity.hausdorff_rel);
     // The L-bracket with five holes (one counterbored) and a filleted inner corner, tessellated
     // from an OpenCASCADE solid (scripts/make_bracket.py): 0.378, none below 0.3, every curve
-    // sample captured and Hausdorff 0.137 % of the diagonal (0.170 % before boundary nodes slid
-    // along their patches after smoothing), its small hole with a column of three
+    // sample captured and Hausdorff 0.112 % of the diagonal (0.135 % before its holes of radius
+    // 3.75 cells got columns of six by six cells, 0.170 % before boundary nodes slid along their
+    // patches after smoothing), its small hole with a column of three
     // by three cells (0.447, 99.9 % and 0.37 % with eight irregular nodes round it); with rows
     // along its counterbore's rim (see below; 0.296, 5 below 0.3 and
     // 99.8 % without; 0.204 and 6 before curve nodes at near-straight turns
@@ -160,7 +161,7 @@ fn cad_parts_have_no_inverted_hexes() {
         "bracket: curves {}",
         report.features_captured.curve_capture
     );
-    assert!(report.fidelity.hausdorff_rel <= 0.0022, "bracket: Hausdorff {}", report.fidelity.hausdorff_rel);
+    assert!(report.fidelity.hausdorff_rel <= 0.0013, "bracket: Hausdorff {}", report.fidelity.hausdorff_rel);
     assert!(
         report.features_captured.corner_capture >= 1.0,
         "bracket: corners {}",

@@ -260,7 +260,10 @@ fn flat_parts(out: &Surface, features: &FeatureModel, c: f64, h: f64) -> Vec<(us
 /// chords then lie within [`tolerance::CIRCLE_COLUMN_SAG_REL_DIAG`] of the diagonal, with cells
 /// down to [`tolerance::CIRCLE_COLUMN_MIN_FINE_CELL_REL_H`]. Circles of radius up
 /// to [`tolerance::CIRCLE_COLUMN_MAX_REL_H`] cells are taken, and none whose cells would be
-/// thinner than the thinnest cell. A larger circle round the same axis (a counterbore or a
+/// thinner than the thinnest cell. Circles up to [`tolerance::CIRCLE_EVEN_MAX_REL_H`] cells get
+/// a column of the fewest cells, no wider than the others, that keeps their chords within
+/// [`tolerance::CIRCLE_COLUMN_SAG_REL_DIAG`] of the diagonal: the column spreads their boundary
+/// nodes evenly where the staircase of cells round them would not. A larger circle round the same axis (a counterbore or a
 /// countersink above the hole), up to [`tolerance::CIRCLE_RING_MAX_REL_H`] cells, gets two
 /// planes more, the thinnest cell outside the column's but inside its own circle, so that the
 /// cells between them open up to it as well.
@@ -300,7 +303,7 @@ fn circle_columns(out: &Surface, features: &FeatureModel, h: f64) -> (Vec<(usize
                 continue;
             }
             (vec![-half, half], half)
-        } else if r <= tolerance::CIRCLE_COLUMN_MAX_REL_H * h {
+        } else if r <= tolerance::CIRCLE_EVEN_MAX_REL_H * h {
             // k cells across: the fewest whose ring of 4k boundary nodes, spread evenly round the
             // circle, keeps its chords within the capture tolerance of it, but no more than keep
             // the cells at least the column's thinnest.
@@ -313,8 +316,15 @@ fn circle_columns(out: &Surface, features: &FeatureModel, h: f64) -> (Vec<(usize
             // And, up to three by three with cells down to the finer width, the fewest whose
             // chords keep within the share of the diagonal that the Hausdorff distance allows.
             let finest = (2.0 * half / (tolerance::CIRCLE_COLUMN_MIN_FINE_CELL_REL_H * h)).floor() as usize;
-            let k = fewest(widest, tolerance::CAPTURE_REL_H * h)
-                .max(fewest(finest.min(3).max(2), tolerance::CIRCLE_COLUMN_SAG_REL_DIAG * out.bbox.diagonal()));
+            let within_diag = tolerance::CIRCLE_COLUMN_SAG_REL_DIAG * out.bbox.diagonal();
+            let k = if r <= tolerance::CIRCLE_COLUMN_MAX_REL_H * h {
+                fewest(widest, tolerance::CAPTURE_REL_H * h).max(fewest(finest.min(3).max(2), within_diag))
+            } else {
+                // A larger hole is open without a column, but the staircase of the cells round it
+                // spreads its boundary nodes unevenly; the column spreads them evenly, its cells
+                // no wider than the rest.
+                fewest(widest, within_diag).max((2.0 * half / h).ceil() as usize).min(widest)
+            };
             ((0..=k).map(|i| -half + 2.0 * half * i as f64 / k as f64).collect(), half)
         } else {
             continue;
