@@ -62,18 +62,20 @@ pub struct FeatureModel {
 }
 
 impl FeatureModel {
-    /// The model with a corner at each tight turn of an open convex curve: where the curve turns
-    /// by more than the feature angle between the chords that reach `window` along it on either
-    /// side (a rounded tip whose radius is well under a cell, tessellated by edges that each turn
-    /// a little). Such a tip is a corner of the part at the scale of the cells: a chain of mesh
-    /// edges with no node there cuts across it. The sharpest turn wins; no new corner comes closer
-    /// than `spacing` along its curve to another one or to the curve's ends. Re-entrant curves are
-    /// left whole: cut at such a tip, the chain of one of their halves could not be found on
-    /// featuretype, and the boundary round it went to the nearest patches.
-    pub fn with_tight_turns(self, s: &Surface, window: f64, spacing: f64) -> FeatureModel {
+    /// The model with a corner at each tight turn of an open convex curve (and, with `reentrant`,
+    /// of an open re-entrant one): where the curve turns by more than the feature angle between
+    /// the chords that reach `window` along it on either side (a rounded tip whose radius is well
+    /// under a cell, tessellated by edges that each turn a little). Such a tip is a corner of the
+    /// part at the scale of the cells: a chain of mesh edges with no node there cuts across it.
+    /// The sharpest turn wins; no new corner comes closer than `spacing` along its curve to
+    /// another one or to the curve's ends. At a re-entrant tip (a pocket's corner rounded far
+    /// tighter than a cell) the boundary may have no room for the chains of both halves: the
+    /// pipeline keeps those corners only where every curve the model without them chains is
+    /// chained with them too.
+    pub fn with_tight_turns(self, s: &Surface, window: f64, spacing: f64, reentrant: bool) -> FeatureModel {
         let cos_limit = self.feature_angle_deg.to_radians().cos();
         let mut turns: Vec<u32> = Vec::new();
-        for c in self.curves.iter().filter(|c| c.convex && !c.closed && c.vertices.len() >= 3) {
+        for c in self.curves.iter().filter(|c| (c.convex || reentrant) && !c.closed && c.vertices.len() >= 3) {
             let pts: Vec<DVec3> = c.vertices.iter().map(|&v| s.vertices[v as usize]).collect();
             let mut arc = vec![0.0f64; pts.len()];
             for i in 1..pts.len() {

@@ -221,6 +221,9 @@ pub struct RunReport {
     pub collapse: Option<hex::collapse::CollapseStats>,
     /// Hexes added along re-entrant curves (`--reentrant-rows`; 0 without).
     pub reentrant_row_hexes: usize,
+    /// Corners made at tight turns of re-entrant curves (rounded pocket corners far smaller than
+    /// a cell), kept because every curve found its chain round them.
+    pub reentrant_turn_corners: usize,
     /// How the hexes meet the boundary in the sculpted mesh, and in the final mesh.
     pub sculpted_classes: fidelity::BoundaryClasses,
     pub boundary_classes: fidelity::BoundaryClasses,
@@ -384,8 +387,10 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
     }
     let (solid, planes) = orient::to_frame(&world, &feature_model, rotation, h, &mut frame_report);
     // At the scale of the cells, rounded tips much smaller than a cell are corners.
-    let feature_model =
-        feature_model.with_tight_turns(&world, tolerance::TURN_WINDOW_REL_H * h, tolerance::CORNER_SPACING_REL_H * h);
+    let (window, spacing) = (tolerance::TURN_WINDOW_REL_H * h, tolerance::CORNER_SPACING_REL_H * h);
+    let with_reentrant = feature_model.clone().with_tight_turns(&world, window, spacing, true);
+    let feature_model = feature_model.with_tight_turns(&world, window, spacing, false);
+    let with_reentrant = (with_reentrant.corners.len() > feature_model.corners.len()).then_some(with_reentrant);
     frame::check_thickness(&solid.bbox, h)?;
     let frame = GridFrame::through_planes(&solid.bbox, h, &planes)?;
     frame::check_fits(&solid, &frame, params.memory_limit.unwrap_or_else(frame::available_memory))?;
@@ -471,6 +476,28 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
     };
     let base_quads = if collapse_stats.is_some() { base.boundary_quads() } else { sculpted_quads };
 
+    // Corners at the tight turns of re-entrant curves, where the chains of every curve find room
+    // round them (see `FeatureModel::with_tight_turns`); the patches are the same either way.
+    let mut reentrant_turns = 0;
+    let feature_model = match with_reentrant {
+        Some(tight)
+            if params.capture == Capture::Chains
+                && matches!(params.boundary, Boundary::Pillow | Boundary::Both)
+                && !captured =>
+        {
+            let quad_patch = hex::fit::assign_quad_patches(&base, &base_quads, &query, &feature_model)?;
+            let left_out = |m: &features::FeatureModel| {
+                hex::assign::assign(&base.nodes, &base_quads, &quad_patch, &solid, m, h).stats.curves_left_out.len()
+            };
+            if left_out(&tight) <= left_out(&feature_model) {
+                reentrant_turns = tight.corners.len() - feature_model.corners.len();
+                tight
+            } else {
+                feature_model
+            }
+        }
+        _ => feature_model,
+    };
     let global_projector;
     let mut pillow_stats = (0, 0);
     let mut reentrant_hexes = 0;
@@ -707,6 +734,7 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
         ambiguous_moves: paper_stats,
         collapse: collapse_stats,
         reentrant_row_hexes: reentrant_hexes,
+        reentrant_turn_corners: reentrant_turns,
         sculpted_classes,
         boundary_classes,
         smoothing,

@@ -301,6 +301,10 @@ pub const CHAIN_DIST_REL_H: f64 = 0.3;
 /// (a sculpted boundary lies within a cell diagonal of the surface).
 pub const CHAIN_BAND_REL_H: f64 = 2.0;
 
+/// Passes over the curves again when some found no path among the chains before them: each with
+/// the curves left out so far chained first (see `hex::assign`).
+pub const CHAIN_REORDERS: usize = 4;
+
 /// The band a curve's chain is looked for in again, in cells, when none runs within
 /// `CHAIN_BAND_REL_H`. In a frame across a re-entrant edge the staircase stands off the edge by
 /// up to about two cells (the cells in the notch that touch neither face are dropped): the

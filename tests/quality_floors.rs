@@ -106,14 +106,19 @@ fn cad_parts_have_no_inverted_hexes() {
     let ft = Floor { name: "featuretype", min_sj: 0.27, mean_sj: 0.93, max_inverted: 0, max_poor: 0, max_slivers: 10 };
     let report = check(&soup("featuretype.stl"), &ft);
     assert!(report.quality.below_0_3 <= 2, "featuretype: {} hexes below 0.3", report.quality.below_0_3);
-    // The tip of its pocket's cusp, thinner than a cell, is the farthest place from the mesh: 0.87
-    // cells and 1.1 % of the diagonal since slots narrower than a cell are opened (27 cells), 1.44
-    // cells and 1.98 % before.
+    // The pocket's cusp, where its floor meets its wall in a corner rounded far tighter than a
+    // cell, is the farthest place from the mesh: 0.18 cells and 0.22 % of the diagonal, halfway up
+    // the wall, since its bottom and top are corners (both tips of re-entrant curves kept, the
+    // chains round them found by chaining again those left out); 0.87 cells and 1.1 % at its
+    // bottom before, since slots narrower than a cell are opened (27 cells), 1.44 cells and
+    // 1.98 % before that.
     let far = report.fidelity.farthest;
     assert!((far[0] - 2.05).abs() < 0.1 && (far[1] - 0.14).abs() < 0.1, "farthest at {far:?}");
     assert!(report.grid.classify.cells_opened > 0, "featuretype: no slot opened");
+    assert_eq!(report.reentrant_turn_corners, 2, "featuretype: corners at re-entrant tips");
+    assert!(report.assignment.as_ref().is_some_and(|a| a.chains_rerouted > 0), "featuretype: no chain rerouted");
     assert!(
-        report.fidelity.hausdorff_rel <= 0.015 && !report.summary().contains("cells apart near"),
+        report.fidelity.hausdorff_rel <= 0.004 && !report.summary().contains("cells apart near"),
         "featuretype: Hausdorff {}: {}",
         report.fidelity.hausdorff_rel,
         report.summary()
@@ -125,10 +130,10 @@ fn cad_parts_have_no_inverted_hexes() {
         report.follow
     );
     assert!(report.assignment.as_ref().is_some_and(|a| a.curves_left_out.is_empty()), "featuretype: curves left out");
-    // 99.1 % of curve samples captured (98.1 % before slots were opened and the rounded tips of
-    // the pocket's top edge were made corners).
+    // 99.6 % of curve samples captured (99.1 % before the cusp's bottom was made a corner, 98.1 %
+    // before slots were opened and the rounded tips of the pocket's top edge were made corners).
     assert!(
-        report.features_captured.curve_capture >= 0.99,
+        report.features_captured.curve_capture >= 0.994,
         "featuretype: curves {}",
         report.features_captured.curve_capture
     );

@@ -79,7 +79,7 @@ fn rounded_tips_far_smaller_than_a_cell_become_corners() {
     assert_eq!((f.curves.len(), f.corners.len()), (6, 4));
     // At cells of 0.1 the tip, a fifth of a cell across, is a corner of the top and bottom edges.
     let h = 0.1;
-    let t = f.clone().with_tight_turns(&s, hexsculpt::tolerance::TURN_WINDOW_REL_H * h, h);
+    let t = f.clone().with_tight_turns(&s, hexsculpt::tolerance::TURN_WINDOW_REL_H * h, h, false);
     t.validate().unwrap();
     assert_eq!((t.curves.len(), t.corners.len()), (8, 6));
     for k in t.corners.iter().filter(|k| !f.corners.iter().any(|o| o.vertex == k.vertex)) {
@@ -87,11 +87,12 @@ fn rounded_tips_far_smaller_than_a_cell_become_corners() {
         assert!((p.truncate() - glam::DVec2::new(1.0, 1.5)).length() < 0.03, "new corner at {p}");
     }
     // At cells of 0.01 the same tip is round: no corner.
-    let fine = f.clone().with_tight_turns(&s, hexsculpt::tolerance::TURN_WINDOW_REL_H * 0.01, 0.01);
+    let fine = f.clone().with_tight_turns(&s, hexsculpt::tolerance::TURN_WINDOW_REL_H * 0.01, 0.01, false);
     assert_eq!(fine.corners.len(), 4);
     // A gentle bend (a tip of radius 0.3 at cells of 0.1) is no corner either.
     let s = build_surface(&soup_of(rounded_tip_prism(0.3, 12))).unwrap();
-    let gentle = features(&s, FEATURE_ANGLE_DEG).with_tight_turns(&s, hexsculpt::tolerance::TURN_WINDOW_REL_H * h, h);
+    let gentle =
+        features(&s, FEATURE_ANGLE_DEG).with_tight_turns(&s, hexsculpt::tolerance::TURN_WINDOW_REL_H * h, h, false);
     assert_eq!(gentle.corners.len(), 4);
 }
 

@@ -51,9 +51,27 @@ pub struct AssignStats {
     pub curves_chained: usize,
     /// Curves left out, by index, with the reason.
     pub curves_left_out: Vec<(u32, &'static str)>,
+    /// Curves more chained than in the first pass, by chaining first the curves it left out.
+    pub chains_rerouted: usize,
     pub regions: usize,
     /// Regions with disagreeing or no chain labels, assigned quad by quad.
     pub regions_by_nearest_patch: usize,
+}
+
+/// Why a curve is left out when no path joins its corners' nodes inside its band.
+const NO_PATH: &str = "no chain of boundary edges near the curve";
+
+/// The chains of one pass over the curves (see `assign`).
+#[derive(Default)]
+struct Chaining {
+    used: HashSet<u32>,
+    node_curve: HashMap<u32, u32>,
+    chain_edge: HashMap<(u32, u32), u32>,
+    /// Directed chain edges (in curve order) with the curve's left and right patches.
+    labelled: Vec<((u32, u32), [u32; 2], u32)>,
+    curves: usize,
+    chained: usize,
+    left_out: Vec<(u32, &'static str)>,
 }
 
 impl Assignment {
@@ -411,11 +429,6 @@ pub fn assign(
             directed.insert((tri[i], tri[(i + 1) % 3]), t as u32);
         }
     }
-    let mut used: HashSet<u32> = corner_node.keys().copied().collect();
-    let mut node_curve: HashMap<u32, u32> = HashMap::new();
-    let mut chain_edge: HashMap<(u32, u32), u32> = HashMap::new();
-    // Directed chain edges (in curve order) with the curve's left and right patches.
-    let mut labelled: Vec<((u32, u32), [u32; 2], u32)> = Vec::new();
     // Each curve's vertices from its first point in that order (a loop: from its first vertex,
     // towards the first of its two neighbours).
     let vkey = |v: u32| key(solid.vertices[v as usize]);
@@ -443,134 +456,168 @@ pub fn assign(
         let length = |c: usize| (features.curves[c].length / q).round();
         length(b).total_cmp(&length(a)).then(cmp(&vkey(ka[0]), &vkey(kb[0]))).then(cmp(&vkey(ka[1]), &vkey(kb[1])))
     });
-    for c in order {
-        let curve = &features.curves[c];
-        if curve.patches[0] == curve.patches[1] {
-            continue;
-        }
-        stats.curves += 1;
-        let verts = &canonical[c];
-        let pts: Vec<DVec3> = verts.iter().map(|&v| solid.vertices[v as usize]).collect();
-        // Ways to cut the curve into pieces, tried in turn: (start node, end node, the curve's
-        // vertices between them).
-        let mut attempts: Vec<Vec<(u32, u32, Vec<u32>)>> = Vec::new();
-        if !curve.closed {
-            let (Some(&s), Some(&t)) = (node_of_vertex.get(&verts[0]), node_of_vertex.get(verts.last().unwrap()))
+    // Chain the curves in `order`, each between the chains before it.
+    let chain_all = |order: &[usize]| -> Chaining {
+        let mut ch = Chaining { used: corner_node.keys().copied().collect(), ..Default::default() };
+        for &c in order {
+            let curve = &features.curves[c];
+            if curve.patches[0] == curve.patches[1] {
+                continue;
+            }
+            ch.curves += 1;
+            let verts = &canonical[c];
+            let pts: Vec<DVec3> = verts.iter().map(|&v| solid.vertices[v as usize]).collect();
+            // Ways to cut the curve into pieces, tried in turn: (start node, end node, the curve's
+            // vertices between them).
+            let mut attempts: Vec<Vec<(u32, u32, Vec<u32>)>> = Vec::new();
+            if !curve.closed {
+                let (Some(&s), Some(&t)) = (node_of_vertex.get(&verts[0]), node_of_vertex.get(verts.last().unwrap()))
+                else {
+                    ch.left_out.push((c as u32, "a corner has no node"));
+                    continue;
+                };
+                if s == t {
+                    ch.left_out.push((c as u32, "both corners on one node"));
+                    continue;
+                }
+                attempts.push(vec![(s, t, verts.clone())]);
+            } else {
+                if curve.length < tolerance::MIN_LOOP_REL_H * h {
+                    ch.left_out.push((c as u32, "loop shorter than the cells around it"));
+                    continue;
+                }
+                // Three arcs of about equal length.
+                let mut at = vec![0.0];
+                let mut closed = pts.clone();
+                closed.push(pts[0]);
+                for w in closed.windows(2) {
+                    at.push(at.last().unwrap() + (w[1] - w[0]).length());
+                }
+                // The vertex nearest each third, in whole units: on a regular polygon whose vertex
+                // count three divides, one lies exactly there, and a first vertex at or past it
+                // would flip with round-off.
+                let cut = |f: f64| {
+                    let target = f * curve.length;
+                    (0..pts.len()).min_by_key(|&i| (((at[i] - target).abs() / q).round() as u64, i)).unwrap_or(0)
+                };
+                let mut ids = verts.clone();
+                ids.push(ids[0]);
+                let mut reason = "loop with too few vertices";
+                // Cut at the loop's first vertex, then a sixth of the way round: where the node
+                // nearest a cut lies across a wall thinner than a cell (on the other side of it), no
+                // path inside the band joins it to the next, and cuts elsewhere avoid it.
+                for shift in [0.0, 1.0 / 6.0] {
+                    let i0 = cut(shift);
+                    let i1 = cut(shift + 1.0 / 3.0).max(i0 + 1);
+                    let i2 = cut(shift + 2.0 / 3.0).max(i1 + 1).min(pts.len() - 1);
+                    if i2 <= i1 {
+                        continue;
+                    }
+                    let mut ends = Vec::new();
+                    for &i in &[i0, i1, i2] {
+                        match graph.nearest(pts[i], reach, |n| !ch.used.contains(&n) && !ends.contains(&n)) {
+                            Some(n) => ends.push(n),
+                            None => break,
+                        }
+                    }
+                    if ends.len() < 3 {
+                        reason = "no free node near the loop";
+                        continue;
+                    }
+                    let mut last = ids[i2..].to_vec();
+                    last.extend_from_slice(&ids[1..=i0]);
+                    attempts.push(vec![
+                        (ends[0], ends[1], ids[i0..=i1].to_vec()),
+                        (ends[1], ends[2], ids[i1..=i2].to_vec()),
+                        (ends[2], ends[0], last),
+                    ]);
+                }
+                if attempts.is_empty() {
+                    ch.left_out.push((c as u32, reason));
+                    continue;
+                }
+            }
+            // In a band about the curve, widened once where no chain runs inside it.
+            let bands = [tolerance::CHAIN_BAND_REL_H, tolerance::CHAIN_BAND_WIDE_REL_H];
+            let Some(path_all) =
+                bands.iter().flat_map(|&b| attempts.iter().map(move |p| (b, p))).find_map(|(band, pieces)| {
+                    // Nodes this curve may use: not on another chain or corner (its own ends excepted).
+                    let ends: HashSet<u32> = pieces.iter().flat_map(|p| [p.0, p.1]).collect();
+                    let mut mine: HashSet<u32> = ends.clone();
+                    let mut path_all: Vec<u32> = Vec::new();
+                    for (s, t, line) in pieces {
+                        let line = Polyline::new(solid, &directed, line, band * h);
+                        let path = graph.chain(*s, *t, &line, |n| {
+                            !ch.used.contains(&n) && (!mine.contains(&n) || ends.contains(&n))
+                        })?;
+                        // An end may be passed through only where it is this piece's own end.
+                        if path[1..path.len() - 1].iter().any(|n| ends.contains(n)) {
+                            return None;
+                        }
+                        mine.extend(path.iter().copied());
+                        if path_all.last() == Some(&path[0]) {
+                            path_all.extend_from_slice(&path[1..]);
+                        } else {
+                            path_all.extend_from_slice(&path);
+                        }
+                    }
+                    Some(path_all)
+                })
             else {
-                stats.curves_left_out.push((c as u32, "a corner has no node"));
+                ch.left_out.push((c as u32, NO_PATH));
                 continue;
             };
-            if s == t {
-                stats.curves_left_out.push((c as u32, "both corners on one node"));
-                continue;
-            }
-            attempts.push(vec![(s, t, verts.clone())]);
-        } else {
-            if curve.length < tolerance::MIN_LOOP_REL_H * h {
-                stats.curves_left_out.push((c as u32, "loop shorter than the cells around it"));
-                continue;
-            }
-            // Three arcs of about equal length.
-            let mut at = vec![0.0];
-            let mut closed = pts.clone();
-            closed.push(pts[0]);
-            for w in closed.windows(2) {
-                at.push(at.last().unwrap() + (w[1] - w[0]).length());
-            }
-            // The vertex nearest each third, in whole units: on a regular polygon whose vertex
-            // count three divides, one lies exactly there, and a first vertex at or past it
-            // would flip with round-off.
-            let cut = |f: f64| {
-                let target = f * curve.length;
-                (0..pts.len()).min_by_key(|&i| (((at[i] - target).abs() / q).round() as u64, i)).unwrap_or(0)
+            // A re-entrant chain never splits the pillow, so cutting its turns leaves the hex count
+            // as it is.
+            let path_all = if curve.convex {
+                path_all
+            } else {
+                cut_quad_turns(path_all, &graph.edge_quad, |n| corner_node.contains_key(&n))
             };
-            let mut ids = verts.clone();
-            ids.push(ids[0]);
-            let mut reason = "loop with too few vertices";
-            // Cut at the loop's first vertex, then a sixth of the way round: where the node
-            // nearest a cut lies across a wall thinner than a cell (on the other side of it), no
-            // path inside the band joins it to the next, and cuts elsewhere avoid it.
-            for shift in [0.0, 1.0 / 6.0] {
-                let i0 = cut(shift);
-                let i1 = cut(shift + 1.0 / 3.0).max(i0 + 1);
-                let i2 = cut(shift + 2.0 / 3.0).max(i1 + 1).min(pts.len() - 1);
-                if i2 <= i1 {
-                    continue;
-                }
-                let mut ends = Vec::new();
-                for &i in &[i0, i1, i2] {
-                    match graph.nearest(pts[i], reach, |n| !used.contains(&n) && !ends.contains(&n)) {
-                        Some(n) => ends.push(n),
-                        None => break,
-                    }
-                }
-                if ends.len() < 3 {
-                    reason = "no free node near the loop";
-                    continue;
-                }
-                let mut last = ids[i2..].to_vec();
-                last.extend_from_slice(&ids[1..=i0]);
-                attempts.push(vec![
-                    (ends[0], ends[1], ids[i0..=i1].to_vec()),
-                    (ends[1], ends[2], ids[i1..=i2].to_vec()),
-                    (ends[2], ends[0], last),
-                ]);
+            let lr = sides(features, &directed, verts);
+            for w in path_all.windows(2) {
+                let (a, b) = (w[0], w[1]);
+                ch.chain_edge.insert((a.min(b), a.max(b)), c as u32);
+                ch.labelled.push(((a, b), lr, c as u32));
             }
-            if attempts.is_empty() {
-                stats.curves_left_out.push((c as u32, reason));
-                continue;
-            }
-        }
-        // In a band about the curve, widened once where no chain runs inside it.
-        let bands = [tolerance::CHAIN_BAND_REL_H, tolerance::CHAIN_BAND_WIDE_REL_H];
-        let Some(path_all) =
-            bands.iter().flat_map(|&b| attempts.iter().map(move |p| (b, p))).find_map(|(band, pieces)| {
-                // Nodes this curve may use: not on another chain or corner (its own ends excepted).
-                let ends: HashSet<u32> = pieces.iter().flat_map(|p| [p.0, p.1]).collect();
-                let mut mine: HashSet<u32> = ends.clone();
-                let mut path_all: Vec<u32> = Vec::new();
-                for (s, t, line) in pieces {
-                    let line = Polyline::new(solid, &directed, line, band * h);
-                    let path = graph
-                        .chain(*s, *t, &line, |n| !used.contains(&n) && (!mine.contains(&n) || ends.contains(&n)))?;
-                    // An end may be passed through only where it is this piece's own end.
-                    if path[1..path.len() - 1].iter().any(|n| ends.contains(n)) {
-                        return None;
-                    }
-                    mine.extend(path.iter().copied());
-                    if path_all.last() == Some(&path[0]) {
-                        path_all.extend_from_slice(&path[1..]);
-                    } else {
-                        path_all.extend_from_slice(&path);
-                    }
+            for &n in &path_all {
+                if !corner_node.contains_key(&n) {
+                    ch.node_curve.insert(n, c as u32);
+                    ch.used.insert(n);
                 }
-                Some(path_all)
-            })
-        else {
-            stats.curves_left_out.push((c as u32, "no chain of boundary edges near the curve"));
-            continue;
-        };
-        // A re-entrant chain never splits the pillow, so cutting its turns leaves the hex count
-        // as it is.
-        let path_all = if curve.convex {
-            path_all
-        } else {
-            cut_quad_turns(path_all, &graph.edge_quad, |n| corner_node.contains_key(&n))
-        };
-        let lr = sides(features, &directed, verts);
-        for w in path_all.windows(2) {
-            let (a, b) = (w[0], w[1]);
-            chain_edge.insert((a.min(b), a.max(b)), c as u32);
-            labelled.push(((a, b), lr, c as u32));
-        }
-        for &n in &path_all {
-            if !corner_node.contains_key(&n) {
-                node_curve.insert(n, c as u32);
-                used.insert(n);
             }
+            ch.chained += 1;
         }
-        stats.curves_chained += 1;
+        ch
+    };
+    // A curve that finds no path has had its nodes taken by chains before it that could have run
+    // elsewhere. Chained again with the curves left out so far first, up to
+    // `CHAIN_REORDERS` times, the pass that leaves the fewest out is kept: at featuretype's pocket
+    // corner rounded far tighter than a cell, where three curves meet and the floor's chain had
+    // climbed onto the nodes of the edge's, the fourth pass chains every curve.
+    let mut best = chain_all(&order);
+    let mut first: Vec<usize> = Vec::new();
+    let mut last = best.left_out.clone();
+    for _ in 0..tolerance::CHAIN_REORDERS {
+        let stuck: Vec<usize> = last.iter().filter(|(_, why)| *why == NO_PATH).map(|&(c, _)| c as usize).collect();
+        let new: Vec<usize> = stuck.into_iter().filter(|c| !first.contains(c)).collect();
+        if new.is_empty() {
+            break;
+        }
+        first.extend(new);
+        let again: Vec<usize> =
+            first.iter().copied().chain(order.iter().copied().filter(|c| !first.contains(c))).collect();
+        let next = chain_all(&again);
+        last = next.left_out.clone();
+        if next.left_out.len() < best.left_out.len() {
+            stats.chains_rerouted += best.left_out.len() - next.left_out.len();
+            best = next;
+        }
     }
+    let Chaining { used: _, mut node_curve, mut chain_edge, mut labelled, curves, chained, left_out } = best;
+    stats.curves = curves;
+    stats.curves_chained = chained;
+    stats.curves_left_out = left_out;
 
     // 3. Regions of quads across edges that are not on a chain, and their patches. A patch is
     // connected, so a patch named by two regions means the grid does not resolve it (a hole

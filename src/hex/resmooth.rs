@@ -49,8 +49,17 @@ pub const BARS: [f64; 2] = [tolerance::FLAT_SJ, tolerance::FOCUS_BELOW_SJ];
 /// The orders of each bar's rounds after the first smoothing's (the first is [`SweepOrder::Forward`]).
 /// Six rounds instead of three (one bar, no growing, no rows) gave featuretype the same minimum
 /// at 7 of twelve sizes and a higher one at 5 (0.233 -> 0.274, 0.287 -> 0.300, 0.280 -> 0.300, and
-/// by 0.002-0.004 at two), in up to half as much time again.
-pub const ORDERS: [SweepOrder; 3] = [SweepOrder::Reverse, SweepOrder::Shuffled(1), SweepOrder::Shuffled(2)];
+/// by 0.002-0.004 at two), in up to half as much time again. Five, since featuretype's rounded
+/// pocket corner became a corner: three rounds left three hexes at 0.275 there at the default size,
+/// the fourth order mends them (0.301). A round runs only while hexes below its bar are left, so
+/// a mesh the first rounds mend does not pay for the others.
+pub const ORDERS: [SweepOrder; 5] = [
+    SweepOrder::Reverse,
+    SweepOrder::Shuffled(1),
+    SweepOrder::Shuffled(2),
+    SweepOrder::Shuffled(3),
+    SweepOrder::Shuffled(4),
+];
 
 /// The orders the places round nodes put back on their roles are smoothed in, until one serves
 /// (see [`back_on_roles`]). featuretype puts 15 of its 30 back in the first, 22 in two and 24 in
