@@ -356,6 +356,11 @@ pub fn to_frame(
     for v in out.vertices.iter_mut() {
         *v = rotation * *v;
     }
+    // The box in the frame, not the input's: tolerances relative to its diagonal must not depend
+    // on how the part lies in the file (a rotated featuretype's box has a diagonal 1.4 times as
+    // long, and its holes got other columns).
+    out.bbox = Aabb::of(out.vertices.iter().copied());
+    let diagonal = out.bbox.diagonal();
     // Offsets of aligned flat faces, per axis: (area, offset, face), a face being a list of
     // vertices to snap.
     let c = tolerance::ALIGN_ANGLE_DEG.to_radians().cos();
@@ -406,7 +411,7 @@ pub fn to_frame(
         let mut kept: Vec<(f64, Vec<usize>)> = Vec::new();
         for &(_, off, p) in list.iter() {
             match kept.iter_mut().find(|(k, _)| (k - off).abs() < min_gap) {
-                Some((k, ps)) if (*k - off).abs() <= tolerance::PLANAR_REL_DIAG * s.bbox.diagonal() => ps.push(p),
+                Some((k, ps)) if (*k - off).abs() <= tolerance::PLANAR_REL_DIAG * diagonal => ps.push(p),
                 Some(_) if p != column_face => report.merged_offsets += 1,
                 Some(_) => {}
                 None => kept.push((off, vec![p])),
