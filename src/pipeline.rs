@@ -631,6 +631,16 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
             )
         } else {
             String::new()
+        } + &if smoothing.again.poor_rounds > 0 {
+            format!(
+                "; where hexes were below {}, smoothed again ({} rounds, {} places): {} came out better",
+                crate::tolerance::RESMOOTH_POOR_BELOW_SJ,
+                smoothing.again.poor_rounds,
+                smoothing.again.poor_places,
+                smoothing.again.poor_taken
+            )
+        } else {
+            String::new()
         } + &if smoothing.regularised.passes > 0 {
             format!(
                 "; mean scaled Jacobian {:.3} to {:.3} towards the hexes' best-fitting boxes ({} passes)",

@@ -116,6 +116,13 @@ pub const OPTIMISE_PASSES: usize = 36;
 /// below 0.6, 2,153 and 0.214 after these (72 such passes: 2,128 and 0.215).
 pub const FOCUS_PASSES: usize = 36;
 pub const FOCUS_BELOW_SJ: f64 = 0.3;
+
+/// After the places round inverted and flat hexes and round those below [`FOCUS_BELOW_SJ`], the
+/// places round hexes below this are smoothed again in other orders too (`hex::resmooth::BARS`),
+/// a place taken only where it comes out with a higher minimum and every node on its role:
+/// where a perturbation far away (one more plane through the grid) leaves smoothing at another of
+/// its local optima, the bracket's counterbore rim came out at 0.324 instead of 0.415.
+pub const RESMOOTH_POOR_BELOW_SJ: f64 = 0.4;
 /// Smoothing: in the last optimisation phase, a node may let its worst hex fall to this for a
 /// lower sum over its hexes, and the nodes around the hexes below [`FOCUS_BELOW_SJ`] move too:
 /// a node with room to give makes room for a neighbour's poor hex, which no move of that hex's
@@ -211,7 +218,8 @@ pub const CIRCLE_COLUMN_MAX_REL_H: f64 = 3.0;
 /// the cells round it spreads its boundary nodes unevenly: the bracket's holes (radius 3.75
 /// cells) had quads of up to 24 degrees of arc round their walls next to ones of 8, which lay up
 /// to 0.135 % of the diagonal off the mesh; with columns of six by six cells the bracket is
-/// 0.114 % off at its farthest (its small hole's wall now), and at cell sizes of 1.2, 1.45 and
+/// 0.114 % off at its farthest (its small hole's wall then, 0.088 % since that hole gets four by
+/// four cells, [`CIRCLE_LOOP_OFF_REL_DIAG`]), and at cell sizes of 1.2, 1.45 and
 /// 1.6 0.110, 0.128 and 0.120 % instead of 0.121, 0.216 and 0.263 %. It holds for bosses too:
 /// the cylinder on a plate and the plate with a hole at cell size 0.16 (radius 4.4 cells), and
 /// the cylinder at 0.25 (4 cells), are 0.063, 0.088 and 0.065 % off instead of 0.106, 0.240 and
@@ -235,6 +243,18 @@ pub const CIRCLE_COLUMN_MIN_CELL_REL_H: f64 = 0.5;
 /// cells twelve, 0.056 % off, the minimum 0.422 -> 0.393.
 pub const CIRCLE_COLUMN_MIN_FINE_CELL_REL_H: f64 = 0.4;
 pub const CIRCLE_COLUMN_SAG_REL_DIAG: f64 = 5.0e-4;
+
+/// A column of up to three by three cells gets a fourth where the round loop itself, the input's
+/// polygon, lies farther than this fraction of the diagonal (the Hausdorff distance the mesh aims
+/// at) from the chords of its 12 rim nodes, however they are turned, and no farther from the 16
+/// of four by four (cells still [`CIRCLE_COLUMN_MIN_FINE_CELL_REL_H`] wide): the bracket's small
+/// hole, a 16-gon of radius 1.9 cells, is 0.115 % off any 12 nodes spread evenly on it (its
+/// corners stand out of their chords), at most 0.089 % off 16; the bracket went from 0.114 % to
+/// 0.100 % (0.088 % once the places round hexes below [`RESMOOTH_POOR_BELOW_SJ`] were smoothed
+/// again). Measured against the circle instead (the chords of 12 nodes more than
+/// [`CIRCLE_COLUMN_SAG_REL_DIAG`] inside it), featuretype's small holes would get four by four
+/// too, and its minimum fell to 0.247 and its curve capture to 96.7 %.
+pub const CIRCLE_LOOP_OFF_REL_DIAG: f64 = 1.0e-3;
 
 /// A circle round a column's axis, larger than the column's circle, gets its own planes up to
 /// this many cells of radius.

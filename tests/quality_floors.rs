@@ -94,7 +94,7 @@ fn cad_parts_have_no_inverted_hexes() {
     // before the optimiser weighed poor hexes' shortfall and kept curve chords on their curve;
     // 1 inverted at -0.0001 and 1,139 slivers before slivers were kept out and untangling went by
     // raw corner determinants; 120 inverted at -0.244 before any untangling); plate_holes at
-    // 0.393 (0.422 with columns of two by two cells through its holes, 0.357 before pattern moves), none below 0.3, no sliver,
+    // 0.435 (0.393 before the places round hexes below 0.4 were smoothed again; 0.422 with columns of two by two cells through its holes, 0.357 before pattern moves), none below 0.3, no sliver,
     // its five holes open, 100 % of curve samples captured and Hausdorff 0.062 % of the diagonal with columns of cells through its holes (0.462 with the
     // holes filled, 1.25 % and 82 %; 0.281 before; 0.026 and 20 below 0.2 without planes
     // through its filleted bottom and sides); the gear at 0.301 (below), none below 0.3, no sliver,
@@ -137,7 +137,7 @@ fn cad_parts_have_no_inverted_hexes() {
         "featuretype: curves {}",
         report.features_captured.curve_capture
     );
-    let ph = Floor { name: "plate_holes", min_sj: 0.35, mean_sj: 0.98, max_inverted: 0, max_poor: 0, max_slivers: 2 };
+    let ph = Floor { name: "plate_holes", min_sj: 0.41, mean_sj: 0.98, max_inverted: 0, max_poor: 0, max_slivers: 2 };
     let report = check(&soup("plate_holes.stl"), &ph);
     assert_eq!(report.mesh_euler, report.solid_euler, "plate_holes: holes closed");
     assert!(!report.summary().contains("WARNING"), "{}", report.summary());
@@ -148,17 +148,20 @@ fn cad_parts_have_no_inverted_hexes() {
     );
     assert!(report.fidelity.hausdorff_rel <= 0.002, "plate_holes: Hausdorff {}", report.fidelity.hausdorff_rel);
     // The L-bracket with five holes (one counterbored) and a filleted inner corner, tessellated
-    // from an OpenCASCADE solid (scripts/make_bracket.py): 0.378, none below 0.3, every curve
-    // sample captured and Hausdorff 0.112 % of the diagonal (0.135 % before its holes of radius
-    // 3.75 cells got columns of six by six cells, 0.170 % before boundary nodes slid along their
-    // patches after smoothing), its small hole with a column of three
-    // by three cells (0.447, 99.9 % and 0.37 % with eight irregular nodes round it); with rows
+    // from an OpenCASCADE solid (scripts/make_bracket.py): 0.409, none below 0.3, every curve
+    // sample captured and Hausdorff 0.088 % of the diagonal, its small hole (a 16-gon) with a
+    // column of four by four cells (0.114 % with three by three, its 12 rim nodes' chords cutting
+    // the 16-gon's corners, and 0.324 before the places round hexes below 0.4 were smoothed again;
+    // 0.135 % before its holes of radius 3.75 cells got columns of six by six cells, 0.170 %
+    // before boundary nodes slid along their patches after smoothing; 0.447, 99.9 % and 0.37 %
+    // with eight irregular nodes round the small hole); with rows
     // along its counterbore's rim (see below; 0.296, 5 below 0.3 and
     // 99.8 % without; 0.204 and 6 before curve nodes at near-straight turns
     // over poor hexes were let go of; 0.227, 8 and 99.9 % before pattern moves and the passes
     // over hexes below 0.3).
-    let bracket = Floor { name: "bracket", min_sj: 0.34, mean_sj: 0.96, max_inverted: 0, max_poor: 0, max_slivers: 2 };
+    let bracket = Floor { name: "bracket", min_sj: 0.38, mean_sj: 0.96, max_inverted: 0, max_poor: 0, max_slivers: 2 };
     let report = check(&soup("bracket_holes_fillet.stl"), &bracket);
+    assert!(report.smoothing.again.poor_taken > 0, "bracket: {:?}", report.smoothing.again);
     assert_eq!(report.mesh_euler, report.solid_euler, "bracket: holes closed");
     assert_eq!(report.quality.below_0_3, 0, "bracket: hexes below 0.3");
     assert!(
@@ -166,7 +169,7 @@ fn cad_parts_have_no_inverted_hexes() {
         "bracket: curves {}",
         report.features_captured.curve_capture
     );
-    assert!(report.fidelity.hausdorff_rel <= 0.0013, "bracket: Hausdorff {}", report.fidelity.hausdorff_rel);
+    assert!(report.fidelity.hausdorff_rel <= 0.001, "bracket: Hausdorff {}", report.fidelity.hausdorff_rel);
     assert!(
         report.features_captured.corner_capture >= 1.0,
         "bracket: corners {}",

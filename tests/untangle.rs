@@ -142,9 +142,20 @@ fn places_share_no_hex_and_each_is_taken_on_its_own() {
     b.mesh.nodes[two] += DVec3::new(0.0, 0.1, 0.1);
     assert!(Score::of(&b, &found[0].hexes).better_than(Score::of(&a, &found[0].hexes)));
     let kept = a.mesh.nodes[two];
-    assert_eq!(take_better(&mut a, &b, &found), vec![0]);
+    assert_eq!(take_better(&mut a, &b, &found, None), vec![0]);
     assert_eq!(a.mesh.nodes[one], DVec3::splat(3.0));
     assert_eq!(a.mesh.nodes[two], kept);
+    // Given the roles the nodes should have, a place that comes out better but with a node off
+    // its role is not taken; with every node on its role, it is.
+    let roles = a.roles.clone();
+    let mut c = a.clone();
+    c.mesh.nodes[two] = DVec3::splat(9.0);
+    c.roles[two] = Role::Surface;
+    assert!(Score::of(&c, &found[1].hexes).better_than(Score::of(&a, &found[1].hexes)));
+    assert!(take_better(&mut a.clone(), &c, &found, Some(&roles)).is_empty());
+    c.roles[two] = roles[two];
+    assert_eq!(take_better(&mut a, &c, &found, Some(&roles)), vec![1]);
+    assert_eq!(a.mesh.nodes[two], DVec3::splat(9.0));
     // No poor hex: no place.
     assert!(places(&block(k), 0.3, 4).is_empty());
 }

@@ -258,7 +258,9 @@ fn flat_parts(out: &Surface, features: &FeatureModel, c: f64, h: f64) -> Vec<(us
 /// chords, spread evenly round the circle, lie within [`tolerance::CAPTURE_REL_H`] of it, as long
 /// as the cells stay [`tolerance::CIRCLE_COLUMN_MIN_CELL_REL_H`] wide, or up to three if their
 /// chords then lie within [`tolerance::CIRCLE_COLUMN_SAG_REL_DIAG`] of the diagonal, with cells
-/// down to [`tolerance::CIRCLE_COLUMN_MIN_FINE_CELL_REL_H`]. Circles of radius up
+/// down to [`tolerance::CIRCLE_COLUMN_MIN_FINE_CELL_REL_H`], and one more where the loop's own
+/// polygon stands out of the chords of those 4k nodes by more than
+/// [`tolerance::CIRCLE_LOOP_OFF_REL_DIAG`] of the diagonal but not of 4(k + 1). Circles of radius up
 /// to [`tolerance::CIRCLE_COLUMN_MAX_REL_H`] cells are taken, and none whose cells would be
 /// thinner than the thinnest cell. Circles up to [`tolerance::CIRCLE_EVEN_MAX_REL_H`] cells get
 /// a column of the fewest cells, no wider than the others, that keeps their chords within
@@ -270,7 +272,7 @@ fn flat_parts(out: &Surface, features: &FeatureModel, c: f64, h: f64) -> Vec<(us
 fn circle_columns(out: &Surface, features: &FeatureModel, h: f64) -> (Vec<(usize, f64)>, Vec<Circle>) {
     let min_gap = tolerance::MIN_CELL_REL_H * h;
     // (axis, centre, radius) of every round loop, smallest first.
-    let mut circles: Vec<(usize, DVec3, f64)> = Vec::new();
+    let mut circles: Vec<(usize, DVec3, f64, Vec<DVec3>)> = Vec::new();
     for curve in features.curves.iter().filter(|c| c.closed && c.vertices.len() >= tolerance::CIRCLE_MIN_VERTICES) {
         let pts: Vec<DVec3> = curve.vertices.iter().map(|&v| out.vertices[v as usize]).collect();
         let centre = pts.iter().copied().sum::<DVec3>() / pts.len() as f64;
@@ -281,14 +283,15 @@ fn circle_columns(out: &Surface, features: &FeatureModel, h: f64) -> (Vec<(usize
         let r = pts.iter().map(|&q| across(q - centre, a)).sum::<f64>() / pts.len() as f64;
         let tol = tolerance::CIRCLE_ROUND_REL_R * r;
         if pts.iter().all(|&q| (across(q - centre, a) - r).abs() <= tol && (q[a] - centre[a]).abs() <= tol) {
-            circles.push((a, centre, r));
+            circles.push((a, centre, r, pts));
         }
     }
     circles.sort_by(|x, y| x.2.total_cmp(&y.2).then(x.0.cmp(&y.0)));
     let mut cols = Vec::new();
     // Columns placed: (axis, centre, half width).
     let mut placed: Vec<(usize, DVec3, f64)> = Vec::new();
-    for &(a, centre, r) in &circles {
+    for (a, centre, r, pts) in &circles {
+        let (a, centre, r) = (*a, *centre, *r);
         let half = tolerance::CIRCLE_COLUMN_HALF_REL_R * r;
         let around =
             placed.iter().find(|&&(pa, pc, _)| pa == a && across(pc - centre, a) <= tolerance::CIRCLE_ROUND_REL_R * r);
@@ -318,7 +321,19 @@ fn circle_columns(out: &Surface, features: &FeatureModel, h: f64) -> (Vec<(usize
             let finest = (2.0 * half / (tolerance::CIRCLE_COLUMN_MIN_FINE_CELL_REL_H * h)).floor() as usize;
             let within_diag = tolerance::CIRCLE_COLUMN_SAG_REL_DIAG * out.bbox.diagonal();
             let k = if r <= tolerance::CIRCLE_COLUMN_MAX_REL_H * h {
-                fewest(widest, tolerance::CAPTURE_REL_H * h).max(fewest(finest.min(3).max(2), within_diag))
+                let k = fewest(widest, tolerance::CAPTURE_REL_H * h).max(fewest(finest.min(3).max(2), within_diag));
+                // One more where the loop itself, the input's polygon, lies farther from the chords
+                // of 4k nodes on it than the Hausdorff distance the mesh aims at, and k + 1 would
+                // not; its cells no thinner than the finer width.
+                let most = tolerance::CIRCLE_LOOP_OFF_REL_DIAG * out.bbox.diagonal();
+                if k + 1 <= finest
+                    && loop_off(pts, a, centre, 4 * k) > most
+                    && loop_off(pts, a, centre, 4 * (k + 1)) <= most
+                {
+                    k + 1
+                } else {
+                    k
+                }
             } else {
                 // A larger hole is open without a column, but the staircase of the cells round it
                 // spreads its boundary nodes unevenly; the column spreads them evenly, its cells
@@ -334,7 +349,75 @@ fn circle_columns(out: &Surface, features: &FeatureModel, h: f64) -> (Vec<(usize
             cols.extend(offsets.iter().map(|&d| (k, centre[k] + d)));
         }
     }
-    (cols, circles.iter().map(|&(axis, centre, radius)| Circle { axis, centre, radius }).collect())
+    (cols, circles.iter().map(|&(axis, centre, radius, _)| Circle { axis, centre, radius }).collect())
+}
+
+/// How far a closed loop round `centre`, across axis `a`, and a ring of `n` nodes on it, spread
+/// evenly in angle, lie from each other at most (both ways, across the axis), at the worst of
+/// eight turns of the ring: the input's own polygon, not the circle it stands for, is what the
+/// mesh's chords are measured against (the bracket's small hole, a 16-gon, is 0.115 to 0.119 % of
+/// the diagonal off any ring of 12 nodes on it, but at most 0.089 % off rings of 16).
+fn loop_off(pts: &[DVec3], a: usize, centre: DVec3, n: usize) -> f64 {
+    let (b, c) = ((a + 1) % 3, (a + 2) % 3);
+    let mut poly: Vec<(f64, glam::DVec2)> = pts
+        .iter()
+        .map(|&q| {
+            let d = glam::DVec2::new(q[b] - centre[b], q[c] - centre[c]);
+            (d.y.atan2(d.x), d)
+        })
+        .collect();
+    poly.sort_by(|x, y| x.0.total_cmp(&y.0));
+    let loop_pts: Vec<glam::DVec2> = poly.iter().map(|p| p.1).collect();
+    // Where the ray from the centre at angle t meets the loop.
+    let on_loop = |t: f64| {
+        let u = glam::DVec2::new(t.cos(), t.sin());
+        let m = loop_pts.len();
+        (0..m)
+            .filter_map(|i| {
+                let (p, q) = (loop_pts[i], loop_pts[(i + 1) % m]);
+                let e = q - p;
+                let den = u.perp_dot(e);
+                if den.abs() < f64::MIN_POSITIVE {
+                    return None;
+                }
+                let s = p.perp_dot(e) / den; // along the ray
+                let w = p.perp_dot(u) / den; // along the edge
+                (s > 0.0 && (0.0..=1.0).contains(&w)).then_some(u * s)
+            })
+            .next()
+            .unwrap_or(u * p_len(&loop_pts))
+    };
+    let off = |from: &[glam::DVec2], to: &[glam::DVec2]| {
+        let seg = |x: glam::DVec2| {
+            (0..to.len())
+                .map(|i| {
+                    let (p, q) = (to[i], to[(i + 1) % to.len()]);
+                    let e = q - p;
+                    let t = ((x - p).dot(e) / e.length_squared().max(f64::MIN_POSITIVE)).clamp(0.0, 1.0);
+                    (x - p - e * t).length()
+                })
+                .fold(f64::INFINITY, f64::min)
+        };
+        (0..from.len())
+            .flat_map(|i| {
+                let (p, q) = (from[i], from[(i + 1) % from.len()]);
+                (0..8).map(move |j| p + (q - p) * (j as f64 / 8.0))
+            })
+            .map(seg)
+            .fold(0.0, f64::max)
+    };
+    let step = std::f64::consts::TAU / n as f64;
+    (0..8)
+        .map(|turn| {
+            let ring: Vec<glam::DVec2> = (0..n).map(|i| on_loop(step * (i as f64 + turn as f64 / 8.0))).collect();
+            off(&ring, &loop_pts).max(off(&loop_pts, &ring))
+        })
+        .fold(0.0, f64::max)
+}
+
+/// The mean distance of the points from the origin.
+fn p_len(pts: &[glam::DVec2]) -> f64 {
+    pts.iter().map(|p| p.length()).sum::<f64>() / pts.len().max(1) as f64
 }
 
 /// The length of `d` across axis `a` (its component along `a` dropped).
@@ -437,4 +520,39 @@ pub fn to_frame(
     }
     out.bbox = Aabb::of(out.vertices.iter().copied());
     (out, planes)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// An n-gon of radius `r` round `centre`, across axis `a`.
+    fn polygon(n: usize, r: f64, centre: DVec3, a: usize) -> Vec<DVec3> {
+        let (b, c) = ((a + 1) % 3, (a + 2) % 3);
+        (0..n)
+            .map(|i| {
+                let t = std::f64::consts::TAU * i as f64 / n as f64;
+                let mut p = centre;
+                p[b] += r * t.cos();
+                p[c] += r * t.sin();
+                p
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_coarse_loop_is_measured_as_the_polygon_it_is_not_the_circle() {
+        let centre = DVec3::new(1.0, -2.0, 3.0);
+        // A fine loop is as far from 12 nodes as the circle is from their chords.
+        let fine = loop_off(&polygon(256, 1.0, centre, 0), 0, centre, 12);
+        let sag = 1.0 - (std::f64::consts::PI / 12.0).cos();
+        assert!((fine - sag).abs() < 0.02 * sag, "{fine} against {sag}");
+        // A 16-gon (the bracket's small hole) is half as far again from any 12 nodes on it: its
+        // corners stand out of their chords; 16 nodes come nearer.
+        let coarse = polygon(16, 1.0, centre, 2);
+        let twelve = loop_off(&coarse, 2, centre, 12);
+        let sixteen = loop_off(&coarse, 2, centre, 16);
+        assert!(twelve > 1.4 * sag && twelve < 1.6 * sag, "{twelve}");
+        assert!(sixteen < 0.8 * twelve, "{sixteen} against {twelve}");
+    }
 }

@@ -44,7 +44,12 @@ pub const MAX_SHARE: f64 = 0.25;
 /// The bars, in turn: places round the inverted and flat hexes first, each small, so that a
 /// place is not merged into a large one round hexes that are merely poor (the gear at 20,000
 /// cells: one place of 7,184 nodes at 0.3 that no order could take from 1 inverted hex to none);
-/// then places round the hexes below [`tolerance::FOCUS_BELOW_SJ`].
+/// then places round the hexes below [`tolerance::FOCUS_BELOW_SJ`], then round those below
+/// [`tolerance::RESMOOTH_POOR_BELOW_SJ`], sound but poor, where a place is taken only if it puts
+/// every one of its nodes on its role (smoothing from the fit lets nodes go of their roles where
+/// hexes are inverted, which the mesh it would replace has none of: taking such a place gave the
+/// L-block in the input's axes at 6,000 cells a minimum of 0.404 instead of 0.346 but a Hausdorff
+/// distance of 0.61 % instead of 0.17 %, its curve nodes left off their curves).
 pub const BARS: [f64; 2] = [tolerance::FLAT_SJ, tolerance::FOCUS_BELOW_SJ];
 /// The orders of each bar's rounds after the first smoothing's (the first is [`SweepOrder::Forward`]).
 /// Six rounds instead of three (one bar, no growing, no rows) gave featuretype the same minimum
@@ -159,13 +164,17 @@ pub fn places_round(f: &Fitted, seeds: &[usize], hops: usize) -> Vec<Place> {
 }
 
 /// Take `b`'s nodes (positions, roles and surface triangles) into `a` at each of `places` where
-/// that makes the place's hexes better. `a` and `b` have the same hexes and differ only at the
-/// places' nodes. Returns the places taken.
-pub fn take_better(a: &mut Fitted, b: &Fitted, places: &[Place]) -> Vec<usize> {
+/// that makes the place's hexes better and, given `roles`, leaves none of the place's nodes off
+/// them. `a` and `b` have the same hexes and differ only at the places' nodes.
+/// Returns the places taken.
+pub fn take_better(a: &mut Fitted, b: &Fitted, places: &[Place], roles: Option<&[Role]>) -> Vec<usize> {
     debug_assert_eq!(a.mesh.hexes, b.mesh.hexes);
+    let on_roles = |f: &Fitted, place: &Place, roles: &[Role]| place.nodes.iter().all(|&n| f.roles[n] == roles[n]);
     let mut taken = Vec::new();
     for (i, place) in places.iter().enumerate() {
-        if Score::of(b, &place.hexes).better_than(Score::of(a, &place.hexes)) {
+        if Score::of(b, &place.hexes).better_than(Score::of(a, &place.hexes))
+            && roles.is_none_or(|r| on_roles(b, place, r))
+        {
             take(a, b, place);
             taken.push(i);
         }
@@ -206,6 +215,11 @@ pub struct ResmoothStats {
     /// round them (see [`back_on_roles`]).
     pub off_role: usize,
     pub back_on_role: usize,
+    /// Rounds, places and places taken at the last bar, round hexes below
+    /// [`tolerance::RESMOOTH_POOR_BELOW_SJ`] (not counted above).
+    pub poor_rounds: usize,
+    pub poor_places: usize,
+    pub poor_taken: usize,
 }
 
 /// [`smooth`], then up to [`ORDERS`]`.len()` rounds of smoothing again at the places still poor.
@@ -223,33 +237,7 @@ pub fn smooth_by_places(
     let (mut best, mut stats) = smooth(f, projector, progress)?;
     let mut rs = ResmoothStats::default();
     for below in BARS {
-        for (round, &order) in ORDERS.iter().enumerate() {
-            let places = places(&best, below, HOPS + GROW_HOPS * round);
-            let nodes: usize = places.iter().map(|p| p.nodes.len()).sum();
-            if places.is_empty() || nodes as f64 > MAX_SHARE * best.mesh.nodes.len() as f64 {
-                break;
-            }
-            rs.places += places.len();
-            rs.rounds += 1;
-            let mut movable = vec![false; best.mesh.nodes.len()];
-            let mut again = best.clone();
-            for &n in places.iter().flat_map(|p| &p.nodes) {
-                movable[n] = true;
-                again.mesh.nodes[n] = start.nodes[n];
-                again.roles[n] = start.roles[n];
-                again.on_triangle[n] = start.on_triangle[n];
-            }
-            again.later_on_curve = start.later_on_curve.iter().copied().filter(|&(n, _)| movable[n as usize]).collect();
-            let (b, _) = smooth_only(again, projector, order, movable, &|_| {})?;
-            let taken = take_better(&mut best, &b, &places).len();
-            rs.taken += taken;
-            let what =
-                if below <= tolerance::FLAT_SJ { "inverted or flat".to_string() } else { format!("below {below}") };
-            progress(&format!(
-                "            smoothed again at {} places with hexes {what} ({nodes} nodes), in another order: {taken} better",
-                places.len(),
-            ));
-        }
+        again_by_places(&mut best, &start, below, None, projector, &mut rs, progress)?;
     }
     // Where smoothing let nodes go of their roles, or left a corner's side copy off its curve,
     // try them on again with their places smoothed round them.
@@ -263,7 +251,6 @@ pub fn smooth_by_places(
         .map(|n| (n, target(n)))
         .filter(|&(n, role)| best.roles[n as usize] != role)
         .collect();
-    drop(start);
     rs.off_role = off.len();
     rs.back_on_role = back_on_roles(&mut best, &off, projector)?;
     // The nodes still off their roles stay where smoothing left them.
@@ -276,10 +263,58 @@ pub fn smooth_by_places(
             off.len()
         ));
     }
+    // Then the places round hexes sound but poor, none taken that leaves a node off its role.
+    let targets: Vec<Role> = (0..best.mesh.nodes.len() as u32).map(target).collect();
+    let poor = tolerance::RESMOOTH_POOR_BELOW_SJ;
+    let mut at_poor = ResmoothStats::default();
+    again_by_places(&mut best, &start, poor, Some(&targets), projector, &mut at_poor, progress)?;
+    (rs.poor_rounds, rs.poor_places, rs.poor_taken) = (at_poor.rounds, at_poor.places, at_poor.taken);
+    drop(start);
     stats.again = rs;
     let (best, regularised) = crate::hex::regularise::regularise(best, &held, projector, progress)?;
     stats.regularised = regularised;
     Ok((best, stats))
+}
+
+/// Up to [`ORDERS`]`.len()` rounds of smoothing again, from `start`, at the places round the
+/// hexes of `best` below `below`, each place taken where it comes out better and, given `roles`,
+/// leaves none of its nodes off them.
+fn again_by_places(
+    best: &mut Fitted,
+    start: &Start,
+    below: f64,
+    roles: Option<&[Role]>,
+    projector: &Projector,
+    rs: &mut ResmoothStats,
+    progress: &dyn Fn(&str),
+) -> Result<(), CgalError> {
+    for (round, &order) in ORDERS.iter().enumerate() {
+        let places = places(best, below, HOPS + GROW_HOPS * round);
+        let nodes: usize = places.iter().map(|p| p.nodes.len()).sum();
+        if places.is_empty() || nodes as f64 > MAX_SHARE * best.mesh.nodes.len() as f64 {
+            break;
+        }
+        rs.places += places.len();
+        rs.rounds += 1;
+        let mut movable = vec![false; best.mesh.nodes.len()];
+        let mut again = best.clone();
+        for &n in places.iter().flat_map(|p| &p.nodes) {
+            movable[n] = true;
+            again.mesh.nodes[n] = start.nodes[n];
+            again.roles[n] = start.roles[n];
+            again.on_triangle[n] = start.on_triangle[n];
+        }
+        again.later_on_curve = start.later_on_curve.iter().copied().filter(|&(n, _)| movable[n as usize]).collect();
+        let (b, _) = smooth_only(again, projector, order, movable, &|_| {})?;
+        let taken = take_better(best, &b, &places, roles).len();
+        rs.taken += taken;
+        let what = if below <= tolerance::FLAT_SJ { "inverted or flat".to_string() } else { format!("below {below}") };
+        progress(&format!(
+            "            smoothed again at {} places with hexes {what} ({nodes} nodes), in another order: {taken} better",
+            places.len(),
+        ));
+    }
+    Ok(())
 }
 
 /// Put the nodes `off` on their roles again (a patch, a curve, the surface), each place round
