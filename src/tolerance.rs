@@ -123,6 +123,7 @@ pub const FOCUS_BELOW_SJ: f64 = 0.3;
 /// where a perturbation far away (one more plane through the grid) leaves smoothing at another of
 /// its local optima, the bracket's counterbore rim came out at 0.324 instead of 0.415.
 pub const RESMOOTH_POOR_BELOW_SJ: f64 = 0.4;
+
 /// Smoothing: in the last optimisation phase, a node may let its worst hex fall to this for a
 /// lower sum over its hexes, and the nodes around the hexes below [`FOCUS_BELOW_SJ`] move too:
 /// a node with room to give makes room for a neighbour's poor hex, which no move of that hex's

@@ -352,9 +352,13 @@ fn circle_columns(out: &Surface, features: &FeatureModel, h: f64) -> (Vec<(usize
     (cols, circles.iter().map(|&(axis, centre, radius, _)| Circle { axis, centre, radius }).collect())
 }
 
+/// Turns of a ring of nodes, and points along each chord, that [`loop_off`] measures.
+const LOOP_TURNS: usize = 8;
+const LOOP_CHORD_SAMPLES: usize = 8;
+
 /// How far a closed loop round `centre`, across axis `a`, and a ring of `n` nodes on it, spread
 /// evenly in angle, lie from each other at most (both ways, across the axis), at the worst of
-/// eight turns of the ring: the input's own polygon, not the circle it stands for, is what the
+/// [`LOOP_TURNS`] turns of the ring within one step: the input's own polygon, not the circle it stands for, is what the
 /// mesh's chords are measured against (the bracket's small hole, a 16-gon, is 0.115 to 0.119 % of
 /// the diagonal off any ring of 12 nodes on it, but at most 0.089 % off rings of 16).
 fn loop_off(pts: &[DVec3], a: usize, centre: DVec3, n: usize) -> f64 {
@@ -401,15 +405,16 @@ fn loop_off(pts: &[DVec3], a: usize, centre: DVec3, n: usize) -> f64 {
         (0..from.len())
             .flat_map(|i| {
                 let (p, q) = (from[i], from[(i + 1) % from.len()]);
-                (0..8).map(move |j| p + (q - p) * (j as f64 / 8.0))
+                (0..LOOP_CHORD_SAMPLES).map(move |j| p + (q - p) * (j as f64 / LOOP_CHORD_SAMPLES as f64))
             })
             .map(seg)
             .fold(0.0, f64::max)
     };
     let step = std::f64::consts::TAU / n as f64;
-    (0..8)
+    (0..LOOP_TURNS)
         .map(|turn| {
-            let ring: Vec<glam::DVec2> = (0..n).map(|i| on_loop(step * (i as f64 + turn as f64 / 8.0))).collect();
+            let turn = turn as f64 / LOOP_TURNS as f64;
+            let ring: Vec<glam::DVec2> = (0..n).map(|i| on_loop(step * (i as f64 + turn))).collect();
             off(&ring, &loop_pts).max(off(&loop_pts, &ring))
         })
         .fold(0.0, f64::max)

@@ -44,7 +44,8 @@ pub const MAX_SHARE: f64 = 0.25;
 /// The bars, in turn: places round the inverted and flat hexes first, each small, so that a
 /// place is not merged into a large one round hexes that are merely poor (the gear at 20,000
 /// cells: one place of 7,184 nodes at 0.3 that no order could take from 1 inverted hex to none);
-/// then places round the hexes below [`tolerance::FOCUS_BELOW_SJ`], then round those below
+/// then places round the hexes below [`tolerance::FOCUS_BELOW_SJ`]. After the nodes off their
+/// roles are put back, [`smooth_by_places`] runs the rounds once more round the hexes below
 /// [`tolerance::RESMOOTH_POOR_BELOW_SJ`], sound but poor, where a place is taken only if it puts
 /// every one of its nodes on its role (smoothing from the fit lets nodes go of their roles where
 /// hexes are inverted, which the mesh it would replace has none of: taking such a place gave the
@@ -169,11 +170,10 @@ pub fn places_round(f: &Fitted, seeds: &[usize], hops: usize) -> Vec<Place> {
 /// Returns the places taken.
 pub fn take_better(a: &mut Fitted, b: &Fitted, places: &[Place], roles: Option<&[Role]>) -> Vec<usize> {
     debug_assert_eq!(a.mesh.hexes, b.mesh.hexes);
-    let on_roles = |f: &Fitted, place: &Place, roles: &[Role]| place.nodes.iter().all(|&n| f.roles[n] == roles[n]);
     let mut taken = Vec::new();
     for (i, place) in places.iter().enumerate() {
         if Score::of(b, &place.hexes).better_than(Score::of(a, &place.hexes))
-            && roles.is_none_or(|r| on_roles(b, place, r))
+            && roles.is_none_or(|r| place.nodes.iter().all(|&n| b.roles[n] == r[n]))
         {
             take(a, b, place);
             taken.push(i);
