@@ -8,7 +8,9 @@
 //!   and, once the cell size is known, the tight turns of convex curves (rounded tips far smaller
 //!   than a cell, [`FeatureModel::with_tight_turns`]).
 //! - **Curves**: maximal chains of sharp edges between corners; chains with no corner are closed
-//!   loops. Each curve knows its two patches and whether it is straight.
+//!   loops. Each curve knows its two patches and whether it is straight. Once the cell size is
+//!   known, a rounded edge far narrower than a cell between two tight turns is a curve too
+//!   ([`FeatureModel::with_tight_folds`]).
 //!
 //! Numbers are in the order of the surface's canonical triangle and vertex order, so the graph
 //! does not depend on the order of the input file.
@@ -59,23 +61,29 @@ pub struct FeatureModel {
     /// Every sharp edge with its two patches and whether it is convex.
     #[serde(skip)]
     pub sharp: Vec<SharpEdge>,
+    /// Vertices made corners at the scale of the cells (tight turns), sorted.
+    #[serde(skip)]
+    extra_corners: Vec<u32>,
+    /// Edges made sharp at the scale of the cells (tight folds), sorted.
+    #[serde(skip)]
+    folds: Vec<[u32; 2]>,
+}
+
+/// A tight turn of a curve: the vertex, and the axis the curve turns about there (unit).
+struct Turn {
+    vertex: u32,
+    axis: DVec3,
 }
 
 impl FeatureModel {
-    /// The model with a corner at each tight turn of an open convex curve (and, with `reentrant`,
-    /// of an open re-entrant one): where the curve turns by more than the feature angle between
-    /// the chords that reach `window` along it on either side (a rounded tip whose radius is well
-    /// under a cell, tessellated by edges that each turn a little). Such a tip is a corner of the
-    /// part at the scale of the cells: a chain of mesh edges with no node there cuts across it.
-    /// The sharpest turn wins; no new corner comes closer than `spacing` along its curve to
-    /// another one or to the curve's ends. At a re-entrant tip (a pocket's corner rounded far
-    /// tighter than a cell) the boundary may have no room for the chains of both halves: the
-    /// pipeline keeps those corners only where every curve the model without them chains is
-    /// chained with them too.
-    pub fn with_tight_turns(self, s: &Surface, window: f64, spacing: f64, reentrant: bool) -> FeatureModel {
+    /// The tight turns of the open curves that `which` picks: where a curve turns by more than the
+    /// feature angle between the chords that reach `window` along it on either side. The sharpest
+    /// turn wins; none comes closer than `spacing` along its curve to another one or to the
+    /// curve's ends.
+    fn tight_turns(&self, s: &Surface, window: f64, spacing: f64, which: impl Fn(&Curve) -> bool) -> Vec<Turn> {
         let cos_limit = self.feature_angle_deg.to_radians().cos();
-        let mut turns: Vec<u32> = Vec::new();
-        for c in self.curves.iter().filter(|c| (c.convex || reentrant) && !c.closed && c.vertices.len() >= 3) {
+        let mut turns: Vec<Turn> = Vec::new();
+        for c in self.curves.iter().filter(|c| which(c) && !c.closed && c.vertices.len() >= 3) {
             let pts: Vec<DVec3> = c.vertices.iter().map(|&v| s.vertices[v as usize]).collect();
             let mut arc = vec![0.0f64; pts.len()];
             for i in 1..pts.len() {
@@ -89,30 +97,169 @@ impl FeatureModel {
                 let f = if len > 0.0 { (t - arc[i - 1]) / len } else { 0.0 };
                 pts[i - 1].lerp(pts[i], f)
             };
-            // The cosine of the turn at each inner vertex far enough from the ends.
-            let mut cand: Vec<(f64, usize)> = (1..pts.len() - 1)
+            // The chords' directions at each inner vertex far enough from the ends.
+            let mut cand: Vec<(f64, usize, DVec3)> = (1..pts.len() - 1)
                 .filter(|&i| arc[i] >= spacing && total - arc[i] >= spacing)
                 .filter_map(|i| {
                     let d0 = (pts[i] - at(arc[i] - window)).normalize_or_zero();
                     let d1 = (at(arc[i] + window) - pts[i]).normalize_or_zero();
                     let cos = d0.dot(d1);
-                    (cos < cos_limit).then_some((cos, i))
+                    (cos < cos_limit).then(|| (cos, i, d0.cross(d1).normalize_or_zero()))
                 })
                 .collect();
             cand.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
             let mut chosen: Vec<usize> = Vec::new();
-            for (_, i) in cand {
+            for (_, i, axis) in cand {
                 if chosen.iter().all(|&j| (arc[i] - arc[j]).abs() >= spacing) {
                     chosen.push(i);
+                    turns.push(Turn { vertex: c.vertices[i], axis });
                 }
             }
-            turns.extend(chosen.into_iter().map(|i| c.vertices[i]));
         }
+        turns
+    }
+
+    /// The model with a corner at each tight turn of an open convex curve (and, with `reentrant`,
+    /// of an open re-entrant one; see `tight_turns`): a rounded tip whose radius is well under a
+    /// cell, tessellated by edges that each turn a little. Such a tip is a corner of the part at
+    /// the scale of the cells: a chain of mesh edges with no node there cuts across it. At a
+    /// re-entrant tip (a pocket's corner rounded far tighter than a cell) the boundary may have no
+    /// room for the chains of both halves: the pipeline keeps those corners only where every
+    /// curve the model without them chains is chained with them too.
+    pub fn with_tight_turns(self, s: &Surface, window: f64, spacing: f64, reentrant: bool) -> FeatureModel {
+        let turns = self.tight_turns(s, window, spacing, |c| c.convex || reentrant);
         if turns.is_empty() {
             return self;
         }
-        turns.sort_unstable();
-        features_with(s, self.feature_angle_deg, &turns)
+        let mut extra: Vec<u32> = self.extra_corners.iter().copied().chain(turns.iter().map(|t| t.vertex)).collect();
+        extra.sort_unstable();
+        extra.dedup();
+        features_with(s, self.feature_angle_deg, &extra, &self.folds)
+    }
+
+    /// The model with a curve along each tight fold: a rounded edge of the part whose radius is
+    /// well under a cell (a pocket's wall turning round a cusp), tessellated by parallel edges
+    /// that each turn a little, so that no edge of it is sharp. Each end of such a fold is a tight
+    /// turn (see `tight_turns`) of a curve that crosses it, and the two curves turn about the
+    /// fold's direction. A fold joins two tight turns of different curves, closer than
+    /// [`tolerance::FOLD_MAX_REL_H`] cells, by the shortest path of smooth surface edges between
+    /// them, if that path is no longer than [`tolerance::FOLD_STRAIGHT`] times their distance,
+    /// touches no other curve and both turns' axes lie within [`tolerance::FOLD_AXIS_DEG`] of
+    /// it; shortest folds first, a turn in one fold at most. At the scale of the cells the fold is
+    /// a sharp edge between two corners: without its curve, the mesh cuts across it. Returns the
+    /// model and how many folds it found.
+    pub fn with_tight_folds(self, s: &Surface, window: f64, spacing: f64, h: f64) -> (FeatureModel, usize) {
+        let turns = self.tight_turns(s, window, spacing, |_| true);
+        if turns.len() < 2 {
+            return (self, 0);
+        }
+        let mut on_curve = vec![u32::MAX; s.vertices.len()];
+        for (i, c) in self.curves.iter().enumerate() {
+            for &v in &c.vertices {
+                on_curve[v as usize] = i as u32;
+            }
+        }
+        let sharp: std::collections::HashSet<(u32, u32)> =
+            self.sharp.iter().map(|e| (e.v[0].min(e.v[1]), e.v[0].max(e.v[1]))).collect();
+        let mut next: Vec<Vec<u32>> = vec![Vec::new(); s.vertices.len()];
+        for tri in &s.triangles {
+            for k in 0..3 {
+                let (a, b) = (tri[k], tri[(k + 1) % 3]);
+                if !sharp.contains(&(a.min(b), a.max(b))) {
+                    next[a as usize].push(b);
+                }
+            }
+        }
+        for n in next.iter_mut() {
+            n.sort_unstable();
+            n.dedup();
+        }
+        let turn_at: std::collections::HashMap<u32, usize> =
+            turns.iter().enumerate().map(|(i, t)| (t.vertex, i)).collect();
+        let reach = tolerance::FOLD_MAX_REL_H * h * tolerance::FOLD_STRAIGHT;
+        let axis_cos = tolerance::FOLD_AXIS_DEG.to_radians().cos();
+        // Candidate folds: (length, first turn, second turn, path of vertices).
+        let mut cand: Vec<(f64, usize, usize, Vec<u32>)> = Vec::new();
+        for (i, t) in turns.iter().enumerate() {
+            // Dijkstra from the turn over smooth edges, through vertices on no curve.
+            let mut dist: std::collections::HashMap<u32, (f64, u32)> = std::collections::HashMap::new();
+            let mut heap = std::collections::BinaryHeap::new();
+            dist.insert(t.vertex, (0.0, u32::MAX));
+            heap.push((std::cmp::Reverse(OrdF64(0.0)), t.vertex));
+            while let Some((std::cmp::Reverse(OrdF64(d)), v)) = heap.pop() {
+                if d > dist[&v].0 {
+                    continue;
+                }
+                if v != t.vertex && on_curve[v as usize] != u32::MAX {
+                    continue; // a curve's vertex ends the path: a turn, or no fold
+                }
+                for &w in &next[v as usize] {
+                    let nd = d + (s.vertices[w as usize] - s.vertices[v as usize]).length();
+                    if nd <= reach && dist.get(&w).map_or(true, |&(o, _)| nd < o) {
+                        dist.insert(w, (nd, v));
+                        heap.push((std::cmp::Reverse(OrdF64(nd)), w));
+                    }
+                }
+            }
+            let a = s.vertices[t.vertex as usize];
+            let mut ends: Vec<(u32, f64)> = dist.iter().map(|(&v, &(d, _))| (v, d)).collect();
+            ends.sort_by(|x, y| x.1.total_cmp(&y.1).then(x.0.cmp(&y.0)));
+            for (v, d) in ends {
+                let Some(&j) = turn_at.get(&v) else { continue };
+                if j <= i || on_curve[v as usize] == on_curve[t.vertex as usize] {
+                    continue;
+                }
+                let chord = s.vertices[v as usize] - a;
+                let dir = chord.normalize_or_zero();
+                if chord.length() > tolerance::FOLD_MAX_REL_H * h
+                    || d > tolerance::FOLD_STRAIGHT * chord.length()
+                    || t.axis.dot(dir).abs() < axis_cos
+                    || turns[j].axis.dot(dir).abs() < axis_cos
+                {
+                    continue;
+                }
+                let mut path = vec![v];
+                while let Some(&(_, p)) = dist.get(path.last().unwrap()).filter(|&&(_, p)| p != u32::MAX) {
+                    path.push(p);
+                }
+                cand.push((d, i, j, path));
+                break;
+            }
+        }
+        cand.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)).then(x.2.cmp(&y.2)));
+        let mut used = vec![false; turns.len()];
+        let mut folds = self.folds.clone();
+        let mut found = 0;
+        for (_, i, j, path) in cand {
+            if used[i] || used[j] {
+                continue;
+            }
+            used[i] = true;
+            used[j] = true;
+            found += 1;
+            folds.extend(path.windows(2).map(|w| [w[0].min(w[1]), w[0].max(w[1])]));
+        }
+        if found == 0 {
+            return (self, 0);
+        }
+        folds.sort_unstable();
+        folds.dedup();
+        (features_with(s, self.feature_angle_deg, &self.extra_corners, &folds), found)
+    }
+}
+
+/// An `f64` ordered by `total_cmp`, for the fold search's heap.
+#[derive(PartialEq)]
+struct OrdF64(f64);
+impl Eq for OrdF64 {}
+impl PartialOrd for OrdF64 {
+    fn partial_cmp(&self, o: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(o))
+    }
+}
+impl Ord for OrdF64 {
+    fn cmp(&self, o: &Self) -> std::cmp::Ordering {
+        self.0.total_cmp(&o.0)
     }
 }
 
@@ -167,11 +314,12 @@ struct Edge {
 }
 
 pub fn features(s: &Surface, feature_angle_deg: f64) -> FeatureModel {
-    features_with(s, feature_angle_deg, &[])
+    features_with(s, feature_angle_deg, &[], &[])
 }
 
-/// [`features`] with the vertices of `extra` (sorted) made corners as well.
-fn features_with(s: &Surface, feature_angle_deg: f64, extra: &[u32]) -> FeatureModel {
+/// [`features`] with the vertices of `extra` (sorted) made corners and the edges of `folds`
+/// (sorted, each `[low, high]`) made sharp as well.
+fn features_with(s: &Surface, feature_angle_deg: f64, extra: &[u32], folds: &[[u32; 2]]) -> FeatureModel {
     let cos_limit = feature_angle_deg.to_radians().cos();
     // Undirected edges with their two triangles (the surface guarantees exactly two).
     let mut half: Vec<((u32, u32), u32)> = Vec::with_capacity(s.triangles.len() * 3);
@@ -185,8 +333,12 @@ fn features_with(s: &Surface, feature_angle_deg: f64, extra: &[u32]) -> FeatureM
     let edges: Vec<Edge> =
         half.chunks_exact(2).map(|w| Edge { v: [w[0].0 .0, w[0].0 .1], t: [w[0].1, w[1].1] }).collect();
     let normals: Vec<DVec3> = (0..s.triangles.len()).map(|t| s.normal(t)).collect();
-    let sharp: Vec<bool> =
-        edges.iter().map(|e| normals[e.t[0] as usize].dot(normals[e.t[1] as usize]) < cos_limit).collect();
+    let sharp: Vec<bool> = edges
+        .iter()
+        .map(|e| {
+            normals[e.t[0] as usize].dot(normals[e.t[1] as usize]) < cos_limit || folds.binary_search(&e.v).is_ok()
+        })
+        .collect();
 
     // Patches: union-find across smooth edges; numbered by their smallest triangle.
     let mut parent: Vec<u32> = (0..s.triangles.len() as u32).collect();
@@ -370,5 +522,7 @@ fn features_with(s: &Surface, feature_angle_deg: f64, extra: &[u32]) -> FeatureM
         triangle_patch,
         curves,
         corners,
+        extra_corners: extra.to_vec(),
+        folds: folds.to_vec(),
     }
 }

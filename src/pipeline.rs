@@ -224,6 +224,8 @@ pub struct RunReport {
     /// Corners made at tight turns of re-entrant curves (rounded pocket corners far smaller than
     /// a cell), kept because every curve found its chain round them.
     pub reentrant_turn_corners: usize,
+    /// Rounded edges far narrower than a cell made curves (see `FeatureModel::with_tight_folds`).
+    pub tight_folds: usize,
     /// How the hexes meet the boundary in the sculpted mesh, and in the final mesh.
     pub sculpted_classes: fidelity::BoundaryClasses,
     pub boundary_classes: fidelity::BoundaryClasses,
@@ -386,8 +388,20 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
         }
     }
     let (solid, planes) = orient::to_frame(&world, &feature_model, rotation, h, &mut frame_report);
-    // At the scale of the cells, rounded tips much smaller than a cell are corners.
+    // At the scale of the cells, rounded edges much narrower than a cell are curves, and rounded
+    // tips corners.
     let (window, spacing) = (tolerance::TURN_WINDOW_REL_H * h, tolerance::CORNER_SPACING_REL_H * h);
+    let (feature_model, tight_folds) =
+        feature_model.with_tight_folds(&world, tolerance::FOLD_WINDOW_REL_H * h, spacing, h);
+    if tight_folds > 0 {
+        progress(&format!(
+            "            {tight_folds} tight fold{} (rounded far tighter than a cell) made {}: {} curves, {} corners",
+            if tight_folds == 1 { "" } else { "s" },
+            if tight_folds == 1 { "a curve" } else { "curves" },
+            feature_model.curves.len(),
+            feature_model.corners.len()
+        ));
+    }
     let with_reentrant = feature_model.clone().with_tight_turns(&world, window, spacing, true);
     let feature_model = feature_model.with_tight_turns(&world, window, spacing, false);
     let with_reentrant = (with_reentrant.corners.len() > feature_model.corners.len()).then_some(with_reentrant);
@@ -745,6 +759,7 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
         collapse: collapse_stats,
         reentrant_row_hexes: reentrant_hexes,
         reentrant_turn_corners: reentrant_turns,
+        tight_folds,
         sculpted_classes,
         boundary_classes,
         smoothing,

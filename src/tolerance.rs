@@ -398,6 +398,23 @@ pub const CORNER_SPACING_REL_H: f64 = 1.0;
 /// way); 0.1 finds only the sharper tip (98.8 %).
 pub const TURN_WINDOW_REL_H: f64 = 0.25;
 
+/// Tight folds made curves (`FeatureModel::with_tight_folds`): the turns at their ends are read
+/// between chords reaching this many cells along the curves (tighter than a tip made a corner).
+pub const FOLD_WINDOW_REL_H: f64 = 0.1;
+
+/// Tight folds: the two tight turns a fold joins are at most this many cells apart. featuretype's pocket cusp, a wall rounded with a radius of
+/// about a quarter of a cell between a tip of its top edge and one of its floor's, is 2.2 to 2.8
+/// cells tall at 35,000 to 65,000 cells.
+pub const FOLD_MAX_REL_H: f64 = 8.0;
+
+/// Tight folds: the path of surface edges between the two turns is at most this many times as
+/// long as the distance between them (it runs straight along the fold).
+pub const FOLD_STRAIGHT: f64 = 1.05;
+
+/// Tight folds: the axis each of the two curves turns about at its tight turn lies within this
+/// many degrees of the fold (a rounded edge extruded along the fold, crossed by the two curves).
+pub const FOLD_AXIS_DEG: f64 = 20.0;
+
 /// Hanging nodes: a node within this fraction of a boundary edge's length of the edge, and that
 /// far from its ends, lies on it.
 pub const HANGING_REL_EDGE: f64 = 1.0e-6;

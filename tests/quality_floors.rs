@@ -107,15 +107,18 @@ fn cad_parts_have_no_inverted_hexes() {
     let report = check(&soup("featuretype.stl"), &ft);
     assert!(report.quality.below_0_3 <= 2, "featuretype: {} hexes below 0.3", report.quality.below_0_3);
     // The pocket's cusp, where its floor meets its wall in a corner rounded far tighter than a
-    // cell, is the farthest place from the mesh: 0.18 cells and 0.22 % of the diagonal, halfway up
-    // the wall, since its bottom and top are corners (both tips of re-entrant curves kept, the
-    // chains round them found by chaining again those left out); 0.87 cells and 1.1 % at its
-    // bottom before, since slots narrower than a cell are opened (27 cells), 1.44 cells and
-    // 1.98 % before that.
+    // cell, is a fold: a curve from a tip of the top edge to one of the floor's, each a corner.
+    // Before it was, the cusp was the farthest place from the mesh: 0.18 cells and 0.22 % of the
+    // diagonal halfway up the wall at this size, but up to 1.24 % at others (35,000 to 65,000
+    // cells: 0.21-0.41 % with the fold, 0.22-1.24 % without); 0.87 cells and 1.1 % at its
+    // bottom before its bottom was a corner, 1.98 % before slots narrower than a cell were
+    // opened (27 cells).
+    assert_eq!(report.tight_folds, 1, "featuretype: the cusp's fold");
     let far = report.fidelity.farthest;
-    assert!((far[0] - 2.05).abs() < 0.1 && (far[1] - 0.14).abs() < 0.1, "farthest at {far:?}");
+    assert!(!((far[0] - 2.05).abs() < 0.1 && (far[1] - 0.14).abs() < 0.1), "farthest at the cusp {far:?}");
     assert!(report.grid.classify.cells_opened > 0, "featuretype: no slot opened");
-    assert_eq!(report.reentrant_turn_corners, 2, "featuretype: corners at re-entrant tips");
+    // The fold's floor end is a corner by itself; the other re-entrant tip is kept.
+    assert_eq!(report.reentrant_turn_corners, 1, "featuretype: corners at re-entrant tips");
     assert!(report.assignment.as_ref().is_some_and(|a| a.chains_rerouted > 0), "featuretype: no chain rerouted");
     assert!(
         report.fidelity.hausdorff_rel <= 0.004 && !report.summary().contains("cells apart near"),
@@ -130,10 +133,11 @@ fn cad_parts_have_no_inverted_hexes() {
         report.follow
     );
     assert!(report.assignment.as_ref().is_some_and(|a| a.curves_left_out.is_empty()), "featuretype: curves left out");
-    // 99.6 % of curve samples captured (99.1 % before the cusp's bottom was made a corner, 98.1 %
-    // before slots were opened and the rounded tips of the pocket's top edge were made corners).
+    // 99.1 % of curve samples captured (99.4 % before the cusp was a fold, 99.1 % before the
+    // cusp's bottom was made a corner, 98.1 % before slots were opened and the rounded tips of the
+    // pocket's top edge were made corners).
     assert!(
-        report.features_captured.curve_capture >= 0.994,
+        report.features_captured.curve_capture >= 0.99,
         "featuretype: curves {}",
         report.features_captured.curve_capture
     );

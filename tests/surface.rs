@@ -96,6 +96,56 @@ fn rounded_tips_far_smaller_than_a_cell_become_corners() {
     assert_eq!(gentle.corners.len(), 4);
 }
 
+#[test]
+fn rounded_edges_far_narrower_than_a_cell_become_curves() {
+    use hexsculpt::tolerance::{CORNER_SPACING_REL_H, FOLD_WINDOW_REL_H};
+    // The prism's tip, rounded with a radius of a tenth of a cell, is a vertical edge at cells of
+    // 0.1: a curve from the top edge's tip to the bottom edge's, each end a corner.
+    let s = build_surface(&soup_of(rounded_tip_prism(0.01, 12))).unwrap();
+    let f = features(&s, FEATURE_ANGLE_DEG);
+    let h = 0.1;
+    let (t, folds) = f.clone().with_tight_folds(&s, FOLD_WINDOW_REL_H * h, CORNER_SPACING_REL_H * h, h);
+    t.validate().unwrap();
+    assert_eq!(folds, 1);
+    assert_eq!((t.curves.len(), t.corners.len()), (9, 6));
+    let ends =
+        |c: &hexsculpt::features::Curve| [c.vertices[0], *c.vertices.last().unwrap()].map(|v| s.vertices[v as usize]);
+    let at_tip = |c: &&hexsculpt::features::Curve| {
+        let e = ends(c);
+        e.iter().all(|p| (p.truncate() - glam::DVec2::new(1.0, 1.5)).length() < 0.03) && (e[0].z - e[1].z).abs() > 0.49
+    };
+    assert_eq!(t.curves.iter().filter(at_tip).count(), 1);
+    assert_eq!(f.curves.iter().filter(at_tip).count(), 0);
+    // The tips stay corners when the tight turns are added too, and the fold stays a curve.
+    let tt = t.clone().with_tight_turns(&s, hexsculpt::tolerance::TURN_WINDOW_REL_H * h, h, false);
+    assert_eq!((tt.curves.len(), tt.corners.len()), (9, 6));
+    // At cells of 0.01 the tip is round, and a tip of radius 0.3 at cells of 0.1 a gentle bend:
+    // no fold. Nor is a tip rounded with 0.05, half a cell, tight enough (its top and bottom
+    // edges still get corners there, see above).
+    assert_eq!(f.clone().with_tight_folds(&s, FOLD_WINDOW_REL_H * 0.01, CORNER_SPACING_REL_H * 0.01, 0.01).1, 0);
+    for radius in [0.3, 0.05] {
+        let s = build_surface(&soup_of(rounded_tip_prism(radius, 12))).unwrap();
+        let f = features(&s, FEATURE_ANGLE_DEG);
+        assert_eq!(f.with_tight_folds(&s, FOLD_WINDOW_REL_H * h, CORNER_SPACING_REL_H * h, h).1, 0, "radius {radius}");
+    }
+    // featuretype's pocket cusp, a wall rounded with about a quarter of a cell (at 50,000 hexes)
+    // from a tip of its top edge to one of its floor's, is one fold; the pocket's other tip, rounded
+    // with about 0.7 cells, is not.
+    let s = build_surface(&soup("featuretype.stl")).unwrap();
+    let f = features(&s, FEATURE_ANGLE_DEG);
+    let h = 0.073;
+    let (t, folds) = f.with_tight_folds(&s, FOLD_WINDOW_REL_H * h, CORNER_SPACING_REL_H * h, h);
+    t.validate().unwrap();
+    assert_eq!(folds, 1);
+    let fold = t.curves.iter().find(|c| {
+        c.vertices.len() == 2 && {
+            let [a, b] = [c.vertices[0], c.vertices[1]].map(|v| s.vertices[v as usize]);
+            (a - b).truncate().length() < 1e-9 && (a.truncate() - glam::DVec2::new(2.05, 0.14)).length() < 0.01
+        }
+    });
+    assert!(fold.is_some(), "no fold at the cusp");
+}
+
 /// A deterministic shuffle (Fisher-Yates with a fixed LCG).
 fn shuffle<T>(v: &mut [T], mut seed: u64) {
     for i in (1..v.len()).rev() {
