@@ -387,7 +387,33 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
             h = most;
         }
     }
-    let (solid, planes) = orient::to_frame(&world, &feature_model, rotation, h, &mut frame_report);
+    let fresh_report = frame_report.clone();
+    let (mut solid, mut planes) = orient::to_frame(&world, &feature_model, rotation, h, &mut frame_report);
+    // A size chosen for a hex count aims at it with the columns along circular arcs too: each of
+    // their planes runs through the whole grid and adds a layer of cells. The cells grow by the
+    // cube root of the share of the grid's cells they add, and the frame is placed again.
+    let aimed = h;
+    for _ in 0..tolerance::ARC_SIZE_ROUNDS {
+        if matches!(params.size, Size::Absolute(_)) || frame_report.arc_planes.iter().all(|&k| k == 0) {
+            break;
+        }
+        let mut scratch = fresh_report.clone();
+        let (_, without) = orient::to_frame_with(&world, &feature_model, rotation, h, false, &mut scratch);
+        let cells = |p: &[Vec<f64>; 3]| GridFrame::through_planes(&solid.bbox, h, p).map(|f| f.cell_count() as f64);
+        let share = cells(&planes)? / cells(&without)?;
+        let thin = solid.bbox.extent().min_element() / tolerance::MIN_CELLS_ACROSS * 0.999;
+        let grown = (aimed * share.cbrt()).min(thin.max(aimed));
+        if (grown - h).abs() <= tolerance::SIZE_SEARCH_REL * h {
+            break;
+        }
+        progress(&format!(
+            "            cell size {h:.4e} -> {grown:.4e}: the columns along circular arcs add {:.1} % to the grid's cells",
+            100.0 * (share - 1.0)
+        ));
+        h = grown;
+        frame_report = fresh_report.clone();
+        (solid, planes) = orient::to_frame(&world, &feature_model, rotation, h, &mut frame_report);
+    }
     // At the scale of the cells, rounded edges much narrower than a cell are curves, and rounded
     // tips corners.
     let (window, spacing) = (tolerance::TURN_WINDOW_REL_H * h, tolerance::CORNER_SPACING_REL_H * h);

@@ -261,6 +261,19 @@ pub const CIRCLE_LOOP_OFF_REL_DIAG: f64 = 1.0e-3;
 /// this many cells of radius.
 pub const CIRCLE_RING_MAX_REL_H: f64 = 2.5;
 
+/// Circular arcs of curves given columns like small holes' (`orient::arcs_of`; a pocket's rounded
+/// corners, a slot's ends): runs of at least this many points of the curve on one circle,
+pub const ARC_MIN_POINTS: usize = 4;
+/// stepping at most this many degrees from point to point,
+pub const ARC_MAX_STEP_DEG: f64 = 45.0;
+/// the largest step at most this many times the smallest (a tessellated arc steps evenly; a
+/// straight run beside it fits a wide circle too),
+pub const ARC_STEP_SPREAD: f64 = 2.0;
+/// and turning through at least this many degrees. On featuretype at 34,000 cells (49,366
+/// hexes), its curve samples within 0.1 h went from 98.8-99.3 % (45,000-58,000 hexes without) to
+/// 99.4 % and its straddling quads from 13-31 to 3.
+pub const ARC_MIN_TURN_DEG: f64 = 60.0;
+
 /// A flat part of a curved patch (a face blended into its neighbours by tangent fillets, which
 /// the feature graph joins into one smooth patch with them) gets a grid plane when it spans at
 /// least this many cells in both directions of its plane (see `grid::orient`).
@@ -397,6 +410,11 @@ pub const CORNER_SPACING_REL_H: f64 = 1.0;
 /// curve samples are captured within 0.1 h instead of 98.1 % with none (its slots opened either
 /// way); 0.1 finds only the sharper tip (98.8 %).
 pub const TURN_WINDOW_REL_H: f64 = 0.25;
+
+/// A size chosen for a hex count is raised this many times at most for the planes of the
+/// columns along circular arcs (each round measures the share of the grid's cells they add at
+/// the last size).
+pub const ARC_SIZE_ROUNDS: usize = 3;
 
 /// Tight folds made curves (`FeatureModel::with_tight_folds`): the turns at their ends are read
 /// between chords reaching this many cells along the curves (tighter than a tip made a corner).

@@ -53,6 +53,8 @@ pub struct FrameReport {
     pub max_snap: f64,
     /// Grid planes placed to pass a column of cells through a small circle (see `circle_columns`).
     pub column_planes: usize,
+    /// Of those, per axis, the planes of columns along circular arcs of curves (see `arcs_of`).
+    pub arc_planes: [usize; 3],
     /// Every round CAD loop (the circles columns are offered to), in the grid's frame.
     #[serde(skip)]
     pub circles: Vec<Circle>,
@@ -188,6 +190,7 @@ pub fn choose(s: &Surface, features: &FeatureModel, choice: FrameChoice) -> Resu
         flat_parts: 0,
         merged_offsets: 0,
         column_planes: 0,
+        arc_planes: [0; 3],
         circles: Vec::new(),
         snapped_vertices: 0,
         max_snap: 0.0,
@@ -269,10 +272,15 @@ fn flat_parts(out: &Surface, features: &FeatureModel, c: f64, h: f64) -> Vec<(us
 /// countersink above the hole), up to [`tolerance::CIRCLE_RING_MAX_REL_H`] cells, gets two
 /// planes more, the thinnest cell outside the column's but inside its own circle, so that the
 /// cells between them open up to it as well.
-fn circle_columns(out: &Surface, features: &FeatureModel, h: f64) -> (Vec<(usize, f64)>, Vec<Circle>) {
+fn circle_columns(
+    out: &Surface,
+    features: &FeatureModel,
+    h: f64,
+    arcs: bool,
+) -> (Vec<(usize, f64)>, Vec<Circle>, [usize; 3]) {
     let min_gap = tolerance::MIN_CELL_REL_H * h;
     // (axis, centre, radius) of every round loop, smallest first.
-    let mut circles: Vec<(usize, DVec3, f64, Vec<DVec3>)> = Vec::new();
+    let mut circles: Vec<(usize, DVec3, f64, Vec<DVec3>, bool)> = Vec::new();
     for curve in features.curves.iter().filter(|c| c.closed && c.vertices.len() >= tolerance::CIRCLE_MIN_VERTICES) {
         let pts: Vec<DVec3> = curve.vertices.iter().map(|&v| out.vertices[v as usize]).collect();
         let centre = pts.iter().copied().sum::<DVec3>() / pts.len() as f64;
@@ -283,18 +291,34 @@ fn circle_columns(out: &Surface, features: &FeatureModel, h: f64) -> (Vec<(usize
         let r = pts.iter().map(|&q| across(q - centre, a)).sum::<f64>() / pts.len() as f64;
         let tol = tolerance::CIRCLE_ROUND_REL_R * r;
         if pts.iter().all(|&q| (across(q - centre, a) - r).abs() <= tol && (q[a] - centre[a]).abs() <= tol) {
-            circles.push((a, centre, r, pts));
+            circles.push((a, centre, r, pts, false));
         }
     }
-    circles.sort_by(|x, y| x.2.total_cmp(&y.2).then(x.0.cmp(&y.0)));
+    // Circular arcs of open and closed curves that are no round loop themselves (a pocket's
+    // rounded corners, a slot's ends): their columns spread the nodes along them evenly as well.
+    for curve in features.curves.iter().filter(|_| arcs) {
+        let pts: Vec<DVec3> = curve.vertices.iter().map(|&v| out.vertices[v as usize]).collect();
+        if circles.iter().any(|c| !c.4 && c.3 == pts) {
+            continue;
+        }
+        for (a, centre, r) in arcs_of(&pts) {
+            circles.push((a, centre, r, Vec::new(), true));
+        }
+    }
+    // Loops before arcs, then smallest first.
+    circles.sort_by(|x, y| x.4.cmp(&y.4).then(x.2.total_cmp(&y.2)).then(x.0.cmp(&y.0)));
     let mut cols = Vec::new();
+    let mut arc_planes = [0usize; 3];
     // Columns placed: (axis, centre, half width).
     let mut placed: Vec<(usize, DVec3, f64)> = Vec::new();
-    for (a, centre, r, pts) in &circles {
-        let (a, centre, r) = (*a, *centre, *r);
+    for (a, centre, r, pts, arc) in &circles {
+        let (a, centre, r, arc) = (*a, *centre, *r, *arc);
         let half = tolerance::CIRCLE_COLUMN_HALF_REL_R * r;
         let around =
             placed.iter().find(|&&(pa, pc, _)| pa == a && across(pc - centre, a) <= tolerance::CIRCLE_ROUND_REL_R * r);
+        if arc && (around.is_some() || r > tolerance::CIRCLE_COLUMN_MAX_REL_H * h) {
+            continue;
+        }
         let ring = around.filter(|_| r <= tolerance::CIRCLE_RING_MAX_REL_H * h);
         let (offsets, half) = if let Some(&(_, _, inner)) = ring {
             // At least the thinnest cell outside the column, with a margin over the round-off of
@@ -326,7 +350,8 @@ fn circle_columns(out: &Surface, features: &FeatureModel, h: f64) -> (Vec<(usize
                 // of 4k nodes on it than the Hausdorff distance the mesh aims at, and k + 1 would
                 // not; its cells no thinner than the finer width.
                 let most = tolerance::CIRCLE_LOOP_OFF_REL_DIAG * out.bbox.diagonal();
-                if k + 1 <= finest
+                if !arc
+                    && k + 1 <= finest
                     && loop_off(pts, a, centre, 4 * k) > most
                     && loop_off(pts, a, centre, 4 * (k + 1)) <= most
                 {
@@ -347,9 +372,83 @@ fn circle_columns(out: &Surface, features: &FeatureModel, h: f64) -> (Vec<(usize
         placed.push((a, centre, half));
         for k in (0..3).filter(|&k| k != a) {
             cols.extend(offsets.iter().map(|&d| (k, centre[k] + d)));
+            if arc {
+                arc_planes[k] += offsets.len();
+            }
         }
     }
-    (cols, circles.iter().map(|&(axis, centre, radius, _)| Circle { axis, centre, radius }).collect())
+    let loops =
+        circles.iter().filter(|c| !c.4).map(|&(axis, centre, radius, _, _)| Circle { axis, centre, radius }).collect();
+    (cols, loops, arc_planes)
+}
+
+/// The circular arcs along a curve's points: maximal runs of at least [`tolerance::ARC_MIN_POINTS`]
+/// points on one circle across a frame axis (within [`tolerance::CIRCLE_ROUND_REL_R`] of its
+/// radius), stepping evenly ([`tolerance::ARC_MAX_STEP_DEG`], [`tolerance::ARC_STEP_SPREAD`]) and
+/// turning through [`tolerance::ARC_MIN_TURN_DEG`] or more; `(axis, centre, radius)` each.
+fn arcs_of(pts: &[DVec3]) -> Vec<(usize, DVec3, f64)> {
+    let n = pts.len();
+    let mut out = Vec::new();
+    for a in 0..3 {
+        let (b, c) = ((a + 1) % 3, (a + 2) % 3);
+        let flat = |p: DVec3| glam::DVec2::new(p[b], p[c]);
+        // The circle through three points across axis a, if they are not in a line.
+        let through = |p: DVec3, q: DVec3, r: DVec3| {
+            let (p, q, r) = (flat(p), flat(q), flat(r));
+            let (u, v) = (q - p, r - p);
+            let d = 2.0 * u.perp_dot(v);
+            if d.abs() <= 1e-12 * u.length_squared().max(v.length_squared()) {
+                return None;
+            }
+            let centre = p + glam::DVec2::new(
+                v.y * u.length_squared() - u.y * v.length_squared(),
+                u.x * v.length_squared() - v.x * u.length_squared(),
+            ) / d;
+            Some((centre, (p - centre).length()))
+        };
+        let fits = |i: usize, j: usize| {
+            let (centre, r) = through(pts[i], pts[(i + j) / 2], pts[j])?;
+            let tol = tolerance::CIRCLE_ROUND_REL_R * r;
+            let (mut turn, mut least, mut most) = (0.0, f64::INFINITY, 0.0f64);
+            for k in i..=j {
+                let p = pts[k];
+                if (p[a] - pts[i][a]).abs() > tol || ((flat(p) - centre).length() - r).abs() > tol {
+                    return None;
+                }
+                if k > i {
+                    let step = (flat(pts[k - 1]) - centre).angle_to(flat(p) - centre).abs();
+                    (least, most) = (least.min(step), most.max(step));
+                    turn += step;
+                }
+            }
+            // A tessellated arc steps evenly; a straight run beside it fits a wide circle too.
+            (most <= tolerance::ARC_MAX_STEP_DEG.to_radians() && most <= tolerance::ARC_STEP_SPREAD * least)
+                .then_some((centre, r, turn))
+        };
+        let mut i = 0;
+        while i + tolerance::ARC_MIN_POINTS <= n {
+            let mut best = None;
+            let mut j = i + tolerance::ARC_MIN_POINTS - 1;
+            while j < n {
+                match fits(i, j) {
+                    Some(f) => best = Some((j, f)),
+                    None => break,
+                }
+                j += 1;
+            }
+            match best {
+                Some((j, (centre, r, turn))) if turn >= tolerance::ARC_MIN_TURN_DEG.to_radians() => {
+                    let mut c3 = pts[i];
+                    c3[b] = centre.x;
+                    c3[c] = centre.y;
+                    out.push((a, c3, r));
+                    i = j;
+                }
+                _ => i += 1,
+            }
+        }
+    }
+    out
 }
 
 /// Turns of a ring of nodes, and points along each chord, that [`loop_off`] measures.
@@ -440,6 +539,18 @@ pub fn to_frame(
     h: f64,
     report: &mut FrameReport,
 ) -> (Surface, [Vec<f64>; 3]) {
+    to_frame_with(s, features, rotation, h, true, report)
+}
+
+/// [`to_frame`], with or without the columns along circular arcs of curves.
+pub fn to_frame_with(
+    s: &Surface,
+    features: &FeatureModel,
+    rotation: Rotation,
+    h: f64,
+    arcs: bool,
+    report: &mut FrameReport,
+) -> (Surface, [Vec<f64>; 3]) {
     let mut out = s.clone();
     for v in out.vertices.iter_mut() {
         *v = rotation * *v;
@@ -478,7 +589,8 @@ pub fn to_frame(
     // Columns through small circles come last (area 0): a plane through a face wins any conflict.
     let column_face = faces.len();
     faces.push(Vec::new());
-    let (columns, circles) = circle_columns(&out, features, h);
+    let (columns, circles, arc_planes) = circle_columns(&out, features, h, arcs);
+    report.arc_planes = arc_planes;
     for (a, off) in columns {
         offsets[a].push((0.0, off, column_face));
     }
