@@ -376,16 +376,15 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
     let (rotation, mut frame_report) = orient::choose(&world, &feature_model, params.frame)?;
     // A size chosen for a hex count must still fit two cells across the part in its frame; a
     // size the user gave is checked (and refused if too large) below.
-    if !matches!(params.size, Size::Absolute(_)) {
-        let thin = Aabb::of(world.vertices.iter().map(|v| rotation * *v)).extent().min_element();
-        let most = thin / tolerance::MIN_CELLS_ACROSS * 0.999;
-        if h > most {
-            progress(&format!(
-                "            cell size {h:.4e} reduced to {most:.4e}: the part is {thin:.4e} thick, and needs {} cells across",
-                tolerance::MIN_CELLS_ACROSS
-            ));
-            h = most;
-        }
+    let chosen = !matches!(params.size, Size::Absolute(_));
+    let thin = Aabb::of(world.vertices.iter().map(|v| rotation * *v)).extent().min_element();
+    let most = thin / tolerance::MIN_CELLS_ACROSS * 0.999;
+    if chosen && h > most {
+        progress(&format!(
+            "            cell size {h:.4e} reduced to {most:.4e}: the part is {thin:.4e} thick, and needs {} cells across",
+            tolerance::MIN_CELLS_ACROSS
+        ));
+        h = most;
     }
     let fresh_report = frame_report.clone();
     let (mut solid, mut planes) = orient::to_frame(&world, &feature_model, rotation, h, &mut frame_report);
@@ -394,15 +393,14 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
     // cube root of the share of the grid's cells they add, and the frame is placed again.
     let aimed = h;
     for _ in 0..tolerance::ARC_SIZE_ROUNDS {
-        if matches!(params.size, Size::Absolute(_)) || frame_report.arc_planes.iter().all(|&k| k == 0) {
+        if !chosen || frame_report.arc_planes.iter().all(|&k| k == 0) {
             break;
         }
         let mut scratch = fresh_report.clone();
         let (_, without) = orient::to_frame_with(&world, &feature_model, rotation, h, false, &mut scratch);
         let cells = |p: &[Vec<f64>; 3]| GridFrame::through_planes(&solid.bbox, h, p).map(|f| f.cell_count() as f64);
         let share = cells(&planes)? / cells(&without)?;
-        let thin = solid.bbox.extent().min_element() / tolerance::MIN_CELLS_ACROSS * 0.999;
-        let grown = (aimed * share.cbrt()).min(thin.max(aimed));
+        let grown = (aimed * share.cbrt()).min(most.max(aimed));
         if (grown - h).abs() <= tolerance::SIZE_SEARCH_REL * h {
             break;
         }

@@ -392,7 +392,8 @@ fn arcs_of(pts: &[DVec3]) -> Vec<(usize, DVec3, f64)> {
     for a in 0..3 {
         let (b, c) = ((a + 1) % 3, (a + 2) % 3);
         let flat = |p: DVec3| glam::DVec2::new(p[b], p[c]);
-        // The circle through three points across axis a, if they are not in a line.
+        // The circle through three points across axis a, if they are not in a line (twice the
+        // triangle's area no more than a round-off of its squared sides: no centre to speak of).
         let through = |p: DVec3, q: DVec3, r: DVec3| {
             let (p, q, r) = (flat(p), flat(q), flat(r));
             let (u, v) = (q - p, r - p);
