@@ -389,28 +389,46 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
     let fresh_report = frame_report.clone();
     let (mut solid, mut planes) = orient::to_frame(&world, &feature_model, rotation, h, &mut frame_report);
     // A size chosen for a hex count aims at it with the columns along circular arcs too: each of
-    // their planes runs through the whole grid and adds a layer of cells. The cells grow by the
-    // cube root of the share of the grid's cells they add, and the frame is placed again.
-    let aimed = h;
-    for _ in 0..tolerance::ARC_SIZE_ROUNDS {
-        if !chosen || frame_report.arc_planes.iter().all(|&k| k == 0) {
-            break;
-        }
+    // their planes runs through the whole grid and adds a layer of cells. The hexes the grid
+    // would give (kept cells and a pillow layer) are counted with the arcs' columns and without
+    // them at the first size; the cells grow by the cube root of the ratio, and the frame is
+    // placed again, until the count meets the one without them. Which arcs get columns depends
+    // on the size, so the count is not smooth in it: the size closest to the count is kept.
+    if chosen && frame_report.arc_planes.iter().any(|&k| k > 0) {
+        let hexes = |solid: &Surface, planes: &[Vec<f64>; 3], h: f64| -> Result<f64, PipelineError> {
+            let frame = GridFrame::through_planes(&solid.bbox, h, planes)?;
+            let query = SurfaceQuery::new(&solid.vertices, &solid.triangles, true)?;
+            Ok(grid::classify(solid, &frame, &query, params.blocks)?.hex_estimate(&frame).max(1) as f64)
+        };
         let mut scratch = fresh_report.clone();
-        let (_, without) = orient::to_frame_with(&world, &feature_model, rotation, h, false, &mut scratch);
-        let cells = |p: &[Vec<f64>; 3]| GridFrame::through_planes(&solid.bbox, h, p).map(|f| f.cell_count() as f64);
-        let share = cells(&planes)? / cells(&without)?;
-        let grown = (aimed * share.cbrt()).min(most.max(aimed));
-        if (grown - h).abs() <= tolerance::SIZE_SEARCH_REL * h {
-            break;
+        let (plain, plain_planes) = orient::to_frame_with(&world, &feature_model, rotation, h, false, &mut scratch);
+        let aim = hexes(&plain, &plain_planes, h)?;
+        let mut count = hexes(&solid, &planes, h)?;
+        let first = h;
+        let mut best = (count, h);
+        let off = |count: f64| (count / aim).ln().abs();
+        for _ in 0..tolerance::ARC_SIZE_ROUNDS {
+            let grown = (h * (count / aim).cbrt()).min(most.max(h));
+            if (grown - h).abs() <= tolerance::SIZE_SEARCH_REL * h {
+                break;
+            }
+            h = grown;
+            frame_report = fresh_report.clone();
+            (solid, planes) = orient::to_frame(&world, &feature_model, rotation, h, &mut frame_report);
+            count = hexes(&solid, &planes, h)?;
+            if off(count) < off(best.0) {
+                best = (count, h);
+            }
+        }
+        if best.1 != h {
+            h = best.1;
+            frame_report = fresh_report.clone();
+            (solid, planes) = orient::to_frame(&world, &feature_model, rotation, h, &mut frame_report);
         }
         progress(&format!(
-            "            cell size {h:.4e} -> {grown:.4e}: the columns along circular arcs add {:.1} % to the grid's cells",
-            100.0 * (share - 1.0)
+            "            cell size {first:.4e} -> {h:.4e} for the columns along circular arcs: about {:.0} hexes, as without them ({aim:.0})",
+            best.0
         ));
-        h = grown;
-        frame_report = fresh_report.clone();
-        (solid, planes) = orient::to_frame(&world, &feature_model, rotation, h, &mut frame_report);
     }
     // At the scale of the cells, rounded edges much narrower than a cell are curves, and rounded
     // tips corners.

@@ -412,8 +412,7 @@ pub const CORNER_SPACING_REL_H: f64 = 1.0;
 pub const TURN_WINDOW_REL_H: f64 = 0.25;
 
 /// A size chosen for a hex count is raised this many times at most for the planes of the
-/// columns along circular arcs (each round measures the share of the grid's cells they add at
-/// the last size).
+/// columns along circular arcs (each round counts the hexes the grid would give at the new size).
 pub const ARC_SIZE_ROUNDS: usize = 3;
 
 /// Tight folds made curves (`FeatureModel::with_tight_folds`): the turns at their ends are read

@@ -114,6 +114,13 @@ fn cad_parts_have_no_inverted_hexes() {
     // bottom before its bottom was a corner, 1.98 % before slots narrower than a cell were
     // opened (27 cells).
     assert_eq!(report.tight_folds, 1, "featuretype: the cusp's fold");
+    // The columns along its pockets' quarter rounds and its slots' half circles add planes
+    // through the whole grid; the size is raised so that the hex count stays near what it would
+    // be without them (56,762 hexes; 55,376 without the columns, 61,478 when the raise counted
+    // the box's cells instead of the kept ones).
+    let hexes = report.quality.hexes;
+    assert!(report.frame.arc_planes.iter().sum::<usize>() > 0, "featuretype: no arc columns");
+    assert!((45_000..=60_000).contains(&hexes), "featuretype: {hexes} hexes at the default size");
     let far = report.fidelity.farthest;
     assert!(!((far[0] - 2.05).abs() < 0.1 && (far[1] - 0.14).abs() < 0.1), "farthest at the cusp {far:?}");
     assert!(report.grid.classify.cells_opened > 0, "featuretype: no slot opened");

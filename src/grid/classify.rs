@@ -80,6 +80,20 @@ impl CellClasses {
         }
         Ok(())
     }
+
+    /// Rough hex count of the mesh these classes give: the kept cells plus a pillow layer on
+    /// the faces between kept and dropped cells (the padding keeps no cell, so every kept cell
+    /// has all six neighbours).
+    pub fn hex_estimate(&self, frame: &GridFrame) -> u64 {
+        let [cx, cy, _] = frame.cell_dims();
+        let steps = [1, cx, cx * cy];
+        let faces: u64 = (0..self.keep.len())
+            .into_par_iter()
+            .filter(|&c| self.keep[c])
+            .map(|c| steps.iter().map(|&d| u64::from(!self.keep[c - d]) + u64::from(!self.keep[c + d])).sum::<u64>())
+            .sum();
+        self.stats.cells_kept + faces
+    }
 }
 
 /// Exact class of one point against the closed surface (brute force over all triangles: for
