@@ -519,11 +519,14 @@ pub const PILLOW_SET_COPY_SHARE: f64 = 0.5;
 /// time. Without `FOLLOW_MIN_GAIN` the last sweeps moved one node each by the smallest step.
 pub const FOLLOW_ABOVE_REL_DIAG: f64 = 0.0006;
 /// The stage runs only where the farthest quad strays no more than this share of the diagonal
-/// (twice the Hausdorff bar): farther than that the cause is a feature the cells do not resolve
-/// or cells too coarse for the part, which sliding nodes by a fraction of an edge does not mend.
-/// featuretype (1.98 %, its freeform wall's cusp) gained 0.04 %; a 500-triangle part meshed at
-/// 300 cells (0.51 %) took four times as long as the rest of its run, for 0.36 %.
-pub const FOLLOW_WITHIN_REL_DIAG: f64 = 0.002;
+/// (eight times the Hausdorff bar): farther than that the cause is a feature the cells do not
+/// resolve or cells too coarse for the part, which sliding nodes by a fraction of an edge does
+/// not mend. featuretype gained 0.04 % at 1.98 % (its freeform wall's cusp, before it was a
+/// fold); a 500-triangle part meshed at 300 cells (0.51 %) took four times as long as the rest of
+/// its run, for 0.36 %. With the cusp a fold, featuretype's farthest quads are tight rounded tips
+/// of that wall, 0.18-0.43 % from it at 35,000-70,000 cells: sliding brings them to 0.16-0.23 %
+/// in 0.3-0.7 s (at twice the bar, 0.2 %, the stage ran at two sizes of five).
+pub const FOLLOW_WITHIN_REL_DIAG: f64 = 0.008;
 pub const FOLLOW_NEAR_FARTHEST: f64 = 0.8;
 pub const FOLLOW_SWEEPS: usize = 30;
 /// ... and stops after a sweep that brought the farthest quad in by less than this share of it.

@@ -127,15 +127,17 @@ fn cad_parts_have_no_inverted_hexes() {
     // The fold's floor end is a corner by itself; the other re-entrant tip is kept.
     assert_eq!(report.reentrant_turn_corners, 1, "featuretype: corners at re-entrant tips");
     assert!(report.assignment.as_ref().is_some_and(|a| a.chains_rerouted > 0), "featuretype: no chain rerouted");
+    // Its farthest quads cut across tight rounded tips of its freeform wall (0.29 % of the
+    // diagonal after smoothing): boundary nodes slide along their patches to bring them in
+    // (0.177 %).
     assert!(
-        report.fidelity.hausdorff_rel <= 0.004 && !report.summary().contains("cells apart near"),
+        report.fidelity.hausdorff_rel <= 0.0025 && !report.summary().contains("cells apart near"),
         "featuretype: Hausdorff {}: {}",
         report.fidelity.hausdorff_rel,
         report.summary()
     );
-    // That far off, sliding boundary nodes after smoothing does not run.
     assert!(
-        report.follow.moves == 0 && report.follow.farthest_before > hexsculpt::tolerance::FOLLOW_WITHIN_REL_DIAG,
+        report.follow.moves > 0 && report.follow.farthest_after < 0.7 * report.follow.farthest_before,
         "{:?}",
         report.follow
     );
