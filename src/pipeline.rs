@@ -843,8 +843,15 @@ impl RunReport {
             tolerance::SLIVER_EDGE_REL_H,
             q.slivers
         );
+        // Where the distance is more than rounding, where it is: what a finer --size would mend.
+        let far = self.fidelity.farthest;
+        let at = if 100.0 * self.fidelity.hausdorff_rel >= 5.0e-4 {
+            format!(", farthest near ({:.4}, {:.4}, {:.4})", far[0], far[1], far[2])
+        } else {
+            String::new()
+        };
         s += &format!(
-            "volume {:.6} vs solid {:.6} ({:+.2} %)  Hausdorff {:.4} ({:.3} % of diagonal)  cell size {:.6}\n",
+            "volume {:.6} vs solid {:.6} ({:+.2} %)  Hausdorff {:.4} ({:.3} % of diagonal{at})  cell size {:.6}\n",
             q.mesh_volume,
             self.surface.volume,
             100.0 * (self.volume_ratio - 1.0),

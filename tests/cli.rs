@@ -81,6 +81,14 @@ fn mesh_writes_vtu_report_and_summary() {
     assert_eq!(json["quality"]["hexes"].as_u64().unwrap() as usize, mesh.hexes.len());
     assert_eq!(json["quality"]["inverted"], 0);
     assert!(json["stages"].as_array().unwrap().len() >= 5);
+    // The summary says where the mesh is farthest from the surface, as the report does.
+    let at = stdout.split("farthest near (").nth(1).and_then(|r| r.split(')').next()).expect("farthest place");
+    let at: Vec<f64> = at.split(", ").map(|x| x.parse().unwrap()).collect();
+    let far = json["fidelity"]["farthest"].as_array().unwrap();
+    assert_eq!(at.len(), 3);
+    for (a, b) in at.iter().zip(far) {
+        assert!((a - b.as_f64().unwrap()).abs() <= 1e-4, "{at:?} against {far:?}");
+    }
     // The quality page beside the report.
     let page = std::fs::read_to_string(report.with_extension("html")).unwrap();
     assert!(page.contains("valid mesh") && page.contains("<svg") && page.contains("Worst hexes"));
