@@ -727,8 +727,11 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
             )
         } else {
             format!(
-                "{} boundary nodes slid along their patches: the boundary {:.3} -> {:.3} % of the diagonal from the surface at its farthest",
+                "{} boundary node moves along their patches and curves ({} along curves, {} with the node under \
+                 them): the boundary {:.3} -> {:.3} % of the diagonal from the surface at its farthest",
                 follow.moves,
+                follow.curve_moves,
+                follow.moves_with_node_under,
                 100.0 * follow.farthest_before,
                 100.0 * follow.farthest_after
             )

@@ -508,9 +508,9 @@ pub const REENTRANT_ROWS_MIN_LENGTH_REL_H: f64 = 25.0;
 /// 0.3, 0.301 at 0.5, before the hexes under the rows joined the set).
 pub const PILLOW_SET_COPY_SHARE: f64 = 0.5;
 
-/// After smoothing, the patch nodes of the boundary quads that stray more than
+/// After smoothing, the patch and curve nodes of the boundary quads that stray more than
 /// `FOLLOW_ABOVE_REL_DIAG` of the diagonal from the surface, and within `FOLLOW_NEAR_FARTHEST` of
-/// the farthest, slide along their patch to bring them nearer (see `hex::follow`), in up to
+/// the farthest, slide along their patch or curve to bring them nearer (see `hex::follow`), in up to
 /// `FOLLOW_SWEEPS` sweeps; no hex of a node that moves may fall below `FOLLOW_KEEP_SJ` (or the
 /// mesh's minimum, if higher) unless it was already. Taking every quad over 0.06 % tried 12,000
 /// nodes on featuretype (whose farthest, the tip of its freeform wall's cusp, does not move) and
@@ -528,7 +528,25 @@ pub const FOLLOW_ABOVE_REL_DIAG: f64 = 0.0006;
 /// in 0.3-0.7 s (at twice the bar, 0.2 %, the stage ran at two sizes of five).
 pub const FOLLOW_WITHIN_REL_DIAG: f64 = 0.008;
 pub const FOLLOW_NEAR_FARTHEST: f64 = 0.8;
+/// A boundary node whose edge to the node under it is shorter than this share of its other
+/// edges also tries moving with that node (the hexes between them are thin).
+pub const FOLLOW_THIN_LAYER: f64 = 0.5;
 pub const FOLLOW_SWEEPS: usize = 30;
 /// ... and stops after a sweep that brought the farthest quad in by less than this share of it.
 pub const FOLLOW_MIN_GAIN: f64 = 0.002;
-pub const FOLLOW_KEEP_SJ: f64 = 0.35;
+/// The floor a move may take a hex down to (or the mesh's minimum, if higher). It was 0.35, and
+/// on featuretype (minimum 0.303) the nodes by its freeform wall's tips, over hexes of 0.33 that
+/// smoothing had left at their best, could not move: the farthest stayed at 0.177 % of the
+/// diagonal. At 0.3, with curve nodes sliding and nodes over thin hexes moving with the node under
+/// them (each of the three alone gained nothing), 0.129 %, every curve sample within 0.1 h, the
+/// minimum unchanged. Parts whose minimum is above 0.35 do not see it.
+pub const FOLLOW_KEEP_SJ: f64 = 0.3;
+/// ... nor take any hex down by more than this, and a move must bring its node's worst quad in by
+/// this share of it at least. Without either, the descent crept on by moves that gained little
+/// and cost much: featuretype's mean fell from 0.949 to 0.945 turned one way (2,335 moves) and
+/// to 0.948 as it is (605 moves), its hexes' first percentile from 0.557 to 0.543. With both:
+/// 1,042 and 213 moves, mean 0.9481 and 0.9486, first percentile 0.557; the farthest
+/// 0.129 % instead of 0.120 % at the default size (0.121-0.193 % against 0.105-0.210 % over four
+/// other sizes); the bracket 0.086 % with mean 0.967 (0.085 % and 0.965 without).
+pub const FOLLOW_MAX_SJ_LOSS: f64 = 0.1;
+pub const FOLLOW_MOVE_MIN_GAIN: f64 = 0.01;

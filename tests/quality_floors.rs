@@ -127,26 +127,30 @@ fn cad_parts_have_no_inverted_hexes() {
     // The fold's floor end is a corner by itself; the other re-entrant tip is kept.
     assert_eq!(report.reentrant_turn_corners, 1, "featuretype: corners at re-entrant tips");
     assert!(report.assignment.as_ref().is_some_and(|a| a.chains_rerouted > 0), "featuretype: no chain rerouted");
-    // Its farthest quads cut across tight rounded tips of its freeform wall (0.29 % of the
-    // diagonal after smoothing): boundary nodes slide along their patches to bring them in
-    // (0.177 %).
+    // Its farthest quads cut across tight rounded tips of its freeform wall and the floor's curve
+    // round them (0.29 % of the diagonal after smoothing): boundary nodes slide along their
+    // patches and curves to bring them in, over the floor's thin hexes with the nodes under them
+    // (0.129 %; 0.177 % with patch nodes alone, moved alone, 0.299 % without the stage).
     assert!(
-        report.fidelity.hausdorff_rel <= 0.0025 && !report.summary().contains("cells apart near"),
+        report.fidelity.hausdorff_rel <= 0.0015 && !report.summary().contains("cells apart near"),
         "featuretype: Hausdorff {}: {}",
         report.fidelity.hausdorff_rel,
         report.summary()
     );
+    let follow = &report.follow;
     assert!(
-        report.follow.moves > 0 && report.follow.farthest_after < 0.7 * report.follow.farthest_before,
-        "{:?}",
-        report.follow
+        follow.farthest_after < 0.5 * follow.farthest_before
+            && follow.curve_moves > 0
+            && follow.moves_with_node_under > 0,
+        "{follow:?}"
     );
     assert!(report.assignment.as_ref().is_some_and(|a| a.curves_left_out.is_empty()), "featuretype: curves left out");
-    // 99.1 % of curve samples captured (99.4 % before the cusp was a fold, 99.1 % before the
+    // 100 % of curve samples captured (99.9 % before curve nodes slid after smoothing, 99.5 %
+    // before its arcs got columns, 99.4 % before the cusp was a fold, 99.1 % before the
     // cusp's bottom was made a corner, 98.1 % before slots were opened and the rounded tips of the
     // pocket's top edge were made corners).
     assert!(
-        report.features_captured.curve_capture >= 0.99,
+        report.features_captured.curve_capture >= 0.995,
         "featuretype: curves {}",
         report.features_captured.curve_capture
     );

@@ -8,15 +8,25 @@
 //! strays is read both ways, as the Hausdorff distance is: the farthest from the surface of its
 //! edges' and diagonals' midpoints (a reader may split it along either diagonal), and the farthest
 //! from it (split either way, the farther) of the input's vertices and edge midpoints that it is
-//! the nearest boundary quad to. Each patch node of a quad that strays more than
+//! the nearest boundary quad to. Each patch or curve node of a quad that strays more than
 //! [`tolerance::FOLLOW_ABOVE_REL_DIAG`] of the diagonal, and within
 //! [`tolerance::FOLLOW_NEAR_FARTHEST`] of the farthest quad, tries steps along the frame's axes,
-//! projected back onto its patch, and takes the one that brings its quads' worst nearest. A move
-//! may not take the scaled Jacobian of any hex of the node below where it was or
-//! [`tolerance::FOLLOW_KEEP_SJ`] (or the mesh's minimum, if higher), whichever is lower, nor fold
-//! a boundary quad (see `smooth::Skin`). Curve and corner nodes stay: smoothing holds their chords. Nodes move in colour classes, a class in
-//! parallel, so the result does not depend on the number of threads. Quads with every corner on
-//! one planar patch lie in its plane: their samples are not queried.
+//! projected back onto its patch or curve, and takes the one that brings its quads' worst nearest,
+//! if by [`tolerance::FOLLOW_MOVE_MIN_GAIN`] of it at least.
+//! A curve node's chords are read through the input's vertices on its curve, which are among the
+//! points above. A node whose edge to the node under it (the one interior node all its hexes
+//! have) is shorter than [`tolerance::FOLLOW_THIN_LAYER`] of its other edges also tries each step
+//! with that node moved as far: moved alone, its outer face tilts the thin hexes between them
+//! (featuretype's pocket floor, next to a tip of its freeform wall, stands on hexes 0.06 cells
+//! thick, and its curve's chord there strayed 0.12 cells from the curve). A move may not take the
+//! scaled Jacobian of any hex of the nodes it moves below where it was or
+//! [`tolerance::FOLLOW_KEEP_SJ`] (or the mesh's minimum, if higher), whichever is lower, nor by
+//! more than [`tolerance::FOLLOW_MAX_SJ_LOSS`], nor fold
+//! a boundary quad (see `smooth::Skin`). Corner nodes stay. Nodes move in colour classes, a class
+//! in parallel (a move with the node under it is checked again against the class's moves before
+//! it), so the result does not depend on the number of threads. Quads with every corner on one
+//! planar patch lie in its plane: their samples are not queried, and of the other quads a
+//! candidate queries only the three samples its node moves.
 //!
 //! The stage runs only where the farthest quad strays at most [`tolerance::FOLLOW_WITHIN_REL_DIAG`]
 //! of the diagonal, and stops after a sweep that gains less than [`tolerance::FOLLOW_MIN_GAIN`].
@@ -44,6 +54,10 @@ pub struct FollowStats {
     /// Nodes that tried to move, over all sweeps.
     pub tried: usize,
     pub moves: usize,
+    /// Of `moves`, those that moved the node under the boundary node as far.
+    pub moves_with_node_under: usize,
+    /// Of `moves`, those of curve nodes (along their curves).
+    pub curve_moves: usize,
     /// How far the boundary quads stray from the surface (see the module), relative to the
     /// diagonal, before and after (with the input's points kept on the quads they were nearest to
     /// at the start).
@@ -66,6 +80,13 @@ fn samples(q: &[DVec3; 4]) -> [DVec3; SAMPLES] {
         (q[0] + q[2]) * 0.5,
         (q[1] + q[3]) * 0.5,
     ]
+}
+
+/// Which of a quad's [`samples`] move with its corner `k`: its two edges' midpoints and its
+/// diagonal's (in that order whatever `k`; the quad turned to start at the corner, as
+/// [`quad_from`] turns it, has them at `samples_of_corner(0)`).
+fn samples_of_corner(k: usize) -> [usize; 3] {
+    [(k + 3) % 4, k, 4 + k % 2]
 }
 
 /// The closest point to `p` of triangle `abc` (Ericson, Real-Time Collision Detection, 5.1.5).
@@ -168,6 +189,50 @@ fn stray(d: &[f64], pts: &[DVec3; 4], near: &[u32], points: &[DVec3]) -> f64 {
     near.iter().map(|&i| off_quad(points[i as usize], pts)).chain(d.iter().copied()).fold(0.0, f64::max)
 }
 
+/// A place a node may move to (the point and its surface triangle), and the node under it if that
+/// moves as far.
+type Candidate = ((DVec3, u32), Option<usize>);
+
+/// The node under boundary node `n`: the one interior node every hex of `n` has, joined to it by
+/// an edge (the hexes of a boundary layer stand on the nodes under their outer faces' nodes).
+fn under(f: &Fitted, topo: &Topology, n: usize) -> Option<usize> {
+    let hexes = topo.hexes(n);
+    let mut found = topo
+        .neighbours(n)
+        .iter()
+        .map(|&m| m as usize)
+        .filter(|&m| f.roles[m].is_free() && hexes.iter().all(|&h| f.mesh.hexes[h as usize].contains(&(m as u32))));
+    match (found.next(), found.next()) {
+        (Some(u), None) => Some(u),
+        _ => None,
+    }
+}
+
+/// Shortest edge of node `n` but its edge to `skip`.
+fn shortest_edge_but(f: &Fitted, topo: &Topology, n: usize, skip: usize) -> f64 {
+    let p = f.mesh.nodes[n];
+    topo.neighbours(n)
+        .iter()
+        .filter(|&&m| m as usize != skip)
+        .map(|&m| (f.mesh.nodes[m as usize] - p).length())
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// With the nodes of `moved` at their new places, does every hex of theirs keep its scaled
+/// Jacobian or `floor`, whichever is lower, and lose no more than
+/// [`tolerance::FOLLOW_MAX_SJ_LOSS`]?
+fn keeps(f: &Fitted, topo: &Topology, moved: &[(usize, DVec3)], floor: f64) -> bool {
+    let mut hexes: Vec<u32> = moved.iter().flat_map(|&(n, _)| topo.hexes(n).iter().copied()).collect();
+    hexes.sort_unstable();
+    hexes.dedup();
+    hexes.iter().all(|&h| {
+        let before = scaled_jacobian(&hex_points(&f.mesh, h as usize));
+        let pts = f.mesh.hexes[h as usize]
+            .map(|m| moved.iter().find(|&&(n, _)| n == m as usize).map_or(f.mesh.nodes[m as usize], |&(_, p)| p));
+        scaled_jacobian(&pts) >= before.min(floor).max(before - tolerance::FOLLOW_MAX_SJ_LOSS)
+    })
+}
+
 /// Slide the patch nodes of the quads farthest from the surface (see the module); `solid` is the
 /// surface the mesh was fitted to, `diag` the input's diagonal.
 pub fn follow(
@@ -206,21 +271,25 @@ pub fn follow(
             _ => false,
         })
         .collect();
-    // How far each of quads `qis` strays.
-    let measure = |f: &Fitted, qis: &[usize], near: &[Vec<u32>]| -> Result<Vec<f64>, CgalError> {
+    // The distances of each of quads `qis`'s samples from the surface.
+    let measure = |f: &Fitted, qis: &[usize]| -> Result<Vec<[f64; SAMPLES]>, CgalError> {
         let asked: Vec<(bool, [DVec3; 4])> = qis.iter().map(|&qi| (flat[qi], corners(f, qi))).collect();
         let d = sample_distances(projector, &asked)?;
-        Ok(qis.iter().zip(d.chunks(SAMPLES)).map(|(&qi, d)| stray(d, &corners(f, qi), &near[qi], &points)).collect())
+        Ok(d.chunks(SAMPLES).map(|c| std::array::from_fn(|i| c[i])).collect())
     };
     let every: Vec<usize> = (0..n_quads).collect();
     let near = nearest_quads(&f, &quads, &points)?;
-    let mut error = measure(&f, &every, &near)?;
+    let mut sampled = measure(&f, &every)?;
+    let mut error: Vec<f64> =
+        (0..n_quads).map(|qi| stray(&sampled[qi], &corners(&f, qi), &near[qi], &points)).collect();
     stats.farthest_before = error.iter().copied().fold(0.0, f64::max) / diag;
     stats.farthest_after = stats.farthest_before;
     if stats.farthest_before > tolerance::FOLLOW_WITHIN_REL_DIAG {
         return Ok((f, stats));
     }
-    let slides = |n: usize| matches!(f.roles[n], Role::Patch(_) | Role::Surface);
+    let slides = |n: usize| matches!(f.roles[n], Role::Patch(_) | Role::Surface | Role::Curve(_));
+    let corner_points = crate::hex::project::CornerPoints::of(&f.roles, f.h);
+    let same = tolerance::MIN_EDGE_REL_H * f.h;
     // Nodes whose quads changed since they were last tried (all, at first).
     let mut dirty = vec![true; f.mesh.nodes.len()];
     let mut last = f64::INFINITY;
@@ -251,105 +320,151 @@ pub fn follow(
         active.iter().for_each(|&n| dirty[n] = false);
         let mut moved = 0;
         for class in colour_classes(&active, &f, &topo) {
-            // Candidates along the patch, projected by role in one batch.
+            // Candidates along the patch, projected by role in one batch: the node alone, and
+            // the node with the node under it moved as far (a hex of the layer under the boundary
+            // squeezed thin, its outer face moved alone, turns over), by steps of its other edges.
+            let beneath: Vec<Option<usize>> = class
+                .iter()
+                .map(|&n| {
+                    under(&f, &topo, n).filter(|&u| {
+                        (f.mesh.nodes[u] - f.mesh.nodes[n]).length()
+                            < tolerance::FOLLOW_THIN_LAYER * shortest_edge_but(&f, &topo, n, u)
+                    })
+                })
+                .collect();
+            let steps_of = |n: usize, below: Option<usize>| {
+                let (p, role) = (f.mesh.nodes[n], f.roles[n]);
+                let l = below.map_or_else(|| shortest_edge(&f, &topo, n), |u| shortest_edge_but(&f, &topo, n, u));
+                STEPS.into_iter().flat_map(move |s| AXIS_DIRECTIONS.iter().map(move |d| (role, p + *d * (s * l))))
+            };
             let per_node = AXIS_DIRECTIONS.len() * STEPS.len();
             let cands: Vec<(Role, DVec3)> = class
                 .iter()
-                .flat_map(|&n| {
-                    let (p, l, role) = (f.mesh.nodes[n], shortest_edge(&f, &topo, n), f.roles[n]);
-                    STEPS.into_iter().flat_map(move |s| AXIS_DIRECTIONS.iter().map(move |d| (role, p + *d * (s * l))))
-                })
+                .zip(&beneath)
+                .flat_map(|(&n, &u)| steps_of(n, None).chain(u.into_iter().flat_map(move |u| steps_of(n, Some(u)))))
                 .collect();
             let proj = projector.project(&cands)?;
-            // The candidates each node may take: no hex of it below where it was or the floor, no
-            // boundary quad folded.
-            let admissible: Vec<Vec<(DVec3, u32)>> = class
+            let mut offsets = Vec::with_capacity(class.len());
+            let mut at = 0;
+            for u in &beneath {
+                offsets.push(at);
+                at += per_node * (1 + usize::from(u.is_some()));
+            }
+            // The candidates each node may take (with the node under it, if it moves too): no
+            // hex of theirs below where it was or the floor, no boundary quad folded.
+            let admissible: Vec<Vec<Candidate>> = class
                 .par_iter()
                 .enumerate()
                 .map(|(i, &n)| {
                     let here = f.mesh.nodes[n];
-                    let hexes = topo.hexes(n);
-                    let before: Vec<f64> =
-                        hexes.iter().map(|&h| scaled_jacobian(&hex_points(&f.mesh, h as usize))).collect();
-                    // Every hex keeps its scaled Jacobian or the floor, whichever is lower.
-                    let keeps = |p: DVec3| {
-                        hexes.iter().zip(&before).all(|(&h, &b)| {
-                            let pts = f.mesh.hexes[h as usize].map(|m| {
-                                if m as usize == n {
-                                    p
-                                } else {
-                                    f.mesh.nodes[m as usize]
-                                }
-                            });
-                            scaled_jacobian(&pts) >= b.min(floor)
-                        })
-                    };
                     let skin_now = skin.worst(&f, projector, n, here);
-                    proj[i * per_node..(i + 1) * per_node]
-                        .iter()
-                        .copied()
-                        .filter(|&(p, _)| p != here && keeps(p) && skin.allows(skin_now, &f, projector, n, p))
-                        .collect()
+                    let u = beneath[i];
+                    let single = proj[offsets[i]..offsets[i] + per_node].iter().map(|&c| (c, None));
+                    let coupled = u.into_iter().flat_map(|u| {
+                        proj[offsets[i] + per_node..offsets[i] + 2 * per_node].iter().map(move |&c| (c, Some(u)))
+                    });
+                    // Steps across a curve or a flat patch project onto one point: each taken once.
+                    let mut taken: Vec<Candidate> = Vec::new();
+                    for ((p, t), u) in single.chain(coupled) {
+                        let moved: Vec<(usize, DVec3)> =
+                            std::iter::once((n, p)).chain(u.map(|u| (u, f.mesh.nodes[u] + (p - here)))).collect();
+                        let again = (p - here).length() <= same
+                            || taken.iter().any(|&((q, _), v)| v == u && (q - p).length() <= same);
+                        if !again
+                            && !corner_points.near(p)
+                            && keeps(&f, &topo, &moved, floor)
+                            && skin.allows(skin_now, &f, projector, n, p)
+                        {
+                            taken.push(((p, t), u));
+                        }
+                    }
+                    taken
                 })
                 .collect();
-            // With the node at a candidate, the samples of its quads; one batch.
+            // With the node at a candidate, the samples of its quads it moves (the others are as
+            // measured); one batch.
             let (quads, nodes) = (&quads, &f.mesh.nodes);
             let moved_quads = move |n: usize, p: DVec3| {
-                quads.of(n).map(move |(qi, k)| (qi, quad_from(&quads.list[qi], k, n, p, nodes)))
+                quads.of(n).map(move |(qi, k)| (qi, k, quad_from(&quads.list[qi], k, n, p, nodes)))
             };
             let flat = &flat;
-            let asked: Vec<(bool, [DVec3; 4])> = class
+            let asked: Vec<DVec3> = class
                 .iter()
                 .zip(&admissible)
                 .flat_map(|(&n, cands)| {
-                    cands.iter().flat_map(move |&(p, _)| moved_quads(n, p).map(|(qi, q)| (flat[qi], q)))
+                    cands.iter().flat_map(move |&((p, _), _)| {
+                        moved_quads(n, p).filter(|&(qi, _, _)| !flat[qi]).flat_map(|(_, _, q)| {
+                            let at = samples(&q);
+                            samples_of_corner(0).map(|i| at[i])
+                        })
+                    })
                 })
                 .collect();
-            let d = sample_distances(projector, &asked)?;
+            let d = distances(projector, &asked)?;
+            // Where each node's candidates' distances start in `d`.
             let mut at = 0;
-            let offsets: Vec<usize> = class
+            let sample_offsets: Vec<usize> = class
                 .iter()
                 .zip(&admissible)
                 .map(|(&n, cands)| {
                     let o = at;
-                    at += cands.len() * SAMPLES * quads.of(n).count();
+                    at += cands.len() * 3 * quads.of(n).filter(|&(qi, _)| !flat[qi]).count();
                     o
                 })
                 .collect();
-            let moves: Vec<(usize, (DVec3, u32))> = class
+            let moves: Vec<(usize, Candidate)> = class
                 .par_iter()
                 .zip(&admissible)
-                .zip(&offsets)
+                .zip(&sample_offsets)
                 .filter_map(|((&n, cands), &o)| {
-                    let k = quads.of(n).count();
                     let now = quads.of(n).map(|(qi, _)| error[qi]).fold(0.0, f64::max);
-                    let mut best: Option<(f64, (DVec3, u32))> = None;
-                    for (c, &m) in cands.iter().enumerate() {
-                        let base = o + c * SAMPLES * k;
-                        let far = moved_quads(n, m.0)
-                            .enumerate()
-                            .map(|(j, (qi, q))| {
-                                stray(&d[base + SAMPLES * j..base + SAMPLES * (j + 1)], &q, &near[qi], &points)
-                            })
-                            .fold(0.0, f64::max);
-                        if far < best.map_or(now, |b| b.0) {
+                    let mut best: Option<(f64, Candidate)> = None;
+                    let mut at = o;
+                    for &m in cands {
+                        let mut far: f64 = 0.0;
+                        for (qi, k, q) in moved_quads(n, m.0 .0) {
+                            let mut ds = sampled[qi];
+                            if !flat[qi] {
+                                for (i, &x) in samples_of_corner(k as usize).iter().zip(&d[at..at + 3]) {
+                                    ds[*i] = x;
+                                }
+                                at += 3;
+                            }
+                            far = far.max(stray(&ds, &q, &near[qi], &points));
+                        }
+                        if far < best.map_or(now * (1.0 - tolerance::FOLLOW_MOVE_MIN_GAIN), |b| b.0) {
                             best = Some((far, m));
                         }
                     }
                     best.map(|(_, m)| (n, m))
                 })
                 .collect();
-            moved += moves.len();
             let mut touched: Vec<usize> = Vec::new();
-            for (n, (p, t)) in moves {
+            for (n, ((p, t), u)) in moves {
+                // Nodes under two nodes of a class may share hexes: a coupled move is checked
+                // again against the moves made before it.
+                let here = f.mesh.nodes[n];
+                if let Some(u) = u {
+                    let shifted = f.mesh.nodes[u] + (p - here);
+                    if !keeps(&f, &topo, &[(n, p), (u, shifted)], floor) {
+                        continue;
+                    }
+                    f.mesh.nodes[u] = shifted;
+                    stats.moves_with_node_under += 1;
+                }
+                if matches!(f.roles[n], Role::Curve(_)) {
+                    stats.curve_moves += 1;
+                }
                 f.mesh.nodes[n] = p;
                 f.on_triangle[n] = t;
+                moved += 1;
                 touched.extend(quads.of(n).map(|(qi, _)| qi));
             }
             touched.sort_unstable();
             touched.dedup();
-            for (&qi, e) in touched.iter().zip(measure(&f, &touched, &near)?) {
-                error[qi] = e;
+            for (&qi, ds) in touched.iter().zip(measure(&f, &touched)?) {
+                sampled[qi] = ds;
+                error[qi] = stray(&ds, &corners(&f, qi), &near[qi], &points);
                 quads.list[qi].iter().for_each(|&m| dirty[m as usize] = true);
             }
         }
@@ -386,6 +501,29 @@ mod tests {
         for (p, (q, _)) in pts.iter().zip(query.closest_points(&pts).unwrap()) {
             let ours = closest_on_triangle(*p, tri[0], tri[1], tri[2]);
             assert!((ours - q).length() <= 1e-12, "{p:?}: {ours:?} against {q:?}");
+        }
+    }
+
+    #[test]
+    fn the_samples_a_corner_moves_are_those_of_the_quad_turned_to_start_there() {
+        let pts = points(4);
+        let q = [pts[0], pts[1], pts[2], pts[3]];
+        let nodes = q.to_vec();
+        let ids = [0u32, 1, 2, 3];
+        let moved = DVec3::new(5.0, -3.0, 7.0);
+        for k in 0..4 {
+            let turned = quad_from(&ids, k as u8, k, moved, &nodes);
+            let mut at = q;
+            at[k] = moved;
+            let (whole, from_turned) = (samples(&at), samples(&turned));
+            let unmoved = samples(&q);
+            for (i, j) in samples_of_corner(k).into_iter().zip(samples_of_corner(0)) {
+                assert_eq!(whole[i], from_turned[j], "corner {k}, sample {i}");
+            }
+            // The other three do not move.
+            for i in (0..SAMPLES).filter(|i| !samples_of_corner(k).contains(i)) {
+                assert_eq!(whole[i], unmoved[i], "corner {k}, sample {i}");
+            }
         }
     }
 

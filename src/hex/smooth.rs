@@ -141,7 +141,7 @@ impl Topology {
     pub(crate) fn hexes(&self, n: usize) -> &[u32] {
         &self.hex_list[self.hex_off[n] as usize..self.hex_off[n + 1] as usize]
     }
-    fn neighbours(&self, n: usize) -> &[u32] {
+    pub(crate) fn neighbours(&self, n: usize) -> &[u32] {
         &self.nb_list[self.nb_off[n] as usize..self.nb_off[n + 1] as usize]
     }
 }
