@@ -407,14 +407,18 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
         let first = h;
         let mut best = (count, h);
         let off = |count: f64| (count / aim).ln().abs();
+        // The frame placed afresh at size `h`.
+        let place = |h: f64, report: &mut orient::FrameReport| {
+            *report = fresh_report.clone();
+            orient::to_frame(&world, &feature_model, rotation, h, report)
+        };
         for _ in 0..tolerance::ARC_SIZE_ROUNDS {
             let grown = (h * (count / aim).cbrt()).min(most.max(h));
             if (grown - h).abs() <= tolerance::SIZE_SEARCH_REL * h {
                 break;
             }
             h = grown;
-            frame_report = fresh_report.clone();
-            (solid, planes) = orient::to_frame(&world, &feature_model, rotation, h, &mut frame_report);
+            (solid, planes) = place(h, &mut frame_report);
             count = hexes(&solid, &planes, h)?;
             if off(count) < off(best.0) {
                 best = (count, h);
@@ -422,8 +426,7 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
         }
         if best.1 != h {
             h = best.1;
-            frame_report = fresh_report.clone();
-            (solid, planes) = orient::to_frame(&world, &feature_model, rotation, h, &mut frame_report);
+            (solid, planes) = place(h, &mut frame_report);
         }
         progress(&format!(
             "            cell size {first:.4e} -> {h:.4e} for the columns along circular arcs: about {:.0} hexes, as without them ({aim:.0})",
@@ -846,20 +849,19 @@ impl RunReport {
             tolerance::SLIVER_EDGE_REL_H,
             q.slivers
         );
-        // Where the distance is more than rounding, where it is: what a finer --size would mend.
-        let far = self.fidelity.farthest;
-        let at = if 100.0 * self.fidelity.hausdorff_rel >= 5.0e-4 {
-            format!(", farthest near ({:.4}, {:.4}, {:.4})", far[0], far[1], far[2])
-        } else {
+        // Where the distance does not print as zero, where it is: what a finer --size would mend.
+        let (far, share) = (self.fidelity.farthest, format!("{:.3}", 100.0 * self.fidelity.hausdorff_rel));
+        let at = if share.trim_start_matches(['0', '.']).is_empty() {
             String::new()
+        } else {
+            format!(", farthest near ({:.4}, {:.4}, {:.4})", far[0], far[1], far[2])
         };
         s += &format!(
-            "volume {:.6} vs solid {:.6} ({:+.2} %)  Hausdorff {:.4} ({:.3} % of diagonal{at})  cell size {:.6}\n",
+            "volume {:.6} vs solid {:.6} ({:+.2} %)  Hausdorff {:.4} ({share} % of diagonal{at})  cell size {:.6}\n",
             q.mesh_volume,
             self.surface.volume,
             100.0 * (self.volume_ratio - 1.0),
             self.fidelity.hausdorff,
-            100.0 * self.fidelity.hausdorff_rel,
             self.grid.cell_size
         );
         let c = &self.features_captured;

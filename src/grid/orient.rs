@@ -279,9 +279,14 @@ fn circle_columns(
     arcs: bool,
 ) -> (Vec<(usize, f64)>, Vec<Circle>, [usize; 3]) {
     let min_gap = tolerance::MIN_CELL_REL_H * h;
-    // (axis, centre, radius) of every round loop, smallest first.
+    // (axis, centre, radius, its points or none for an arc, an arc?) of every round loop and arc.
     let mut circles: Vec<(usize, DVec3, f64, Vec<DVec3>, bool)> = Vec::new();
-    for curve in features.curves.iter().filter(|c| c.closed && c.vertices.len() >= tolerance::CIRCLE_MIN_VERTICES) {
+    // The curves that are round loops.
+    let mut loops = vec![false; features.curves.len()];
+    for (i, curve) in features.curves.iter().enumerate() {
+        if !curve.closed || curve.vertices.len() < tolerance::CIRCLE_MIN_VERTICES {
+            continue;
+        }
         let pts: Vec<DVec3> = curve.vertices.iter().map(|&v| out.vertices[v as usize]).collect();
         let centre = pts.iter().copied().sum::<DVec3>() / pts.len() as f64;
         let b = Aabb::of(pts.iter().copied());
@@ -292,15 +297,13 @@ fn circle_columns(
         let tol = tolerance::CIRCLE_ROUND_REL_R * r;
         if pts.iter().all(|&q| (across(q - centre, a) - r).abs() <= tol && (q[a] - centre[a]).abs() <= tol) {
             circles.push((a, centre, r, pts, false));
+            loops[i] = true;
         }
     }
     // Circular arcs of open and closed curves that are no round loop themselves (a pocket's
     // rounded corners, a slot's ends): their columns spread the nodes along them evenly as well.
-    for curve in features.curves.iter().filter(|_| arcs) {
+    for (curve, _) in features.curves.iter().zip(&loops).filter(|&(_, &round)| arcs && !round) {
         let pts: Vec<DVec3> = curve.vertices.iter().map(|&v| out.vertices[v as usize]).collect();
-        if circles.iter().any(|c| !c.4 && c.3 == pts) {
-            continue;
-        }
         for (a, centre, r) in arcs_of(&pts) {
             circles.push((a, centre, r, Vec::new(), true));
         }

@@ -37,7 +37,7 @@
 use crate::cgal::{CgalError, SurfaceQuery};
 use crate::hex::fit::{quad_from, Fitted, QuadIncidence};
 use crate::hex::project::{Projector, Role};
-use crate::hex::smooth::{colour_classes, shortest_edge, Skin, SweepOrder, Topology};
+use crate::hex::smooth::{colour_classes, shortest_edge_but, Skin, SweepOrder, Topology};
 use crate::hex::AXIS_DIRECTIONS;
 use crate::quality::{hex_points, scaled_jacobian};
 use crate::surface::Surface;
@@ -82,10 +82,13 @@ fn samples(q: &[DVec3; 4]) -> [DVec3; SAMPLES] {
     ]
 }
 
+/// How many of a quad's [`samples`] one corner moves.
+const MOVED_SAMPLES: usize = 3;
+
 /// Which of a quad's [`samples`] move with its corner `k`: its two edges' midpoints and its
 /// diagonal's (in that order whatever `k`; the quad turned to start at the corner, as
 /// [`quad_from`] turns it, has them at `samples_of_corner(0)`).
-fn samples_of_corner(k: usize) -> [usize; 3] {
+fn samples_of_corner(k: usize) -> [usize; MOVED_SAMPLES] {
     [(k + 3) % 4, k, 4 + k % 2]
 }
 
@@ -208,25 +211,19 @@ fn under(f: &Fitted, topo: &Topology, n: usize) -> Option<usize> {
     }
 }
 
-/// Shortest edge of node `n` but its edge to `skip`.
-fn shortest_edge_but(f: &Fitted, topo: &Topology, n: usize, skip: usize) -> f64 {
-    let p = f.mesh.nodes[n];
-    topo.neighbours(n)
-        .iter()
-        .filter(|&&m| m as usize != skip)
-        .map(|&m| (f.mesh.nodes[m as usize] - p).length())
-        .fold(f64::INFINITY, f64::min)
-}
-
-/// With the nodes of `moved` at their new places, does every hex of theirs keep its scaled
-/// Jacobian or `floor`, whichever is lower, and lose no more than
-/// [`tolerance::FOLLOW_MAX_SJ_LOSS`]?
-fn keeps(f: &Fitted, topo: &Topology, moved: &[(usize, DVec3)], floor: f64) -> bool {
-    let mut hexes: Vec<u32> = moved.iter().flat_map(|&(n, _)| topo.hexes(n).iter().copied()).collect();
+/// The hexes of `nodes`, each with its scaled Jacobian as it stands.
+fn hexes_of(f: &Fitted, topo: &Topology, nodes: &[usize]) -> Vec<(u32, f64)> {
+    let mut hexes: Vec<u32> = nodes.iter().flat_map(|&n| topo.hexes(n).iter().copied()).collect();
     hexes.sort_unstable();
     hexes.dedup();
-    hexes.iter().all(|&h| {
-        let before = scaled_jacobian(&hex_points(&f.mesh, h as usize));
+    hexes.into_iter().map(|h| (h, scaled_jacobian(&hex_points(&f.mesh, h as usize)))).collect()
+}
+
+/// With the nodes of `moved` at their new places, does each of `hexes` (theirs, see [`hexes_of`])
+/// keep its scaled Jacobian or `floor`, whichever is lower, and lose no more than
+/// [`tolerance::FOLLOW_MAX_SJ_LOSS`]?
+fn keeps(f: &Fitted, hexes: &[(u32, f64)], moved: &[(usize, DVec3)], floor: f64) -> bool {
+    hexes.iter().all(|&(h, before)| {
         let pts = f.mesh.hexes[h as usize]
             .map(|m| moved.iter().find(|&&(n, _)| n == m as usize).map_or(f.mesh.nodes[m as usize], |&(_, p)| p));
         scaled_jacobian(&pts) >= before.min(floor).max(before - tolerance::FOLLOW_MAX_SJ_LOSS)
@@ -320,35 +317,37 @@ pub fn follow(
         active.iter().for_each(|&n| dirty[n] = false);
         let mut moved = 0;
         for class in colour_classes(&active, &f, &topo) {
-            // Candidates along the patch, projected by role in one batch: the node alone, and
-            // the node with the node under it moved as far (a hex of the layer under the boundary
-            // squeezed thin, its outer face moved alone, turns over), by steps of its other edges.
-            let beneath: Vec<Option<usize>> = class
+            // Candidates along the patch, projected by role in one batch: the node alone, by steps
+            // of its edges, and the node with the node under it moved as far (a hex of the layer
+            // under the boundary squeezed thin, its outer face moved alone, turns over), by steps
+            // of its other edges.
+            let beneath: Vec<Option<(usize, f64)>> = class
                 .iter()
                 .map(|&n| {
-                    under(&f, &topo, n).filter(|&u| {
-                        (f.mesh.nodes[u] - f.mesh.nodes[n]).length()
-                            < tolerance::FOLLOW_THIN_LAYER * shortest_edge_but(&f, &topo, n, u)
+                    under(&f, &topo, n).map(|u| (u, shortest_edge_but(&f, &topo, n, Some(u)))).filter(|&(u, other)| {
+                        (f.mesh.nodes[u] - f.mesh.nodes[n]).length() < tolerance::FOLLOW_THIN_LAYER * other
                     })
                 })
                 .collect();
-            let steps_of = |n: usize, below: Option<usize>| {
+            let steps_of = |n: usize, l: f64| {
                 let (p, role) = (f.mesh.nodes[n], f.roles[n]);
-                let l = below.map_or_else(|| shortest_edge(&f, &topo, n), |u| shortest_edge_but(&f, &topo, n, u));
                 STEPS.into_iter().flat_map(move |s| AXIS_DIRECTIONS.iter().map(move |d| (role, p + *d * (s * l))))
             };
             let per_node = AXIS_DIRECTIONS.len() * STEPS.len();
             let cands: Vec<(Role, DVec3)> = class
                 .iter()
                 .zip(&beneath)
-                .flat_map(|(&n, &u)| steps_of(n, None).chain(u.into_iter().flat_map(move |u| steps_of(n, Some(u)))))
+                .flat_map(|(&n, &below)| {
+                    steps_of(n, shortest_edge_but(&f, &topo, n, None))
+                        .chain(below.into_iter().flat_map(move |(_, other)| steps_of(n, other)))
+                })
                 .collect();
             let proj = projector.project(&cands)?;
             let mut offsets = Vec::with_capacity(class.len());
             let mut at = 0;
-            for u in &beneath {
+            for below in &beneath {
                 offsets.push(at);
-                at += per_node * (1 + usize::from(u.is_some()));
+                at += per_node * (1 + usize::from(below.is_some()));
             }
             // The candidates each node may take (with the node under it, if it moves too): no
             // hex of theirs below where it was or the floor, no boundary quad folded.
@@ -358,7 +357,8 @@ pub fn follow(
                 .map(|(i, &n)| {
                     let here = f.mesh.nodes[n];
                     let skin_now = skin.worst(&f, projector, n, here);
-                    let u = beneath[i];
+                    let u = beneath[i].map(|(u, _)| u);
+                    let (alone, with_under) = (hexes_of(&f, &topo, &[n]), u.map(|u| hexes_of(&f, &topo, &[n, u])));
                     let single = proj[offsets[i]..offsets[i] + per_node].iter().map(|&c| (c, None));
                     let coupled = u.into_iter().flat_map(|u| {
                         proj[offsets[i] + per_node..offsets[i] + 2 * per_node].iter().map(move |&c| (c, Some(u)))
@@ -368,11 +368,12 @@ pub fn follow(
                     for ((p, t), u) in single.chain(coupled) {
                         let moved: Vec<(usize, DVec3)> =
                             std::iter::once((n, p)).chain(u.map(|u| (u, f.mesh.nodes[u] + (p - here)))).collect();
+                        let hexes = if u.is_some() { with_under.as_deref().unwrap_or(&alone) } else { &alone };
                         let again = (p - here).length() <= same
                             || taken.iter().any(|&((q, _), v)| v == u && (q - p).length() <= same);
                         if !again
                             && !corner_points.near(p)
-                            && keeps(&f, &topo, &moved, floor)
+                            && keeps(&f, hexes, &moved, floor)
                             && skin.allows(skin_now, &f, projector, n, p)
                         {
                             taken.push(((p, t), u));
@@ -408,7 +409,7 @@ pub fn follow(
                 .zip(&admissible)
                 .map(|(&n, cands)| {
                     let o = at;
-                    at += cands.len() * 3 * quads.of(n).filter(|&(qi, _)| !flat[qi]).count();
+                    at += cands.len() * MOVED_SAMPLES * quads.of(n).filter(|&(qi, _)| !flat[qi]).count();
                     o
                 })
                 .collect();
@@ -425,10 +426,10 @@ pub fn follow(
                         for (qi, k, q) in moved_quads(n, m.0 .0) {
                             let mut ds = sampled[qi];
                             if !flat[qi] {
-                                for (i, &x) in samples_of_corner(k as usize).iter().zip(&d[at..at + 3]) {
+                                for (i, &x) in samples_of_corner(k as usize).iter().zip(&d[at..at + MOVED_SAMPLES]) {
                                     ds[*i] = x;
                                 }
-                                at += 3;
+                                at += MOVED_SAMPLES;
                             }
                             far = far.max(stray(&ds, &q, &near[qi], &points));
                         }
@@ -446,7 +447,7 @@ pub fn follow(
                 let here = f.mesh.nodes[n];
                 if let Some(u) = u {
                     let shifted = f.mesh.nodes[u] + (p - here);
-                    if !keeps(&f, &topo, &[(n, p), (u, shifted)], floor) {
+                    if !keeps(&f, &hexes_of(&f, &topo, &[n, u]), &[(n, p), (u, shifted)], floor) {
                         continue;
                     }
                     f.mesh.nodes[u] = shifted;

@@ -431,8 +431,18 @@ fn better_keeping(a: Local, b: Local, keep: f64) -> bool {
 /// The length the optimiser's steps are fractions of: the node's shortest edge, or its mean edge
 /// when the shortest has collapsed (the steps would vanish exactly where a node most needs to move).
 pub(crate) fn shortest_edge(f: &Fitted, topo: &Topology, n: usize) -> f64 {
+    shortest_edge_but(f, topo, n, None)
+}
+
+/// [`shortest_edge`] of node `n` leaving out its edge to `skip`.
+pub(crate) fn shortest_edge_but(f: &Fitted, topo: &Topology, n: usize, skip: Option<usize>) -> f64 {
     let p = f.mesh.nodes[n];
-    let lengths: Vec<f64> = topo.neighbours(n).iter().map(|&m| (f.mesh.nodes[m as usize] - p).length()).collect();
+    let lengths: Vec<f64> = topo
+        .neighbours(n)
+        .iter()
+        .filter(|&&m| Some(m as usize) != skip)
+        .map(|&m| (f.mesh.nodes[m as usize] - p).length())
+        .collect();
     let shortest = lengths.iter().copied().fold(f64::INFINITY, f64::min);
     if shortest > tolerance::MIN_EDGE_REL_H * f.h {
         return shortest;
