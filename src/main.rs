@@ -103,6 +103,13 @@ struct MeshArgs {
     /// Aim for about this many hexes instead of giving a cell size.
     #[arg(long)]
     cells: Option<usize>,
+    /// Hausdorff distance to the input the mesh must keep within, in percent of the bounding-box
+    /// diagonal (e.g. 0.1): if the mesh at the size asked for (or chosen) strays farther, the part
+    /// is meshed again with smaller cells, up to five runs in all, and the first mesh within it is
+    /// written (or the nearest, and the summary says the target was not met). The summary and the
+    /// report list the runs.
+    #[arg(long, value_parser = positive_percent)]
+    max_hausdorff: Option<f64>,
     /// Orientation of the grid. Planar faces along its axes also get grid planes through them, and so
     /// do the flat parts of faces blended into their neighbours by fillets.
     #[arg(long, value_enum, default_value = "auto")]
@@ -141,6 +148,14 @@ struct MeshArgs {
     /// Skip smoothing and optimisation, to look at the fitted mesh itself.
     #[arg(long, hide = true)]
     no_smooth: bool,
+}
+
+/// A share of the diagonal in percent: positive and finite.
+fn positive_percent(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(x) if x.is_finite() && x > 0.0 => Ok(x),
+        _ => Err(format!("'{s}' is not a positive percentage")),
+    }
 }
 
 /// Exit code after an interrupt (128 + SIGINT), as shells report it.
@@ -228,7 +243,10 @@ fn mesh(args: &MeshArgs) -> anyhow::Result<u8> {
             eprintln!("{line}");
         }
     };
-    let out = pipeline::run(&soup, &params, &progress)?;
+    let out = match args.max_hausdorff {
+        Some(percent) => pipeline::run_within(&soup, &params, percent / 100.0, &progress)?,
+        None => pipeline::run(&soup, &params, &progress)?,
+    };
     let groups = hexsculpt::io::solver::Groups { region: &out.region, side_sets: &out.side_sets, patches: out.patches };
     let ext = args.output.extension().and_then(|e| e.to_str()).map(|e| e.to_ascii_lowercase());
     let written = match ext.as_deref() {

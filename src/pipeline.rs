@@ -248,6 +248,119 @@ pub struct RunReport {
     pub mesh_euler: i64,
     pub stages: Vec<StageTime>,
     pub total_seconds: f64,
+    /// The runs made for a Hausdorff distance asked for (see [`run_within`]); none otherwise.
+    pub hausdorff_target: Option<HausdorffTarget>,
+}
+
+/// The runs [`run_within`] made to bring the Hausdorff distance within a target.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct HausdorffTarget {
+    /// The distance asked for, relative to the input's diagonal.
+    pub target_rel: f64,
+    /// Whether the mesh kept is within it.
+    pub met: bool,
+    /// Which of `runs` is the mesh kept.
+    pub kept: usize,
+    pub runs: Vec<TargetRun>,
+    /// Why no further run was made, if the target was not met.
+    pub stopped: Option<String>,
+    /// All the runs' time.
+    pub seconds: f64,
+}
+
+/// One run of [`run_within`].
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct TargetRun {
+    pub cell_size: f64,
+    pub hexes: usize,
+    pub hausdorff_rel: f64,
+    pub min_scaled_jacobian: f64,
+    /// Whether its mesh is fit for analysis (no inverted hex, no coincident nodes).
+    pub valid: bool,
+    pub seconds: f64,
+}
+
+impl TargetRun {
+    fn of(out: &RunOutput) -> TargetRun {
+        let r = &out.report;
+        TargetRun {
+            cell_size: r.grid.cell_size,
+            hexes: r.quality.hexes,
+            hausdorff_rel: r.fidelity.hausdorff_rel,
+            min_scaled_jacobian: r.quality.min_scaled_jacobian,
+            valid: r.valid(),
+            seconds: r.total_seconds,
+        }
+    }
+}
+
+/// Mesh `soup` as [`run`] does, then again with smaller cells while the Hausdorff distance is
+/// more than `target_rel` of the diagonal: the distance a boundary strays from a curved surface
+/// goes about as the square of the cells, so each run's cells are the last run's times the
+/// square root of the target over its distance, and [`tolerance::TARGET_SHRINK_MARGIN`], within
+/// [`tolerance::TARGET_SHRINK_RANGE`]. Up to [`tolerance::TARGET_RUNS`] runs, and none that would
+/// have more than [`tolerance::TARGET_MAX_GROWTH`] times the first run's hexes. The mesh kept is
+/// the first within the target, or, if none is, the nearest one; a mesh fit for analysis before
+/// one that is not. An error in a later run ends the search and keeps the best mesh so far (the
+/// report says why); an error in the first is the run's error.
+pub fn run_within(
+    soup: &TriangleSoup,
+    params: &Params,
+    target_rel: f64,
+    progress: &dyn Fn(&str),
+) -> Result<RunOutput, PipelineError> {
+    let start = Instant::now();
+    let first = run(soup, params, progress)?;
+    let mut runs = vec![TargetRun::of(&first)];
+    let rank = |r: &TargetRun| (r.valid, r.hausdorff_rel <= target_rel, -r.hausdorff_rel);
+    let (mut best, mut kept) = (first, 0);
+    let mut stopped = None;
+    while !(runs[kept].valid && runs[kept].hausdorff_rel <= target_rel) {
+        if runs.len() >= tolerance::TARGET_RUNS {
+            stopped = Some(format!("{} runs made", runs.len()));
+            break;
+        }
+        let last = runs.last().unwrap();
+        let (least, most) = tolerance::TARGET_SHRINK_RANGE;
+        let shrink = ((target_rel / last.hausdorff_rel).sqrt() * tolerance::TARGET_SHRINK_MARGIN).clamp(least, most);
+        let h = last.cell_size * shrink;
+        let expected = runs[0].hexes as f64 * (runs[0].cell_size / h).powi(3);
+        if expected > tolerance::TARGET_MAX_GROWTH * runs[0].hexes as f64 {
+            stopped = Some(format!(
+                "cells of {h:.4e} would give about {expected:.0} hexes, more than {} times the first run's",
+                tolerance::TARGET_MAX_GROWTH
+            ));
+            break;
+        }
+        progress(&format!(
+            "            Hausdorff distance {:.3} % of the diagonal, more than {:.3} %: meshing again with cells of {h:.4e}",
+            100.0 * last.hausdorff_rel,
+            100.0 * target_rel
+        ));
+        match run(soup, &Params { size: Size::Absolute(h), ..params.clone() }, progress) {
+            Ok(out) => {
+                runs.push(TargetRun::of(&out));
+                let this = runs.last().unwrap();
+                if rank(this) > rank(&runs[kept]) {
+                    (best, kept) = (out, runs.len() - 1);
+                }
+            }
+            Err(e) => {
+                stopped = Some(format!("the run with cells of {h:.4e} failed: {e}"));
+                break;
+            }
+        }
+    }
+    let met = runs[kept].hausdorff_rel <= target_rel;
+    best.report.hausdorff_target = Some(HausdorffTarget {
+        target_rel,
+        met,
+        kept,
+        runs,
+        stopped: if met { None } else { stopped },
+        seconds: start.elapsed().as_secs_f64(),
+    });
+    Ok(best)
 }
 
 pub struct RunOutput {
@@ -816,6 +929,7 @@ pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Res
         fidelity,
         features_captured,
         total_seconds: clock.start.elapsed().as_secs_f64(),
+        hausdorff_target: None,
         stages: clock.stages,
     };
     let node_sets = feature_node_sets(&fitted.mesh, &quads, &world, &feature_model, h);
@@ -890,6 +1004,25 @@ impl RunReport {
         }
         let stages: Vec<String> = self.stages.iter().map(|t| format!("{} {:.2}", t.stage, t.seconds)).collect();
         s += &format!("time {:.2} s: {}", self.total_seconds, stages.join(", "));
+        if let Some(t) = &self.hausdorff_target {
+            let runs: Vec<String> = t
+                .runs
+                .iter()
+                .map(|r| format!("{:.4e} {} hexes {:.3} %", r.cell_size, r.hexes, 100.0 * r.hausdorff_rel))
+                .collect();
+            s += &format!(
+                "\nHausdorff target {:.3} % of the diagonal {} run {} of {} ({}), {:.1} s in all",
+                100.0 * t.target_rel,
+                if t.met { "met by" } else { "NOT met: the nearest mesh kept, from" },
+                t.kept + 1,
+                t.runs.len(),
+                runs.join(", "),
+                t.seconds
+            );
+            if let Some(why) = &t.stopped {
+                s += &format!(": stopped, {why}");
+            }
+        }
         if self.mesh_regions != self.bodies {
             s += &format!(
                 "\nWARNING: the solid has {} bodies but the mesh {} regions: bodies closer than the cell size were fused; use a smaller --size.",

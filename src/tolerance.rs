@@ -550,3 +550,14 @@ pub const FOLLOW_KEEP_SJ: f64 = 0.3;
 /// other sizes); the bracket 0.086 % with mean 0.967 (0.085 % and 0.965 without).
 pub const FOLLOW_MAX_SJ_LOSS: f64 = 0.1;
 pub const FOLLOW_MOVE_MIN_GAIN: f64 = 0.01;
+
+/// `--max-hausdorff` (`pipeline::run_within`): at most this many runs in all,
+pub const TARGET_RUNS: usize = 5;
+/// each with cells the last run's times the square root of the target over its distance, times
+/// this margin (the distance does not fall smoothly with the cells: featuretype strays 0.129,
+/// 0.139, 0.086 and 0.079 % of its diagonal at cells of 0.083, 0.058, 0.051 and 0.045),
+pub const TARGET_SHRINK_MARGIN: f64 = 0.9;
+/// and that factor kept within this range: cells at least a tenth smaller, at most half;
+pub const TARGET_SHRINK_RANGE: (f64, f64) = (0.5, 0.9);
+/// no run with more than this many times the first run's hexes (by the cube of the cells).
+pub const TARGET_MAX_GROWTH: f64 = 16.0;

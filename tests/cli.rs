@@ -170,3 +170,77 @@ fn inspect_describes_the_solid() {
     assert_eq!(code, 2);
     assert!(err.contains("triangle soup"), "{err}");
 }
+
+/// `--max-hausdorff`: the report's runs as the summary lists them.
+fn target_runs(extra: &[&str]) -> (i32, String, serde_json::Value) {
+    let tag = extra.join("_").replace(['-', '.'], "");
+    let (out, report) = (tmp(&format!("target{tag}.vtu")), tmp(&format!("target{tag}.json")));
+    let sphere = fixture("sphere.stl");
+    let mut args = vec!["mesh", sphere.to_str().unwrap(), "-o", out.to_str().unwrap(), "--cells", "1500"];
+    args.extend(["--report", report.to_str().unwrap()]);
+    args.extend(extra);
+    let (code, stdout, err) = hexsculpt(&args);
+    assert!(out.exists(), "{err}");
+    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    (code, stdout, json)
+}
+
+#[test]
+fn a_hausdorff_target_meshes_again_with_smaller_cells_until_the_mesh_is_within_it() {
+    // The sphere at 1,500 cells strays 0.18 % of its diagonal: 0.15 % takes a second run.
+    let (code, stdout, json) = target_runs(&["--max-hausdorff", "0.15"]);
+    assert_eq!(code, 0, "{stdout}");
+    let t = &json["hausdorff_target"];
+    let runs = t["runs"].as_array().unwrap();
+    assert!(runs.len() >= 2, "{t}");
+    let (target, kept) = (t["target_rel"].as_f64().unwrap(), t["kept"].as_u64().unwrap() as usize);
+    assert!((target - 0.0015).abs() < 1e-12);
+    assert!(t["met"].as_bool().unwrap() && t["stopped"].is_null(), "{t}");
+    assert_eq!(kept, runs.len() - 1, "the first run within the target ends the search: {t}");
+    let rel = |r: &serde_json::Value| r["hausdorff_rel"].as_f64().unwrap();
+    let size = |r: &serde_json::Value| r["cell_size"].as_f64().unwrap();
+    for w in runs.windows(2) {
+        assert!(rel(&w[0]) > target, "a run within the target is the last: {t}");
+        assert!(size(&w[1]) < 0.91 * size(&w[0]), "each run's cells smaller by a tenth at least: {t}");
+    }
+    // The mesh written is the kept run's.
+    assert!(rel(&runs[kept]) <= target);
+    assert_eq!(json["fidelity"]["hausdorff_rel"].as_f64().unwrap(), rel(&runs[kept]));
+    assert_eq!(json["grid"]["cell_size"].as_f64().unwrap(), size(&runs[kept]));
+    assert_eq!(json["quality"]["hexes"].as_u64(), runs[kept]["hexes"].as_u64());
+    let line = format!("Hausdorff target 0.150 % of the diagonal met by run {} of {}", kept + 1, runs.len());
+    assert!(stdout.contains(&line), "{stdout}");
+
+    // A target the first mesh meets: one run.
+    let (code, _, json) = target_runs(&["--max-hausdorff", "1"]);
+    assert_eq!(code, 0);
+    let t = &json["hausdorff_target"];
+    assert_eq!(t["runs"].as_array().unwrap().len(), 1, "{t}");
+    assert!(t["met"].as_bool().unwrap());
+}
+
+#[test]
+fn a_hausdorff_target_out_of_reach_keeps_the_nearest_mesh_and_says_why() {
+    // 0.001 % of the diagonal would take cells far finer than 16 times the first run's hexes
+    // allow: the search stops, the nearest mesh is written, and the summary says so.
+    let (code, stdout, json) = target_runs(&["--max-hausdorff", "0.001"]);
+    assert_eq!(code, 0, "the mesh is valid, only farther than asked: {stdout}");
+    let t = &json["hausdorff_target"];
+    assert!(!t["met"].as_bool().unwrap(), "{t}");
+    assert!(t["stopped"].as_str().unwrap().contains("more than 16 times the first run's"), "{t}");
+    let runs = t["runs"].as_array().unwrap();
+    let kept = t["kept"].as_u64().unwrap() as usize;
+    let nearest = runs.iter().map(|r| r["hausdorff_rel"].as_f64().unwrap()).fold(f64::INFINITY, f64::min);
+    assert_eq!(runs[kept]["hausdorff_rel"].as_f64().unwrap(), nearest, "{t}");
+    assert!(stdout.contains("NOT met: the nearest mesh kept, from run"), "{stdout}");
+
+    for bad in ["0", "-1", "nan", "much"] {
+        let out = tmp("target_bad.vtu");
+        let sphere = fixture("sphere.stl");
+        let arg = format!("--max-hausdorff={bad}");
+        let (code, _, err) = hexsculpt(&["mesh", sphere.to_str().unwrap(), "-o", out.to_str().unwrap(), &arg]);
+        assert_eq!(code, 2, "{bad}: {err}");
+        assert!(err.contains("is not a positive percentage"), "{err}");
+        assert!(!out.exists());
+    }
+}
