@@ -312,10 +312,11 @@ pub fn run_within(
     let start = Instant::now();
     let first = run(soup, params, progress)?;
     let mut runs = vec![TargetRun::of(&first)];
-    let rank = |r: &TargetRun| (r.valid, r.hausdorff_rel <= target_rel, -r.hausdorff_rel);
+    let within = |r: &TargetRun| r.hausdorff_rel <= target_rel;
+    let rank = |r: &TargetRun| (r.valid, within(r), -r.hausdorff_rel);
     let (mut best, mut kept) = (first, 0);
     let mut stopped = None;
-    while !(runs[kept].valid && runs[kept].hausdorff_rel <= target_rel) {
+    while !(runs[kept].valid && within(&runs[kept])) {
         if runs.len() >= tolerance::TARGET_RUNS {
             stopped = Some(format!("{} runs made", runs.len()));
             break;
@@ -351,7 +352,7 @@ pub fn run_within(
             }
         }
     }
-    let met = runs[kept].hausdorff_rel <= target_rel;
+    let met = within(&runs[kept]);
     best.report.hausdorff_target = Some(HausdorffTarget {
         target_rel,
         met,
