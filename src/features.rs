@@ -142,6 +142,23 @@ impl FeatureModel {
         self.extra_corners.iter().copied().filter(|v| base.extra_corners.binary_search(v).is_err()).collect()
     }
 
+    /// The corners made at tight turns where one curve goes on through them (two sharp edges, the
+    /// same two patches either side): a rounded tip, a corner at the scale of the cells but no
+    /// corner of the part. Each with the patches of its curve, in corner order.
+    pub fn turn_corners(&self) -> Vec<(u32, [u32; 2])> {
+        self.corners
+            .iter()
+            .filter(|k| k.valence == 2 && self.extra_corners.binary_search(&k.vertex).is_ok())
+            .filter_map(|k| {
+                let mut ends = self.curves.iter().filter(|c| {
+                    !c.closed && (c.vertices.first() == Some(&k.vertex) || c.vertices.last() == Some(&k.vertex))
+                });
+                let first = ends.next()?.patches;
+                ends.all(|c| c.patches == first).then_some((k.vertex, first))
+            })
+            .collect()
+    }
+
     /// The model with corners also at `turns` (vertices, as [`Self::turns_beyond`] gives them).
     pub fn with_turns(self, s: &Surface, turns: &[u32]) -> FeatureModel {
         if turns.is_empty() {

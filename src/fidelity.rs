@@ -17,7 +17,9 @@ pub struct FeatureCapture {
     /// an edge of the mesh boundary.
     pub curve_samples: usize,
     pub curve_capture: f64,
-    /// CAD corners, and the share of them within 0.1 h of a boundary node.
+    /// CAD corners, and the share of them within 0.1 h of a boundary node. The corners made at the
+    /// tight turns of a curve (rounded tips, see `FeatureModel::turn_corners`) are no corners of
+    /// the part: the boundary slides off them where that brings it closer to the tip.
     pub corners: usize,
     pub corner_capture: f64,
     /// Boundary quads that a CAD curve runs across instead of along their edges: the quad whose
@@ -276,20 +278,15 @@ pub fn feature_capture(
     }
     straddling.sort_unstable();
     straddling.dedup();
-    let corners_hit = features
-        .corners
-        .iter()
-        .filter(|k| {
-            let p = surface.vertices[k.vertex as usize];
-            nodes.near(p, tol).next().is_some()
-        })
-        .count();
+    let turns: Vec<u32> = features.turn_corners().into_iter().map(|(v, _)| v).collect();
+    let cad: Vec<u32> = features.corners.iter().map(|k| k.vertex).filter(|v| !turns.contains(v)).collect();
+    let corners_hit = cad.iter().filter(|&&v| nodes.near(surface.vertices[v as usize], tol).next().is_some()).count();
     let share = |a: usize, b: usize| if b == 0 { 1.0 } else { a as f64 / b as f64 };
     FeatureCapture {
         curve_samples: samples,
         curve_capture: share(hit, samples),
-        corners: features.corners.len(),
-        corner_capture: share(corners_hit, features.corners.len()),
+        corners: cad.len(),
+        corner_capture: share(corners_hit, cad.len()),
         straddling_quads: straddling.len(),
     }
 }

@@ -1044,7 +1044,9 @@ fn run_once(
         (fitted, hex::follow::FollowStats::default())
     } else {
         let planar: Vec<bool> = feature_model.patches.iter().map(|p| p.planar).collect();
-        hex::follow::follow(fitted, &projector, &solid, &planar, world.bbox.diagonal())?
+        let turns: Vec<(glam::DVec3, [u32; 2])> =
+            feature_model.turn_corners().into_iter().map(|(v, pair)| (solid.vertices[v as usize], pair)).collect();
+        hex::follow::follow(fitted, &projector, &solid, &planar, &turns, world.bbox.diagonal())?
     };
     check(v, "follow", || fitted.mesh.validate())?;
     // Back to the input's coordinates.
@@ -1061,10 +1063,12 @@ fn run_once(
         } else {
             format!(
                 "{} boundary node moves along their patches and curves ({} along curves, {} with the node under \
-                 them): the boundary {:.3} -> {:.3} % of the diagonal from the surface at its farthest",
+                 them; {} of corners at tight turns): the boundary {:.3} -> {:.3} % of the diagonal from the surface \
+                 at its farthest",
                 follow.moves,
                 follow.curve_moves,
                 follow.moves_with_node_under,
+                follow.turn_moves,
                 100.0 * follow.farthest_before,
                 100.0 * follow.farthest_after
             )

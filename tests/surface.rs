@@ -86,6 +86,19 @@ fn rounded_tips_far_smaller_than_a_cell_become_corners() {
         let p = DVec3::from_array(k.position);
         assert!((p.truncate() - glam::DVec2::new(1.0, 1.5)).length() < 0.03, "new corner at {p}");
     }
+    // Those two are the turn corners (no corner of the part: the curve goes on through them, with
+    // the same patches either side); the part's own four are not.
+    let turns = t.turn_corners();
+    assert_eq!(turns.len(), 2);
+    for (v, pair) in &turns {
+        assert!(!f.corners.iter().any(|o| o.vertex == *v));
+        assert!(t
+            .curves
+            .iter()
+            .filter(|c| c.vertices[0] == *v || c.vertices.last() == Some(v))
+            .all(|c| c.patches == *pair));
+    }
+    assert!(f.turn_corners().is_empty());
     // At cells of 0.01 the same tip is round: no corner.
     let fine = f.clone().with_tight_turns(&s, hexsculpt::tolerance::TURN_WINDOW_REL_H * 0.01, 0.01, false);
     assert_eq!(fine.corners.len(), 4);
@@ -119,6 +132,9 @@ fn rounded_edges_far_narrower_than_a_cell_become_curves() {
     // The tips stay corners when the tight turns are added too, and the fold stays a curve.
     let tt = t.clone().with_tight_turns(&s, hexsculpt::tolerance::TURN_WINDOW_REL_H * h, h, false);
     assert_eq!((tt.curves.len(), tt.corners.len()), (9, 6));
+    // Where three curves meet, the fold's ends are corners of the part at the scale of the cells,
+    // not turns of one curve: they stay where they are.
+    assert!(tt.turn_corners().is_empty(), "{:?}", tt.turn_corners());
     // At cells of 0.01 the tip is round, and a tip of radius 0.3 at cells of 0.1 a gentle bend:
     // no fold. Nor is a tip rounded with 0.05, half a cell, tight enough (its top and bottom
     // edges still get corners there, see above).

@@ -22,7 +22,11 @@
 //! scaled Jacobian of any hex of the nodes it moves below where it was or
 //! [`tolerance::FOLLOW_KEEP_SJ`] (or the mesh's minimum, if higher), whichever is lower, nor by
 //! more than [`tolerance::FOLLOW_MAX_SJ_LOSS`], nor fold
-//! a boundary quad (see `smooth::Skin`). Corner nodes stay. Nodes move in colour classes, a class
+//! a boundary quad (see `smooth::Skin`). Corner nodes stay, but for those at the tight turns of a
+//! curve (`FeatureModel::turn_corners`): a rounded tip's corner is one vertex of it, the sharpest
+//! turn, and the chords to the nodes either side may lie farther from the tip than with the node a
+//! little along it (featuretype's floor-level tip, 0.112 % of the diagonal off with the node on
+//! the vertex and 0.080 % where it slides to). Such a node slides along the curve. Nodes move in colour classes, a class
 //! in parallel (a move with the node under it is checked again against the class's moves before
 //! it), so the result does not depend on the number of threads. Quads with every corner on one
 //! planar patch lie in its plane: their samples are not queried, and of the other quads a
@@ -58,6 +62,8 @@ pub struct FollowStats {
     pub moves_with_node_under: usize,
     /// Of `moves`, those of curve nodes (along their curves).
     pub curve_moves: usize,
+    /// Of `curve_moves`, those of nodes on corners at tight turns.
+    pub turn_moves: usize,
     /// How far the boundary quads stray from the surface (see the module), relative to the
     /// diagonal, before and after (with the input's points kept on the quads they were nearest to
     /// at the start).
@@ -231,15 +237,28 @@ fn keeps(f: &Fitted, hexes: &[(u32, f64)], moved: &[(usize, DVec3)], floor: f64)
 }
 
 /// Slide the patch nodes of the quads farthest from the surface (see the module); `solid` is the
-/// surface the mesh was fitted to, `diag` the input's diagonal.
+/// surface the mesh was fitted to, `diag` the input's diagonal, `turns` the corners at tight turns
+/// of curves (each point with the patches of the curve that goes on through it).
 pub fn follow(
     mut f: Fitted,
     projector: &Projector,
     solid: &Surface,
     planar: &[bool],
+    turns: &[(DVec3, [u32; 2])],
     diag: f64,
 ) -> Result<(Fitted, FollowStats), CgalError> {
     let mut stats = FollowStats::default();
+    // A corner at a tight turn is a rounded tip's: its node slides along the curve like the
+    // curve's other nodes.
+    let mut turn_node = vec![false; f.mesh.nodes.len()];
+    for (n, role) in f.roles.iter_mut().enumerate() {
+        if let Role::Corner(p) = *role {
+            if let Some(&(_, pair)) = turns.iter().find(|&&(q, _)| q == p) {
+                *role = Role::Curve(pair);
+                turn_node[n] = true;
+            }
+        }
+    }
     let topo = Topology::of(&f, SweepOrder::Forward, vec![true; f.mesh.nodes.len()]);
     let skin = Skin::of(&f);
     let list = f.mesh.boundary_quads();
@@ -455,6 +474,9 @@ pub fn follow(
                 }
                 if matches!(f.roles[n], Role::Curve(_)) {
                     stats.curve_moves += 1;
+                }
+                if turn_node[n] {
+                    stats.turn_moves += 1;
                 }
                 f.mesh.nodes[n] = p;
                 f.on_triangle[n] = t;
