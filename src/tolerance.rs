@@ -582,8 +582,8 @@ pub const REFINE_ABOVE_REL_DIAG: f64 = 1e-3;
 /// 0.129 %): 466 hexes split, 79,511 hexes, 0.323 %, minimum 0.237; the second round (2,382
 /// hexes split) 150,225 hexes, 0.260 %, minimum 0.204: the first mesh is kept (before rows
 /// along re-entrant curves were checked, one of them made the first round non-conformal: 79,782
-/// hexes, one inverted; the second 145,783 hexes, 0.208 %, inverted ones). Marking the nodes within 0.75 and 1.5 cells instead: 0.214 % (minimum 0.300) and
-/// 0.208 % (one inverted). The refined meshes stray farther, also where the cells are finer, and
+/// hexes, one inverted; the second 145,783 hexes, 0.208 %, inverted ones). Marking the nodes
+/// within 0.75 and 1.5 cells instead: 0.214 % (minimum 0.300) and 0.208 % (one inverted). The refined meshes stray farther, also where the cells are finer, and
 /// smoothing takes 95-250 s instead of 13 s: the stages after the grid still judge moves by the
 /// one cell size, and transitions meet the boundary in quads far from square.
 pub const REFINE_REACH_REL_H: f64 = 0.9;

@@ -249,7 +249,8 @@ pub fn follow(
 ) -> Result<(Fitted, FollowStats), CgalError> {
     let mut stats = FollowStats::default();
     // A corner at a tight turn is a rounded tip's: its node slides along the curve like the
-    // curve's other nodes.
+    // curve's other nodes. Corner roles hold the input's vertex as it is (`assign` places corners
+    // at `solid.vertices`), so the points compare exactly.
     let mut turn_node = vec![false; f.mesh.nodes.len()];
     for (n, role) in f.roles.iter_mut().enumerate() {
         if let Role::Corner(p) = *role {
