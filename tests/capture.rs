@@ -191,13 +191,15 @@ fn rounded_tips_of_re_entrant_curves_get_corners_turn_by_turn() {
     // two are kept (0.109 %, against 0.160 % with none).
     // At the default size the turn corner's node slides along the curve, off the sharpest vertex
     // of the tip: its chords round the tip come within 0.080 % of it instead of 0.112 %, and the
-    // farthest place of the mesh is elsewhere (0.104 %, against 0.107 % with the node held).
-    for (size, turns, within) in [(Size::Auto, 3, 1.06e-3), (Size::Cells(40_000), 2, 1.15e-3)] {
+    // farthest place of the mesh is elsewhere (0.104 %, against 0.107 % with the node held). The
+    // nodes of the small holes' walls then even out their quads' spans one by one (levelling
+    // moves, `follow::takes`): 0.0995 %.
+    for (size, turns, within) in [(Size::Auto, 3, 1.0e-3), (Size::Cells(40_000), 2, 1.15e-3)] {
         let out = run(&soup("featuretype.stl"), &Params { size, ..Params::default() }, &|_| {}).unwrap();
         let r = &out.report;
         assert_eq!(r.reentrant_turn_corners, turns, "{size:?}");
         if size == Size::Auto {
-            assert!(r.follow.turn_moves > 0, "{:?}", r.follow);
+            assert!(r.follow.turn_moves > 0 && r.follow.level_moves > 0, "{:?}", r.follow);
         }
         assert!(r.fidelity.hausdorff_rel < within, "{size:?}: {}", r.fidelity.hausdorff_rel);
         assert_eq!(r.features_captured.corner_capture, 1.0, "{size:?}");

@@ -183,7 +183,9 @@ fn sub_blocks_save_half_the_containment_queries_on_a_ring() {
 /// choose the chains compare positions and costs in units coarse enough for that round-off. The
 /// optimiser's accept-or-refuse decisions still amplify round-off (before smoothing the nodes
 /// agree within 0.06 h, after it thousands differ by more than 0.01 h), so the quality agrees
-/// only closely: minima 0.227, 0.235 and 0.246 against 0.229, means within 0.0007 (0.221,
+/// only closely: minima 0.227, 0.235 and 0.246 against 0.229, means within 0.0007 (within 0.0016
+/// since the follow stage's levelling moves, a thousand of them, each free to cost a hex up to
+/// 0.1 where it keeps its quads as far from the surface; 0.221,
 /// 0.228 and 0.224 against 0.225 while the nodes around a poor hex could not make room for it;
 /// 0.149, 0.148 and 0.134 against 0.133 while re-entrant chains could run round three sides of
 /// a quad; 0.137-0.140 against 0.134 before corners between two convex chains and a re-entrant
@@ -210,7 +212,7 @@ fn featuretype_in_single_precision_meshes_the_same_at_any_rotation() {
             qb.min_scaled_jacobian
         );
         assert!(
-            (qa.mean_scaled_jacobian - qb.mean_scaled_jacobian).abs() < 0.001,
+            (qa.mean_scaled_jacobian - qb.mean_scaled_jacobian).abs() < 0.002,
             "{angles:?}: mean SJ {} against {}",
             qa.mean_scaled_jacobian,
             qb.mean_scaled_jacobian

@@ -12,7 +12,12 @@
 //! [`tolerance::FOLLOW_ABOVE_REL_DIAG`] of the diagonal, and within
 //! [`tolerance::FOLLOW_NEAR_FARTHEST`] of the farthest quad, tries steps along the frame's axes,
 //! projected back onto its patch or curve, and takes the one that brings its quads' worst nearest,
-//! if by [`tolerance::FOLLOW_MOVE_MIN_GAIN`] of it at least.
+//! if by [`tolerance::FOLLOW_MOVE_MIN_GAIN`] of it at least, or else one that keeps that worst
+//! as far and evens its quads out (`takes`): on a small hole's wall a line of nodes from rim to
+//! rim stands a few degrees off, and no node of it gains alone while the quads above and below it
+//! keep the wide span; each may move a step towards the even spread so, and the line follows
+//! node by node (featuretype at the default size: 0.104 % -> 0.0995 % of the diagonal, 1,102 of
+//! its 2,407 moves; 0.107-0.142 % against 0.109-0.144 % at 40,000 to 70,000 cells).
 //! A curve node's chords are read through the input's vertices on its curve, which are among the
 //! points above. A node whose edge to the node under it (the one interior node all its hexes
 //! have) is shorter than [`tolerance::FOLLOW_THIN_LAYER`] of its other edges also tries each step
@@ -21,7 +26,9 @@
 //! thick, and its curve's chord there strayed 0.12 cells from the curve). A move may not take the
 //! scaled Jacobian of any hex of the nodes it moves below where it was or
 //! [`tolerance::FOLLOW_KEEP_SJ`] (or the mesh's minimum, if higher), whichever is lower, nor by
-//! more than [`tolerance::FOLLOW_MAX_SJ_LOSS`], nor fold
+//! more than [`tolerance::FOLLOW_MAX_SJ_LOSS`], nor make an edge of the node's shorter than
+//! [`tolerance::SLIVER_EDGE_REL_H`] of a cell (and than it was: featuretype got two slivers from
+//! levelling moves without this), nor fold
 //! a boundary quad (see `smooth::Skin`). Corner nodes stay, but for those at the tight turns of a
 //! curve (`FeatureModel::turn_corners`): a rounded tip's corner is one vertex of it, the sharpest
 //! turn, and the chords to the nodes either side may lie farther from the tip than with the node a
@@ -36,8 +43,7 @@
 //! of the diagonal, and stops after a sweep that gains less than [`tolerance::FOLLOW_MIN_GAIN`].
 //!
 //! Not guaranteed: that the farthest point ends within any bound. A move is judged by the quads of
-//! its node only, so the greedy descent stops where evening out a row of nodes needs several to
-//! move at once.
+//! its node only, and the descent stops where the quality floor or a fold holds the nodes.
 use crate::cgal::{CgalError, SurfaceQuery};
 use crate::hex::fit::{quad_from, Fitted, QuadIncidence};
 use crate::hex::project::{Projector, Role};
@@ -64,6 +70,9 @@ pub struct FollowStats {
     pub curve_moves: usize,
     /// Of `curve_moves`, those of nodes on corners at tight turns.
     pub turn_moves: usize,
+    /// Of `moves`, those that left the node's farthest quad as far and evened its quads out (see
+    /// `takes`).
+    pub level_moves: usize,
     /// How far the boundary quads stray from the surface (see the module), relative to the
     /// diagonal, before and after (with the input's points kept on the quads they were nearest to
     /// at the start).
@@ -198,6 +207,31 @@ fn stray(d: &[f64], pts: &[DVec3; 4], near: &[u32], points: &[DVec3]) -> f64 {
     near.iter().map(|&i| off_quad(points[i as usize], pts)).chain(d.iter().copied()).fold(0.0, f64::max)
 }
 
+/// How unevenly a quad strays, for moves that leave a node's farthest quad as far (see
+/// [`takes`]): the sum of the fourth powers of the distances `stray` takes the largest of, each
+/// over `scale`. The power weighs the far ones most: a sag grows with the square of a span, so
+/// evening a wide span and a narrow one out lowers it.
+fn spread(d: &[f64], pts: &[DVec3; 4], near: &[u32], points: &[DVec3], scale: f64) -> f64 {
+    near.iter().map(|&i| off_quad(points[i as usize], pts)).chain(d.iter().copied()).map(|x| (x / scale).powi(4)).sum()
+}
+
+/// Whether a node's move to where its quads stray `far` at most, `spread` as [`spread`] sums it,
+/// gains on `now` and `spread_now` (as it is): its farthest quad comes in by
+/// [`tolerance::FOLLOW_MOVE_MIN_GAIN`] of it, or stays no farther while the spread falls by that
+/// share. The second evens out a row of wide quads next to narrow ones one node at a time: on a
+/// small hole's wall the quads above and below a node keep its farthest quad as far until each
+/// node of the line has moved.
+fn takes(now: f64, spread_now: f64, far: f64, spread: f64) -> Option<bool> {
+    let keep = 1.0 - tolerance::FOLLOW_MOVE_MIN_GAIN;
+    if far < now * keep {
+        Some(false)
+    } else if far <= now && spread < spread_now * keep {
+        Some(true)
+    } else {
+        None
+    }
+}
+
 /// A place a node may move to (the point and its surface triangle), and the node under it if that
 /// moves as far.
 type Candidate = ((DVec3, u32), Option<usize>);
@@ -307,6 +341,7 @@ pub fn follow(
     let slides = |n: usize| matches!(f.roles[n], Role::Patch(_) | Role::Surface | Role::Curve(_));
     let corner_points = crate::hex::project::CornerPoints::of(&f.roles, f.h);
     let same = tolerance::MIN_EDGE_REL_H * f.h;
+    let sliver = tolerance::SLIVER_EDGE_REL_H * f.h;
     // Nodes whose quads changed since they were last tried (all, at first).
     let mut dirty = vec![true; f.mesh.nodes.len()];
     let mut last = f64::INFINITY;
@@ -383,6 +418,18 @@ pub fn follow(
                     let coupled = u.into_iter().flat_map(|u| {
                         proj[offsets[i] + per_node..offsets[i] + 2 * per_node].iter().map(move |&c| (c, Some(u)))
                     });
+                    // No edge of the node's made a sliver's (shorter than that, and than it was).
+                    let shortest = |q: DVec3| {
+                        topo.neighbours(n)
+                            .iter()
+                            .map(|&m| (f.mesh.nodes[m as usize] - q).length())
+                            .fold(f64::INFINITY, f64::min)
+                    };
+                    let edge_now = shortest(here);
+                    let thins = |_: usize, q: DVec3| {
+                        let e = shortest(q);
+                        e < sliver && e < edge_now
+                    };
                     // Steps across a curve or a flat patch project onto one point: each taken once.
                     let mut taken: Vec<Candidate> = Vec::new();
                     for ((p, t), u) in single.chain(coupled) {
@@ -393,6 +440,7 @@ pub fn follow(
                             || taken.iter().any(|&((q, _), v)| v == u && (q - p).length() <= same);
                         if !again
                             && !corner_points.near(p)
+                            && !thins(n, p)
                             && keeps(&f, hexes, &moved, floor)
                             && skin.allows(skin_now, &f, projector, n, p)
                         {
@@ -433,16 +481,20 @@ pub fn follow(
                     o
                 })
                 .collect();
-            let moves: Vec<(usize, Candidate)> = class
+            let moves: Vec<(usize, bool, Candidate)> = class
                 .par_iter()
                 .zip(&admissible)
                 .zip(&sample_offsets)
                 .filter_map(|((&n, cands), &o)| {
                     let now = quads.of(n).map(|(qi, _)| error[qi]).fold(0.0, f64::max);
-                    let mut best: Option<(f64, Candidate)> = None;
+                    let spread_now: f64 = quads
+                        .of(n)
+                        .map(|(qi, _)| spread(&sampled[qi], &corners(&f, qi), &near[qi], &points, now))
+                        .sum();
+                    let mut best: Option<(f64, f64, bool, Candidate)> = None;
                     let mut at = o;
                     for &m in cands {
-                        let mut far: f64 = 0.0;
+                        let (mut far, mut wide): (f64, f64) = (0.0, 0.0);
                         for (qi, k, q) in moved_quads(n, m.0 .0) {
                             let mut ds = sampled[qi];
                             if !flat[qi] {
@@ -452,16 +504,19 @@ pub fn follow(
                                 at += MOVED_SAMPLES;
                             }
                             far = far.max(stray(&ds, &q, &near[qi], &points));
+                            wide += spread(&ds, &q, &near[qi], &points, now);
                         }
-                        if far < best.map_or(now * (1.0 - tolerance::FOLLOW_MOVE_MIN_GAIN), |b| b.0) {
-                            best = Some((far, m));
+                        if let Some(level) = takes(now, spread_now, far, wide) {
+                            if best.map_or(true, |(bf, bw, _, _)| (far, wide) < (bf, bw)) {
+                                best = Some((far, wide, level, m));
+                            }
                         }
                     }
-                    best.map(|(_, m)| (n, m))
+                    best.map(|(_, _, level, m)| (n, level, m))
                 })
                 .collect();
             let mut touched: Vec<usize> = Vec::new();
-            for (n, ((p, t), u)) in moves {
+            for (n, level, ((p, t), u)) in moves {
                 // Nodes under two nodes of a class may share hexes: a coupled move is checked
                 // again against the moves made before it.
                 let here = f.mesh.nodes[n];
@@ -478,6 +533,9 @@ pub fn follow(
                 }
                 if turn_node[n] {
                     stats.turn_moves += 1;
+                }
+                if level {
+                    stats.level_moves += 1;
                 }
                 f.mesh.nodes[n] = p;
                 f.on_triangle[n] = t;
@@ -549,6 +607,26 @@ mod tests {
                 assert_eq!(whole[i], unmoved[i], "corner {k}, sample {i}");
             }
         }
+    }
+
+    #[test]
+    fn a_move_gains_by_bringing_the_farthest_in_or_evening_out_beside_it() {
+        let g = tolerance::FOLLOW_MOVE_MIN_GAIN;
+        // The farthest quad comes in by the share: a plain gain, whatever the spread.
+        assert_eq!(takes(1.0, 2.0, 1.0 - 2.0 * g, 3.0), Some(false));
+        // As far, the spread lower by the share: a levelling move; by less, or farther, none.
+        assert_eq!(takes(1.0, 2.0, 1.0, 2.0 * (1.0 - 2.0 * g)), Some(true));
+        assert_eq!(takes(1.0, 2.0, 1.0, 2.0 * (1.0 - 0.5 * g)), None);
+        assert_eq!(takes(1.0, 2.0, 1.0 + 1e-9, 0.5), None);
+        // The spread weighs the far distances most: two quads at 0.9 and 0.5 of the farthest
+        // spread more than two at 0.75 each, though both sum to 1.4.
+        let q = [DVec3::ZERO, DVec3::X, DVec3::new(1.0, 1.0, 0.0), DVec3::Y];
+        let of = |a: f64, b: f64| spread(&[a, 0.0], &q, &[], &[], 1.0) + spread(&[b], &q, &[], &[], 1.0);
+        assert!((of(0.9, 0.5) - (0.9f64.powi(4) + 0.5f64.powi(4))).abs() < 1e-15);
+        assert!(of(0.75, 0.75) < (1.0 - 2.0 * g) * of(0.9, 0.5));
+        // The input's points a quad is nearest to count as its samples do.
+        let above = [DVec3::new(0.5, 0.5, 0.5)];
+        assert!((spread(&[], &q, &[0], &above, 0.5) - 1.0).abs() < 1e-12);
     }
 
     #[test]
