@@ -122,7 +122,14 @@ fn cad_parts_have_no_inverted_hexes() {
     assert!(report.frame.arc_planes.iter().sum::<usize>() > 0, "featuretype: no arc columns");
     assert!((45_000..=60_000).contains(&hexes), "featuretype: {hexes} hexes at the default size");
     let far = report.fidelity.farthest;
-    assert!(!((far[0] - 2.05).abs() < 0.1 && (far[1] - 0.14).abs() < 0.1), "farthest at the cusp {far:?}");
+    // With the rest of the boundary within 0.1 % (the follow stage's levelling moves), the
+    // cusp's tip is the farthest place again, but the fold holds it within that.
+    let at_cusp = (far[0] - 2.05).abs() < 0.1 && (far[1] - 0.14).abs() < 0.1;
+    assert!(
+        !at_cusp || report.fidelity.hausdorff_rel <= 1.0e-3,
+        "farthest at the cusp {far:?}: {}",
+        report.fidelity.hausdorff_rel
+    );
     assert!(report.grid.classify.cells_opened > 0, "featuretype: no slot opened");
     // The fold's floor end is a corner by itself; the other re-entrant tips are kept, with the
     // floor-level tip that turns by just under the feature angle over a quarter of a cell (and
