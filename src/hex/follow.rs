@@ -201,18 +201,30 @@ impl Quads {
     }
 }
 
-/// How far quad `q` (corners `pts`) strays: the farthest of its samples' distances `d` from the
-/// surface, and of its input points `near` from it.
-fn stray(d: &[f64], pts: &[DVec3; 4], near: &[u32], points: &[DVec3]) -> f64 {
-    near.iter().map(|&i| off_quad(points[i as usize], pts)).chain(d.iter().copied()).fold(0.0, f64::max)
+/// The distances quad `q` (corners `pts`) strays by: its samples' `d` from the surface, and its
+/// input points `near` from it.
+fn offs<'a>(d: &'a [f64], pts: &'a [DVec3; 4], near: &'a [u32], points: &'a [DVec3]) -> impl Iterator<Item = f64> + 'a {
+    near.iter().map(move |&i| off_quad(points[i as usize], pts)).chain(d.iter().copied())
 }
 
+/// How far a quad strays: the farthest of its [`offs`].
+fn stray(d: &[f64], pts: &[DVec3; 4], near: &[u32], points: &[DVec3]) -> f64 {
+    offs(d, pts, near, points).fold(0.0, f64::max)
+}
+
+/// The power [`spread`] raises distances to. It weighs the far ones most: a sag grows with the
+/// square of a span, so evening a wide span and a narrow one out lowers the sum.
+const SPREAD_POWER: i32 = 4;
+
 /// How unevenly a quad strays, for moves that leave a node's farthest quad as far (see
-/// [`takes`]): the sum of the fourth powers of the distances `stray` takes the largest of, each
-/// over `scale`. The power weighs the far ones most: a sag grows with the square of a span, so
-/// evening a wide span and a narrow one out lowers it.
+/// [`takes`]): the sum of its [`offs`], each over `scale`, to the [`SPREAD_POWER`].
 fn spread(d: &[f64], pts: &[DVec3; 4], near: &[u32], points: &[DVec3], scale: f64) -> f64 {
-    near.iter().map(|&i| off_quad(points[i as usize], pts)).chain(d.iter().copied()).map(|x| (x / scale).powi(4)).sum()
+    stray_and_spread(d, pts, near, points, scale).1
+}
+
+/// [`stray`] and [`spread`] in one pass over the quad's distances.
+fn stray_and_spread(d: &[f64], pts: &[DVec3; 4], near: &[u32], points: &[DVec3], scale: f64) -> (f64, f64) {
+    offs(d, pts, near, points).fold((0.0, 0.0), |(far, sum), x| (far.max(x), sum + (x / scale).powi(SPREAD_POWER)))
 }
 
 /// Whether a node's move to where its quads stray `far` at most, `spread` as [`spread`] sums it,
@@ -426,7 +438,7 @@ pub fn follow(
                             .fold(f64::INFINITY, f64::min)
                     };
                     let edge_now = shortest(here);
-                    let thins = |_: usize, q: DVec3| {
+                    let thins = |q: DVec3| {
                         let e = shortest(q);
                         e < sliver && e < edge_now
                     };
@@ -440,7 +452,7 @@ pub fn follow(
                             || taken.iter().any(|&((q, _), v)| v == u && (q - p).length() <= same);
                         if !again
                             && !corner_points.near(p)
-                            && !thins(n, p)
+                            && !thins(p)
                             && keeps(&f, hexes, &moved, floor)
                             && skin.allows(skin_now, &f, projector, n, p)
                         {
@@ -503,8 +515,9 @@ pub fn follow(
                                 }
                                 at += MOVED_SAMPLES;
                             }
-                            far = far.max(stray(&ds, &q, &near[qi], &points));
-                            wide += spread(&ds, &q, &near[qi], &points, now);
+                            let (x, w) = stray_and_spread(&ds, &q, &near[qi], &points, now);
+                            far = far.max(x);
+                            wide += w;
                         }
                         if let Some(level) = takes(now, spread_now, far, wide) {
                             if best.map_or(true, |(bf, bw, _, _)| (far, wide) < (bf, bw)) {
