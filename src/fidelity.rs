@@ -1,8 +1,10 @@
 //! How closely the mesh boundary follows the input surface: a sampled two-sided Hausdorff
-//! distance. Mesh → surface: boundary nodes, edge midpoints and quad centres, to the input
-//! (CGAL closest point). Surface → mesh: input vertices, edge midpoints and triangle centroids,
-//! to the mesh boundary (a second CGAL query structure over the boundary quads, each split in
-//! four triangles at its centroid).
+//! distance. A reader of the mesh splits each boundary quad into two triangles along one diagonal
+//! or the other, and a quad that is not flat is two different surfaces then: both are measured,
+//! and the farther counts. Mesh → surface: boundary nodes, edge midpoints, both diagonals'
+//! midpoints and the four triangles' centroids, to the input (CGAL closest point). Surface →
+//! mesh: [`surface_samples`], to the mesh boundary split each way (a CGAL query structure over
+//! each).
 use crate::cgal::{CgalError, SurfaceQuery};
 use crate::features::FeatureModel;
 use crate::hex::HexMesh;
@@ -333,33 +335,106 @@ pub(crate) fn quad_fan(nodes: &[DVec3], quads: &[[u32; 4]]) -> (Vec<DVec3>, Vec<
     (verts, tris)
 }
 
-/// `quads`: the mesh's outward boundary quads; `far`: the distance beyond which samples are listed.
+/// Points of `surface` its distance to a mesh is read at: its vertices, points along each edge of
+/// a curved patch or between two patches at most `step` apart (its midpoint at least), and across
+/// each triangle of a curved patch rows parallel to its longest edge, at most a step apart, each
+/// sampled at most a step apart: every point of the triangle is within a step of one, at about
+/// one point per square step however thin the triangle. Inside a planar patch the mesh's quads
+/// lie in its plane; where they leave it, at its edges, those edges' points read them.
+pub(crate) fn surface_samples(surface: &Surface, features: &FeatureModel, step: f64) -> Vec<DVec3> {
+    let curved = |t: usize| !features.patches[features.triangle_patch[t] as usize].planar;
+    // Every edge (its vertices in order) with the patch of each triangle at it; sorted, so that an
+    // edge's two sides are next to each other.
+    let mut edges: Vec<([u32; 2], u32)> = surface
+        .triangles
+        .iter()
+        .enumerate()
+        .flat_map(|(t, tri)| {
+            (0..3).map(move |i| {
+                let (a, b) = (tri[i], tri[(i + 1) % 3]);
+                ([a.min(b), a.max(b)], features.triangle_patch[t])
+            })
+        })
+        .collect();
+    edges.sort_unstable();
+    let mut pts = surface.vertices.clone();
+    let parts = |a: DVec3, b: DVec3| ((a - b).length() / step).ceil().max(2.0) as usize;
+    for side in edges.chunk_by(|x, y| x.0 == y.0) {
+        let [a, b] = side[0].0.map(|v| surface.vertices[v as usize]);
+        let on_curved = side.iter().any(|&(_, k)| !features.patches[k as usize].planar);
+        if on_curved || side.iter().any(|&(_, k)| k != side[0].1) {
+            let m = parts(a, b);
+            pts.extend((1..m).map(|k| a.lerp(b, k as f64 / m as f64)));
+        }
+    }
+    for t in (0..surface.triangles.len()).filter(|&t| curved(t)) {
+        // Rows parallel to the longest edge, at most a step apart and half a step from its ends,
+        // each sampled at most a step apart: a sliver is sampled along its length only.
+        let q = surface.triangle(t);
+        let i = (0..3)
+            .max_by(|&i, &j| {
+                (q[i] - q[(i + 1) % 3]).length_squared().total_cmp(&(q[j] - q[(j + 1) % 3]).length_squared())
+            })
+            .unwrap_or(0);
+        let (a, b, c) = (q[i], q[(i + 1) % 3], q[(i + 2) % 3]);
+        let base = (b - a).length();
+        let height = if base > 0.0 { (b - a).cross(c - a).length() / base } else { 0.0 };
+        let rows = (height / step).ceil().max(1.0) as usize;
+        for r in 0..rows {
+            let v = (r as f64 + 0.5) / rows as f64;
+            let (from, to) = (a.lerp(c, v), b.lerp(c, v));
+            let m = ((to - from).length() / step).ceil().max(1.0) as usize;
+            pts.extend((0..m).map(|k| from.lerp(to, (k as f64 + 0.5) / m as f64)));
+        }
+    }
+    pts
+}
+
+/// `quads` as triangles, each split along the diagonal from its corner `first` (0 or 1).
+fn quad_split(quads: &[[u32; 4]], first: usize) -> Vec<[u32; 3]> {
+    quads
+        .iter()
+        .flat_map(|q| {
+            let [a, b, c, d] = std::array::from_fn(|i| q[(first + i) % 4]);
+            [[a, b, c], [a, c, d]]
+        })
+        .collect()
+}
+
+/// `quads`: the mesh's outward boundary quads; `features`: the patches of `surface`, for
+/// [`surface_samples`]; `far`: the distance beyond which samples are listed.
 pub fn fidelity(
     mesh: &HexMesh,
     quads: &[[u32; 4]],
     surface: &Surface,
+    features: &FeatureModel,
+    h: f64,
     query: &SurfaceQuery,
     far: f64,
 ) -> Result<Fidelity, CgalError> {
     let mut far_samples = Vec::new();
-    let (verts, tris) = quad_fan(&mesh.nodes, quads);
-    let mut mesh_pts = Vec::with_capacity(quads.len() * 9);
-    for (k, q) in quads.iter().enumerate() {
+    let mut mesh_pts = Vec::with_capacity(quads.len() * 14);
+    for q in quads {
         let p = q.map(|n| mesh.nodes[n as usize]);
-        mesh_pts.push(verts[mesh.nodes.len() + k]);
+        mesh_pts.extend([(p[0] + p[2]) * 0.5, (p[1] + p[3]) * 0.5]);
         for i in 0..4 {
-            mesh_pts.push(p[i]);
-            mesh_pts.push((p[i] + p[(i + 1) % 4]) * 0.5);
+            let [a, b, c] = [p[i], p[(i + 1) % 4], p[(i + 2) % 4]];
+            mesh_pts.extend([a, (a + b) * 0.5, (a + b + c) / 3.0]);
         }
     }
     let (mesh_to_surface, far_mesh) = max_distance(query, &mesh_pts, far, &mut far_samples)?;
-    let boundary = SurfaceQuery::new(&verts, &tris, false)?;
-    let mut surf_pts = surface.vertices.clone();
-    for t in 0..surface.triangles.len() {
-        let [a, b, c] = surface.triangle(t);
-        surf_pts.extend([(a + b + c) / 3.0, (a + b) * 0.5, (b + c) * 0.5, (c + a) * 0.5]);
+    let surf_pts = surface_samples(surface, features, tolerance::SURFACE_SAMPLE_STEP_REL_H * h);
+    // The distance to the boundary split either way, the farther.
+    let mut to_mesh = vec![0.0f64; surf_pts.len()];
+    for first in 0..2 {
+        let boundary = SurfaceQuery::new(&mesh.nodes, &quad_split(quads, first), false)?;
+        for ((c, _), (d, p)) in boundary.closest_points(&surf_pts)?.iter().zip(to_mesh.iter_mut().zip(&surf_pts)) {
+            *d = d.max((*c - *p).length());
+        }
     }
-    let (surface_to_mesh, far_surface) = max_distance(&boundary, &surf_pts, far, &mut far_samples)?;
+    far_samples.extend(surf_pts.iter().zip(&to_mesh).filter(|&(_, &d)| d > far).map(|(p, _)| *p));
+    let (surface_to_mesh, far_surface) =
+        surf_pts.iter().zip(&to_mesh).fold((0.0, DVec3::ZERO), |a, (p, &d)| if d > a.0 { (d, *p) } else { a });
     let hausdorff = mesh_to_surface.max(surface_to_mesh);
     let farthest = if surface_to_mesh >= mesh_to_surface { far_surface } else { far_mesh };
     Ok(Fidelity {
@@ -371,4 +446,66 @@ pub fn fidelity(
         samples: mesh_pts.len() + surf_pts.len(),
         far_samples,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::io::stl::{StlFormat, TriangleSoup};
+
+    /// A tall cylinder of few segments: its wall, one curved patch, is made of triangles 40 steps
+    /// high and 3 wide.
+    fn tall_cylinder() -> (Surface, FeatureModel) {
+        let soup =
+            TriangleSoup { triangles: crate::shapes::cylinder(1.0, 10.0, 24), lines: None, format: StlFormat::Binary };
+        let s = crate::surface::build_surface(&soup).unwrap();
+        let f = crate::features::features(&s, 30.0);
+        (s, f)
+    }
+
+    #[test]
+    fn every_point_of_a_curved_patch_is_within_a_step_of_a_sample() {
+        let (s, f) = tall_cylinder();
+        let step = 0.25;
+        let samples = surface_samples(&s, &f, step);
+        let curved: Vec<usize> =
+            (0..s.triangles.len()).filter(|&t| !f.patches[f.triangle_patch[t] as usize].planar).collect();
+        assert!(!curved.is_empty());
+        let n = 20;
+        for &t in &curved {
+            let [a, b, c] = s.triangle(t);
+            for i in 0..=n {
+                for j in 0..=n - i {
+                    let p = (a * i as f64 + b * j as f64 + c * (n - i - j) as f64) / n as f64;
+                    let near = samples.iter().map(|&q| (q - p).length()).fold(f64::INFINITY, f64::min);
+                    assert!(near <= step, "{p:?} on triangle {t} is {near} from the nearest sample");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_planar_patch_is_sampled_along_its_edges_only() {
+        let soup = TriangleSoup {
+            triangles: crate::shapes::cuboid(DVec3::ZERO, DVec3::new(4.0, 2.0, 1.0)),
+            lines: None,
+            format: StlFormat::Binary,
+        };
+        let s = crate::surface::build_surface(&soup).unwrap();
+        let f = crate::features::features(&s, 30.0);
+        let step = 0.5;
+        let samples = surface_samples(&s, &f, step);
+        // Each of the box's 12 edges every half unit, its vertices, and nothing across the
+        // faces' diagonals.
+        let on_edge = |p: DVec3| {
+            let at = |x: f64, hi: f64| x.abs() < 1e-12 || (x - hi).abs() < 1e-12;
+            [at(p.x, 4.0), at(p.y, 2.0), at(p.z, 1.0)].iter().filter(|&&b| b).count() >= 2
+        };
+        assert!(samples.iter().all(|&p| on_edge(p)), "a sample off the box's edges");
+        let (mut sorted, before) = (samples.clone(), samples.len());
+        sorted.sort_by(|a, b| a.to_array().partial_cmp(&b.to_array()).unwrap());
+        sorted.dedup();
+        assert_eq!(sorted.len(), before, "an edge sampled twice");
+        assert_eq!(before, 8 + 4 * (7 + 3 + 1));
+    }
 }

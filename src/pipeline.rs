@@ -1095,7 +1095,7 @@ fn run_once(
         h,
     );
     let far = tolerance::REFINE_ABOVE_REL_DIAG * world.bbox.diagonal();
-    let fidelity = fidelity::fidelity(&fitted.mesh, &quads, &world, &world_query, far)?;
+    let fidelity = fidelity::fidelity(&fitted.mesh, &quads, &world, &feature_model, h, &world_query, far)?;
     let features_captured = fidelity::feature_capture(&fitted.mesh, &quads, &world, &feature_model, h);
     // Side sets: each boundary face on the patch of the input triangle closest to its centre.
     let centres: Vec<glam::DVec3> = faces

@@ -78,6 +78,15 @@ pub const SLIVER_EDGE_REL_H: f64 = 0.01;
 /// thinner than the cells (a cusp, a slot, a hole that closed) was not resolved.
 pub const FIDELITY_WARN_REL_H: f64 = 1.0;
 
+/// The input surface's distance to the mesh is read at points this many cells apart at most
+/// (`fidelity::surface_samples`): along its triangles' edges and, on curved patches, across
+/// them. Read at the triangles' vertices, edge midpoints and centroids only, long thin triangles
+/// (a cylinder's wall, a wall of featuretype's that is one triangle wide) are read at a few
+/// points along their length, and with each quad split at its centre only, the run measured the
+/// gear at 0.023 % of the diagonal and the thin ring at 0.040 % where a reader splitting the quads
+/// finds 0.038 % and 0.054 %; now 0.040 % and 0.056 % (the quads split the farther way).
+pub const SURFACE_SAMPLE_STEP_REL_H: f64 = 0.33;
+
 /// A boundary node closer than this (relative to `h`) to its closest surface point is "on" the
 /// surface, and the surface normal of its triangle is used as its outward direction.
 pub const ON_SURFACE_REL_H: f64 = 1.0e-6;

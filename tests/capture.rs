@@ -193,8 +193,9 @@ fn rounded_tips_of_re_entrant_curves_get_corners_turn_by_turn() {
     // of the tip: its chords round the tip come within 0.080 % of it instead of 0.112 %, and the
     // farthest place of the mesh is elsewhere (0.104 %, against 0.107 % with the node held). The
     // nodes of the small holes' walls then even out their quads' spans one by one (levelling
-    // moves, `follow::takes`): 0.0995 %.
-    for (size, turns, within) in [(Size::Auto, 3, 1.0e-3), (Size::Cells(40_000), 2, 1.15e-3)] {
+    // moves, `follow::takes`): 0.0995 %, read at the input's vertices and edge midpoints; 0.101 %
+    // read a third of a cell apart across its curved faces, each quad split the farther way.
+    for (size, turns, within) in [(Size::Auto, 3, 1.02e-3), (Size::Cells(40_000), 2, 1.15e-3)] {
         let out = run(&soup("featuretype.stl"), &Params { size, ..Params::default() }, &|_| {}).unwrap();
         let r = &out.report;
         assert_eq!(r.reentrant_turn_corners, turns, "{size:?}");
