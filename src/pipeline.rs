@@ -1063,13 +1063,15 @@ fn run_once(
         } else {
             format!(
                 "{} boundary node moves along their patches and curves ({} along curves, {} with the node under \
-                 them; {} of corners at tight turns; {} evening out quads beside the farthest): the boundary \
-                 {:.3} -> {:.3} % of the diagonal from the surface at its farthest",
+                 them; {} of corners at tight turns; {} evening out quads beside the farthest; {} of a farthest \
+                 quad's edge or the quad as one): the boundary {:.3} -> {:.3} % of the diagonal from the surface \
+                 at its farthest",
                 follow.moves,
                 follow.curve_moves,
                 follow.moves_with_node_under,
                 follow.turn_moves,
                 follow.level_moves,
+                follow.group_moves,
                 100.0 * follow.farthest_before,
                 100.0 * follow.farthest_after
             )

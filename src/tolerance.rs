@@ -569,6 +569,16 @@ pub const FOLLOW_KEEP_SJ: f64 = 0.3;
 /// other sizes); the bracket 0.086 % with mean 0.967 (0.085 % and 0.965 without).
 pub const FOLLOW_MAX_SJ_LOSS: f64 = 0.1;
 pub const FOLLOW_MOVE_MIN_GAIN: f64 = 0.01;
+/// Where single nodes stop, each edge of up to `FOLLOW_GROUP_QUADS` of the farthest quads, and
+/// each of those quads whole, tries moving as one (`follow::group_move`), and single nodes go on
+/// after them; `FOLLOW_GROUP_ROUNDS` times. On featuretype at the default size 9 such moves, the
+/// distance read from the written file with each quad split one way 0.1005 % -> 0.099 % of the
+/// diagonal, in 0.3 s more; at 40,000, 48,000 and 66,000 cells 0.107 -> 0.103, 0.104 -> 0.100
+/// and 0.104 -> 0.102 %. Three rounds gained no more at these sizes (and at 57,000 cells
+/// 0.111 -> 0.110 %, at seven others nothing), in 1.2 s more, and took the first percentile of
+/// scaled Jacobian from 0.547 to 0.542 (0.546 with one).
+pub const FOLLOW_GROUP_QUADS: usize = 16;
+pub const FOLLOW_GROUP_ROUNDS: usize = 1;
 
 /// `--max-hausdorff` (`pipeline::run_within`): at most this many runs in all,
 pub const TARGET_RUNS: usize = 5;

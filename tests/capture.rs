@@ -195,12 +195,14 @@ fn rounded_tips_of_re_entrant_curves_get_corners_turn_by_turn() {
     // nodes of the small holes' walls then even out their quads' spans one by one (levelling
     // moves, `follow::takes`): 0.0995 %, read at the input's vertices and edge midpoints; 0.101 %
     // read a third of a cell apart across its curved faces, each quad split the farther way.
-    for (size, turns, within) in [(Size::Auto, 3, 1.02e-3), (Size::Cells(40_000), 2, 1.15e-3)] {
+    // Where single nodes stop, a farthest quad's edges and the quad whole move as one: 0.1003 %
+    // (at 40,000 cells 0.107 % -> 0.103 %).
+    for (size, turns, within) in [(Size::Auto, 3, 1.01e-3), (Size::Cells(40_000), 2, 1.05e-3)] {
         let out = run(&soup("featuretype.stl"), &Params { size, ..Params::default() }, &|_| {}).unwrap();
         let r = &out.report;
         assert_eq!(r.reentrant_turn_corners, turns, "{size:?}");
         if size == Size::Auto {
-            assert!(r.follow.turn_moves > 0 && r.follow.level_moves > 0, "{:?}", r.follow);
+            assert!(r.follow.turn_moves > 0 && r.follow.level_moves > 0 && r.follow.group_moves > 0, "{:?}", r.follow);
         }
         assert!(r.fidelity.hausdorff_rel < within, "{size:?}: {}", r.fidelity.hausdorff_rel);
         assert_eq!(r.features_captured.corner_capture, 1.0, "{size:?}");

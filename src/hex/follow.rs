@@ -18,6 +18,11 @@
 //! keep the wide span; each may move a step towards the even spread so, and the line follows
 //! node by node (featuretype at the default size: 0.104 % -> 0.0995 % of the diagonal, 1,102 of
 //! its 2,407 moves; 0.107-0.142 % against 0.109-0.144 % at 40,000 to 70,000 cells).
+//! Where single nodes stop, the edges of the farthest quads and those quads whole try moving as
+//! one, each node by the same step projected onto its patch or curve (`group_move`), and single
+//! nodes go on after them: a twisted quad on a wall whose lines of nodes zigzag may come in only
+//! if two of its corners move together, each alone taking a hex past the floor or the quad
+//! farther ([`tolerance::FOLLOW_GROUP_QUADS`]).
 //! A curve node's chords are read through the input's vertices on its curve, which are among the
 //! points above. A node whose edge to the node under it (the one interior node all its hexes
 //! have) is shorter than [`tolerance::FOLLOW_THIN_LAYER`] of its other edges also tries each step
@@ -73,6 +78,9 @@ pub struct FollowStats {
     /// Of `moves`, those that left the node's farthest quad as far and evened its quads out (see
     /// `takes`).
     pub level_moves: usize,
+    /// Moves of two or four nodes together (a farthest quad's edge or the quad itself), where
+    /// single nodes stopped.
+    pub group_moves: usize,
     /// How far the boundary quads stray from the surface (see the module), relative to the
     /// diagonal, before and after (with the input's points kept on the quads they were nearest to
     /// at the start).
@@ -244,6 +252,103 @@ fn takes(now: f64, spread_now: f64, far: f64, spread: f64) -> Option<bool> {
     }
 }
 
+/// How far the boundary quads stray, as the stage reads it: the quads, which lie flat on a planar
+/// patch, the input's points each is nearest to, and each quad's distance now.
+struct Reading<'a> {
+    quads: &'a Quads,
+    flat: &'a [bool],
+    near: &'a [Vec<u32>],
+    points: &'a [DVec3],
+    error: &'a [f64],
+}
+
+/// A group's nodes, each with its new place and surface triangle.
+type Placed = Vec<(usize, (DVec3, u32))>;
+
+/// The best move of `group`'s nodes together, each by the same step along a frame axis (projected
+/// onto its patch or curve), that brings the farthest of their quads in by
+/// [`tolerance::FOLLOW_MOVE_MIN_GAIN`], under the rules a single node's move keeps (no hex below
+/// where it was or `floor`, no sliver made, no boundary quad folded, none onto a corner). The
+/// moves are tried on `f` and undone.
+#[allow(clippy::too_many_arguments)]
+fn group_move(
+    f: &mut Fitted,
+    topo: &Topology,
+    skin: &Skin,
+    projector: &Projector,
+    read: &Reading,
+    group: &[usize],
+    floor: f64,
+    corner_points: &crate::hex::project::CornerPoints,
+) -> Result<Option<Placed>, CgalError> {
+    let sliver = tolerance::SLIVER_EDGE_REL_H * f.h;
+    let l = group.iter().map(|&n| shortest_edge_but(f, topo, n, None)).fold(f64::INFINITY, f64::min);
+    let cands: Vec<(Role, DVec3)> = STEPS
+        .into_iter()
+        .flat_map(|s| AXIS_DIRECTIONS.iter().map(move |d| *d * (s * l)))
+        .flat_map(|d| group.iter().map(|&n| (f.roles[n], f.mesh.nodes[n] + d)).collect::<Vec<_>>())
+        .collect();
+    let proj = projector.project(&cands)?;
+    let mut affected: Vec<usize> = group.iter().flat_map(|&n| read.quads.of(n).map(|(qi, _)| qi)).collect();
+    affected.sort_unstable();
+    affected.dedup();
+    let now = affected.iter().map(|&qi| read.error[qi]).fold(0.0, f64::max);
+    let hexes = hexes_of(f, topo, group);
+    let skin_now: Vec<f64> = group.iter().map(|&n| skin.worst(f, projector, n, f.mesh.nodes[n])).collect();
+    let home: Vec<DVec3> = group.iter().map(|&n| f.mesh.nodes[n]).collect();
+    let shortest = |f: &Fitted, n: usize, q: DVec3| {
+        topo.neighbours(n).iter().map(|&m| (f.mesh.nodes[m as usize] - q).length()).fold(f64::INFINITY, f64::min)
+    };
+    let mut admissible: Vec<Placed> = Vec::new();
+    for chunk in proj.chunks(group.len()) {
+        let moved: Vec<(usize, DVec3)> = group.iter().zip(chunk).map(|(&n, &(p, _))| (n, p)).collect();
+        if moved.iter().any(|&(_, p)| corner_points.near(p)) || !keeps(f, &hexes, &moved, floor) {
+            continue;
+        }
+        // One node after the other, each judged with those before it moved.
+        let mut fine = true;
+        for (k, &(n, p)) in moved.iter().enumerate() {
+            let (e, e_now) = (shortest(f, n, p), shortest(f, n, f.mesh.nodes[n]));
+            if (e < sliver && e < e_now) || !skin.allows(skin_now[k], f, projector, n, p) {
+                fine = false;
+                break;
+            }
+            f.mesh.nodes[n] = p;
+        }
+        for (&n, &p) in group.iter().zip(&home) {
+            f.mesh.nodes[n] = p;
+        }
+        if fine {
+            admissible.push(group.iter().copied().zip(chunk.iter().copied()).collect());
+        }
+    }
+    if admissible.is_empty() {
+        return Ok(None);
+    }
+    let placed = |m: &[(usize, (DVec3, u32))], qi: usize| {
+        read.quads.list[qi]
+            .map(|v| m.iter().find(|&&(n, _)| n == v as usize).map_or(f.mesh.nodes[v as usize], |&(_, (p, _))| p))
+    };
+    let asked: Vec<(bool, [DVec3; 4])> =
+        admissible.iter().flat_map(|m| affected.iter().map(move |&qi| (read.flat[qi], placed(m, qi)))).collect();
+    let d = sample_distances(projector, &asked)?;
+    let mut best: Option<(f64, usize)> = None;
+    for (i, m) in admissible.iter().enumerate() {
+        let far = affected
+            .iter()
+            .enumerate()
+            .map(|(j, &qi)| {
+                let at = (i * affected.len() + j) * SAMPLES;
+                stray(&d[at..at + SAMPLES], &placed(m, qi), &read.near[qi], read.points)
+            })
+            .fold(0.0, f64::max);
+        if far < now * (1.0 - tolerance::FOLLOW_MOVE_MIN_GAIN) && best.map_or(true, |(b, _)| far < b) {
+            best = Some((far, i));
+        }
+    }
+    Ok(best.map(|(_, i)| admissible.swap_remove(i)))
+}
+
 /// A place a node may move to (the point and its surface triangle), and the node under it if that
 /// moves as far.
 type Candidate = ((DVec3, u32), Option<usize>);
@@ -356,216 +461,270 @@ pub fn follow(
     let sliver = tolerance::SLIVER_EDGE_REL_H * f.h;
     // Nodes whose quads changed since they were last tried (all, at first).
     let mut dirty = vec![true; f.mesh.nodes.len()];
-    let mut last = f64::INFINITY;
-    for _ in 0..tolerance::FOLLOW_SWEEPS {
-        let worst_now = error.iter().copied().fold(0.0, f64::max);
-        // A sweep that brought the farthest quad in by less than this share ends the stage: the
-        // last few nodes creep by the smallest step.
-        if worst_now > last * (1.0 - tolerance::FOLLOW_MIN_GAIN) {
-            break;
+    // The quads of nodes that moved, read again; their nodes dirty.
+    let remeasure = |f: &Fitted,
+                     mut touched: Vec<usize>,
+                     sampled: &mut [[f64; SAMPLES]],
+                     error: &mut [f64],
+                     dirty: &mut [bool]|
+     -> Result<(), CgalError> {
+        touched.sort_unstable();
+        touched.dedup();
+        for (&qi, ds) in touched.iter().zip(measure(f, &touched)?) {
+            sampled[qi] = ds;
+            error[qi] = stray(&ds, &corners(f, qi), &near[qi], &points);
+            quads.list[qi].iter().for_each(|&m| dirty[m as usize] = true);
         }
-        last = worst_now;
-        let mut active: Vec<usize> = quads
-            .list
-            .iter()
-            .zip(&error)
-            .filter(|(_, &e)| e > above.max(tolerance::FOLLOW_NEAR_FARTHEST * worst_now))
-            .flat_map(|(q, _)| q.map(|m| m as usize))
-            .filter(|&n| slides(n) && dirty[n])
-            .collect();
-        active.sort_unstable();
-        active.dedup();
-        if active.is_empty() {
-            break;
-        }
-        stats.tried += active.len();
-        // Only the nodes tried now are clean: one not tried yet (its quads below the bar) still
-        // has to be, once the bar falls to it.
-        active.iter().for_each(|&n| dirty[n] = false);
-        let mut moved = 0;
-        for class in colour_classes(&active, &f, &topo) {
-            // Candidates along the patch, projected by role in one batch: the node alone, by steps
-            // of its edges, and the node with the node under it moved as far (a hex of the layer
-            // under the boundary squeezed thin, its outer face moved alone, turns over), by steps
-            // of its other edges.
-            let beneath: Vec<Option<(usize, f64)>> = class
-                .iter()
-                .map(|&n| {
-                    under(&f, &topo, n).map(|u| (u, shortest_edge_but(&f, &topo, n, Some(u)))).filter(|&(u, other)| {
-                        (f.mesh.nodes[u] - f.mesh.nodes[n]).length() < tolerance::FOLLOW_THIN_LAYER * other
-                    })
-                })
-                .collect();
-            let steps_of = |n: usize, l: f64| {
-                let (p, role) = (f.mesh.nodes[n], f.roles[n]);
-                STEPS.into_iter().flat_map(move |s| AXIS_DIRECTIONS.iter().map(move |d| (role, p + *d * (s * l))))
-            };
-            let per_node = AXIS_DIRECTIONS.len() * STEPS.len();
-            let cands: Vec<(Role, DVec3)> = class
-                .iter()
-                .zip(&beneath)
-                .flat_map(|(&n, &below)| {
-                    steps_of(n, shortest_edge_but(&f, &topo, n, None))
-                        .chain(below.into_iter().flat_map(move |(_, other)| steps_of(n, other)))
-                })
-                .collect();
-            let proj = projector.project(&cands)?;
-            let mut offsets = Vec::with_capacity(class.len());
-            let mut at = 0;
-            for below in &beneath {
-                offsets.push(at);
-                at += per_node * (1 + usize::from(below.is_some()));
-            }
-            // The candidates each node may take (with the node under it, if it moves too): no
-            // hex of theirs below where it was or the floor, no boundary quad folded.
-            let admissible: Vec<Vec<Candidate>> = class
-                .par_iter()
-                .enumerate()
-                .map(|(i, &n)| {
-                    let here = f.mesh.nodes[n];
-                    let skin_now = skin.worst(&f, projector, n, here);
-                    let u = beneath[i].map(|(u, _)| u);
-                    let (alone, with_under) = (hexes_of(&f, &topo, &[n]), u.map(|u| hexes_of(&f, &topo, &[n, u])));
-                    let single = proj[offsets[i]..offsets[i] + per_node].iter().map(|&c| (c, None));
-                    let coupled = u.into_iter().flat_map(|u| {
-                        proj[offsets[i] + per_node..offsets[i] + 2 * per_node].iter().map(move |&c| (c, Some(u)))
-                    });
-                    // No edge of the node's made a sliver's (shorter than that, and than it was).
-                    let shortest = |q: DVec3| {
-                        topo.neighbours(n)
-                            .iter()
-                            .map(|&m| (f.mesh.nodes[m as usize] - q).length())
-                            .fold(f64::INFINITY, f64::min)
-                    };
-                    let edge_now = shortest(here);
-                    let thins = |q: DVec3| {
-                        let e = shortest(q);
-                        e < sliver && e < edge_now
-                    };
-                    // Steps across a curve or a flat patch project onto one point: each taken once.
-                    let mut taken: Vec<Candidate> = Vec::new();
-                    for ((p, t), u) in single.chain(coupled) {
-                        let moved: Vec<(usize, DVec3)> =
-                            std::iter::once((n, p)).chain(u.map(|u| (u, f.mesh.nodes[u] + (p - here)))).collect();
-                        let hexes = if u.is_some() { with_under.as_deref().unwrap_or(&alone) } else { &alone };
-                        let again = (p - here).length() <= same
-                            || taken.iter().any(|&((q, _), v)| v == u && (q - p).length() <= same);
-                        if !again
-                            && !corner_points.near(p)
-                            && !thins(p)
-                            && keeps(&f, hexes, &moved, floor)
-                            && skin.allows(skin_now, &f, projector, n, p)
-                        {
-                            taken.push(((p, t), u));
+        Ok(())
+    };
+    for round in 0..=tolerance::FOLLOW_GROUP_ROUNDS {
+        if round > 0 {
+            // Where single nodes stopped: the farthest quads' edges and the quads themselves move
+            // as one.
+            let worst = error.iter().copied().fold(0.0, f64::max);
+            let mut order: Vec<usize> =
+                (0..n_quads).filter(|&qi| error[qi] > above.max(tolerance::FOLLOW_NEAR_FARTHEST * worst)).collect();
+            order.sort_by(|&a, &b| error[b].total_cmp(&error[a]).then(a.cmp(&b)));
+            order.truncate(tolerance::FOLLOW_GROUP_QUADS);
+            let mut gained = 0;
+            // A copy to try the moves on, kept as `f` is.
+            let mut scratch = f.clone();
+            for qi in order {
+                let q = quads.list[qi].map(|m| m as usize);
+                let groups = (0..4).map(|i| vec![q[i], q[(i + 1) % 4]]).chain(std::iter::once(q.to_vec()));
+                for group in
+                    groups.map(|g| g.into_iter().filter(|&n| slides(n)).collect::<Vec<_>>()).filter(|g| g.len() >= 2)
+                {
+                    let reading = Reading { quads: &quads, flat: &flat, near: &near, points: &points, error: &error };
+                    if let Some(moved) =
+                        group_move(&mut scratch, &topo, &skin, projector, &reading, &group, floor, &corner_points)?
+                    {
+                        let mut touched: Vec<usize> = Vec::new();
+                        for &(n, (p, t)) in &moved {
+                            f.mesh.nodes[n] = p;
+                            f.on_triangle[n] = t;
+                            scratch.mesh.nodes[n] = p;
+                            scratch.on_triangle[n] = t;
+                            touched.extend(quads.of(n).map(|(qi, _)| qi));
                         }
+                        remeasure(&f, touched, &mut sampled, &mut error, &mut dirty)?;
+                        gained += 1;
                     }
-                    taken
-                })
-                .collect();
-            // With the node at a candidate, the samples of its quads it moves (the others are as
-            // measured); one batch.
-            let (quads, nodes) = (&quads, &f.mesh.nodes);
-            let moved_quads = move |n: usize, p: DVec3| {
-                quads.of(n).map(move |(qi, k)| (qi, k, quad_from(&quads.list[qi], k, n, p, nodes)))
-            };
-            let flat = &flat;
-            let asked: Vec<DVec3> = class
+                }
+            }
+            stats.group_moves += gained;
+            if gained == 0 {
+                break;
+            }
+        }
+        let mut last = f64::INFINITY;
+        for _ in 0..tolerance::FOLLOW_SWEEPS {
+            let worst_now = error.iter().copied().fold(0.0, f64::max);
+            // A sweep that brought the farthest quad in by less than this share ends the stage: the
+            // last few nodes creep by the smallest step.
+            if worst_now > last * (1.0 - tolerance::FOLLOW_MIN_GAIN) {
+                break;
+            }
+            last = worst_now;
+            let mut active: Vec<usize> = quads
+                .list
                 .iter()
-                .zip(&admissible)
-                .flat_map(|(&n, cands)| {
-                    cands.iter().flat_map(move |&((p, _), _)| {
-                        moved_quads(n, p).filter(|&(qi, _, _)| !flat[qi]).flat_map(|(_, _, q)| {
-                            let at = samples(&q);
-                            samples_of_corner(0).map(|i| at[i])
+                .zip(&error)
+                .filter(|(_, &e)| e > above.max(tolerance::FOLLOW_NEAR_FARTHEST * worst_now))
+                .flat_map(|(q, _)| q.map(|m| m as usize))
+                .filter(|&n| slides(n) && dirty[n])
+                .collect();
+            active.sort_unstable();
+            active.dedup();
+            if active.is_empty() {
+                break;
+            }
+            stats.tried += active.len();
+            // Only the nodes tried now are clean: one not tried yet (its quads below the bar) still
+            // has to be, once the bar falls to it.
+            active.iter().for_each(|&n| dirty[n] = false);
+            let mut moved = 0;
+            for class in colour_classes(&active, &f, &topo) {
+                // Candidates along the patch, projected by role in one batch: the node alone, by steps
+                // of its edges, and the node with the node under it moved as far (a hex of the layer
+                // under the boundary squeezed thin, its outer face moved alone, turns over), by steps
+                // of its other edges.
+                let beneath: Vec<Option<(usize, f64)>> = class
+                    .iter()
+                    .map(|&n| {
+                        under(&f, &topo, n).map(|u| (u, shortest_edge_but(&f, &topo, n, Some(u)))).filter(
+                            |&(u, other)| {
+                                (f.mesh.nodes[u] - f.mesh.nodes[n]).length() < tolerance::FOLLOW_THIN_LAYER * other
+                            },
+                        )
+                    })
+                    .collect();
+                let steps_of = |n: usize, l: f64| {
+                    let (p, role) = (f.mesh.nodes[n], f.roles[n]);
+                    STEPS.into_iter().flat_map(move |s| AXIS_DIRECTIONS.iter().map(move |d| (role, p + *d * (s * l))))
+                };
+                let per_node = AXIS_DIRECTIONS.len() * STEPS.len();
+                let cands: Vec<(Role, DVec3)> = class
+                    .iter()
+                    .zip(&beneath)
+                    .flat_map(|(&n, &below)| {
+                        steps_of(n, shortest_edge_but(&f, &topo, n, None))
+                            .chain(below.into_iter().flat_map(move |(_, other)| steps_of(n, other)))
+                    })
+                    .collect();
+                let proj = projector.project(&cands)?;
+                let mut offsets = Vec::with_capacity(class.len());
+                let mut at = 0;
+                for below in &beneath {
+                    offsets.push(at);
+                    at += per_node * (1 + usize::from(below.is_some()));
+                }
+                // The candidates each node may take (with the node under it, if it moves too): no
+                // hex of theirs below where it was or the floor, no boundary quad folded.
+                let admissible: Vec<Vec<Candidate>> = class
+                    .par_iter()
+                    .enumerate()
+                    .map(|(i, &n)| {
+                        let here = f.mesh.nodes[n];
+                        let skin_now = skin.worst(&f, projector, n, here);
+                        let u = beneath[i].map(|(u, _)| u);
+                        let (alone, with_under) = (hexes_of(&f, &topo, &[n]), u.map(|u| hexes_of(&f, &topo, &[n, u])));
+                        let single = proj[offsets[i]..offsets[i] + per_node].iter().map(|&c| (c, None));
+                        let coupled = u.into_iter().flat_map(|u| {
+                            proj[offsets[i] + per_node..offsets[i] + 2 * per_node].iter().map(move |&c| (c, Some(u)))
+                        });
+                        // No edge of the node's made a sliver's (shorter than that, and than it was).
+                        let shortest = |q: DVec3| {
+                            topo.neighbours(n)
+                                .iter()
+                                .map(|&m| (f.mesh.nodes[m as usize] - q).length())
+                                .fold(f64::INFINITY, f64::min)
+                        };
+                        let edge_now = shortest(here);
+                        let thins = |q: DVec3| {
+                            let e = shortest(q);
+                            e < sliver && e < edge_now
+                        };
+                        // Steps across a curve or a flat patch project onto one point: each taken once.
+                        let mut taken: Vec<Candidate> = Vec::new();
+                        for ((p, t), u) in single.chain(coupled) {
+                            let moved: Vec<(usize, DVec3)> =
+                                std::iter::once((n, p)).chain(u.map(|u| (u, f.mesh.nodes[u] + (p - here)))).collect();
+                            let hexes = if u.is_some() { with_under.as_deref().unwrap_or(&alone) } else { &alone };
+                            let again = (p - here).length() <= same
+                                || taken.iter().any(|&((q, _), v)| v == u && (q - p).length() <= same);
+                            if !again
+                                && !corner_points.near(p)
+                                && !thins(p)
+                                && keeps(&f, hexes, &moved, floor)
+                                && skin.allows(skin_now, &f, projector, n, p)
+                            {
+                                taken.push(((p, t), u));
+                            }
+                        }
+                        taken
+                    })
+                    .collect();
+                // With the node at a candidate, the samples of its quads it moves (the others are as
+                // measured); one batch.
+                let (quads, nodes) = (&quads, &f.mesh.nodes);
+                let moved_quads = move |n: usize, p: DVec3| {
+                    quads.of(n).map(move |(qi, k)| (qi, k, quad_from(&quads.list[qi], k, n, p, nodes)))
+                };
+                let flat = &flat;
+                let asked: Vec<DVec3> = class
+                    .iter()
+                    .zip(&admissible)
+                    .flat_map(|(&n, cands)| {
+                        cands.iter().flat_map(move |&((p, _), _)| {
+                            moved_quads(n, p).filter(|&(qi, _, _)| !flat[qi]).flat_map(|(_, _, q)| {
+                                let at = samples(&q);
+                                samples_of_corner(0).map(|i| at[i])
+                            })
                         })
                     })
-                })
-                .collect();
-            let d = distances(projector, &asked)?;
-            // Where each node's candidates' distances start in `d`.
-            let mut at = 0;
-            let sample_offsets: Vec<usize> = class
-                .iter()
-                .zip(&admissible)
-                .map(|(&n, cands)| {
-                    let o = at;
-                    at += cands.len() * MOVED_SAMPLES * quads.of(n).filter(|&(qi, _)| !flat[qi]).count();
-                    o
-                })
-                .collect();
-            let moves: Vec<(usize, bool, Candidate)> = class
-                .par_iter()
-                .zip(&admissible)
-                .zip(&sample_offsets)
-                .filter_map(|((&n, cands), &o)| {
-                    let now = quads.of(n).map(|(qi, _)| error[qi]).fold(0.0, f64::max);
-                    let spread_now: f64 = quads
-                        .of(n)
-                        .map(|(qi, _)| spread(&sampled[qi], &corners(&f, qi), &near[qi], &points, now))
-                        .sum();
-                    let mut best: Option<(f64, f64, bool, Candidate)> = None;
-                    let mut at = o;
-                    for &m in cands {
-                        let (mut far, mut wide): (f64, f64) = (0.0, 0.0);
-                        for (qi, k, q) in moved_quads(n, m.0 .0) {
-                            let mut ds = sampled[qi];
-                            if !flat[qi] {
-                                for (i, &x) in samples_of_corner(k as usize).iter().zip(&d[at..at + MOVED_SAMPLES]) {
-                                    ds[*i] = x;
+                    .collect();
+                let d = distances(projector, &asked)?;
+                // Where each node's candidates' distances start in `d`.
+                let mut at = 0;
+                let sample_offsets: Vec<usize> = class
+                    .iter()
+                    .zip(&admissible)
+                    .map(|(&n, cands)| {
+                        let o = at;
+                        at += cands.len() * MOVED_SAMPLES * quads.of(n).filter(|&(qi, _)| !flat[qi]).count();
+                        o
+                    })
+                    .collect();
+                let moves: Vec<(usize, bool, Candidate)> = class
+                    .par_iter()
+                    .zip(&admissible)
+                    .zip(&sample_offsets)
+                    .filter_map(|((&n, cands), &o)| {
+                        let now = quads.of(n).map(|(qi, _)| error[qi]).fold(0.0, f64::max);
+                        let spread_now: f64 = quads
+                            .of(n)
+                            .map(|(qi, _)| spread(&sampled[qi], &corners(&f, qi), &near[qi], &points, now))
+                            .sum();
+                        let mut best: Option<(f64, f64, bool, Candidate)> = None;
+                        let mut at = o;
+                        for &m in cands {
+                            let (mut far, mut wide): (f64, f64) = (0.0, 0.0);
+                            for (qi, k, q) in moved_quads(n, m.0 .0) {
+                                let mut ds = sampled[qi];
+                                if !flat[qi] {
+                                    for (i, &x) in samples_of_corner(k as usize).iter().zip(&d[at..at + MOVED_SAMPLES])
+                                    {
+                                        ds[*i] = x;
+                                    }
+                                    at += MOVED_SAMPLES;
                                 }
-                                at += MOVED_SAMPLES;
+                                let (x, w) = stray_and_spread(&ds, &q, &near[qi], &points, now);
+                                far = far.max(x);
+                                wide += w;
                             }
-                            let (x, w) = stray_and_spread(&ds, &q, &near[qi], &points, now);
-                            far = far.max(x);
-                            wide += w;
-                        }
-                        if let Some(level) = takes(now, spread_now, far, wide) {
-                            if best.map_or(true, |(bf, bw, _, _)| (far, wide) < (bf, bw)) {
-                                best = Some((far, wide, level, m));
+                            if let Some(level) = takes(now, spread_now, far, wide) {
+                                if best.map_or(true, |(bf, bw, _, _)| (far, wide) < (bf, bw)) {
+                                    best = Some((far, wide, level, m));
+                                }
                             }
                         }
+                        best.map(|(_, _, level, m)| (n, level, m))
+                    })
+                    .collect();
+                let mut touched: Vec<usize> = Vec::new();
+                for (n, level, ((p, t), u)) in moves {
+                    // Nodes under two nodes of a class may share hexes: a coupled move is checked
+                    // again against the moves made before it.
+                    let here = f.mesh.nodes[n];
+                    if let Some(u) = u {
+                        let shifted = f.mesh.nodes[u] + (p - here);
+                        if !keeps(&f, &hexes_of(&f, &topo, &[n, u]), &[(n, p), (u, shifted)], floor) {
+                            continue;
+                        }
+                        f.mesh.nodes[u] = shifted;
+                        stats.moves_with_node_under += 1;
                     }
-                    best.map(|(_, _, level, m)| (n, level, m))
-                })
-                .collect();
-            let mut touched: Vec<usize> = Vec::new();
-            for (n, level, ((p, t), u)) in moves {
-                // Nodes under two nodes of a class may share hexes: a coupled move is checked
-                // again against the moves made before it.
-                let here = f.mesh.nodes[n];
-                if let Some(u) = u {
-                    let shifted = f.mesh.nodes[u] + (p - here);
-                    if !keeps(&f, &hexes_of(&f, &topo, &[n, u]), &[(n, p), (u, shifted)], floor) {
-                        continue;
+                    if matches!(f.roles[n], Role::Curve(_)) {
+                        stats.curve_moves += 1;
                     }
-                    f.mesh.nodes[u] = shifted;
-                    stats.moves_with_node_under += 1;
+                    if turn_node[n] {
+                        stats.turn_moves += 1;
+                    }
+                    if level {
+                        stats.level_moves += 1;
+                    }
+                    f.mesh.nodes[n] = p;
+                    f.on_triangle[n] = t;
+                    moved += 1;
+                    touched.extend(quads.of(n).map(|(qi, _)| qi));
                 }
-                if matches!(f.roles[n], Role::Curve(_)) {
-                    stats.curve_moves += 1;
-                }
-                if turn_node[n] {
-                    stats.turn_moves += 1;
-                }
-                if level {
-                    stats.level_moves += 1;
-                }
-                f.mesh.nodes[n] = p;
-                f.on_triangle[n] = t;
-                moved += 1;
-                touched.extend(quads.of(n).map(|(qi, _)| qi));
+                remeasure(&f, touched, &mut sampled, &mut error, &mut dirty)?;
             }
-            touched.sort_unstable();
-            touched.dedup();
-            for (&qi, ds) in touched.iter().zip(measure(&f, &touched)?) {
-                sampled[qi] = ds;
-                error[qi] = stray(&ds, &corners(&f, qi), &near[qi], &points);
-                quads.list[qi].iter().for_each(|&m| dirty[m as usize] = true);
+            stats.moves += moved;
+            if moved == 0 {
+                break;
             }
-        }
-        stats.moves += moved;
-        if moved == 0 {
-            break;
         }
     }
     stats.farthest_after = error.iter().copied().fold(0.0, f64::max) / diag;
