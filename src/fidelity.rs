@@ -308,18 +308,16 @@ pub struct Fidelity {
     pub far_samples: Vec<DVec3>,
 }
 
-/// The largest distance from `pts` to the surface of `query`, and the point it is measured from
-/// (the first of equals); the points farther than `far` are pushed onto `beyond`.
-fn max_distance(
-    query: &SurfaceQuery,
-    pts: &[DVec3],
-    far: f64,
-    beyond: &mut Vec<DVec3>,
-) -> Result<(f64, DVec3), CgalError> {
-    let distances: Vec<(f64, DVec3)> =
-        query.closest_points(pts)?.iter().zip(pts).map(|((c, _), p)| ((*c - *p).length(), *p)).collect();
-    beyond.extend(distances.iter().filter(|d| d.0 > far).map(|d| d.1));
-    Ok(distances.into_iter().fold((0.0, DVec3::ZERO), |a, b| if b.0 > a.0 { b } else { a }))
+/// The distance of each of `pts` to the surface of `query`.
+fn distances(query: &SurfaceQuery, pts: &[DVec3]) -> Result<Vec<f64>, CgalError> {
+    Ok(query.closest_points(pts)?.iter().zip(pts).map(|((c, _), p)| (*c - *p).length()).collect())
+}
+
+/// The largest of the distances `d` of `pts`, and the point it is measured from (the first of
+/// equals); the points farther than `far` are pushed onto `beyond`.
+fn farthest(pts: &[DVec3], d: &[f64], far: f64, beyond: &mut Vec<DVec3>) -> (f64, DVec3) {
+    beyond.extend(pts.iter().zip(d).filter(|&(_, &x)| x > far).map(|(p, _)| *p));
+    pts.iter().zip(d).fold((0.0, DVec3::ZERO), |a, (p, &x)| if x > a.0 { (x, *p) } else { a })
 }
 
 /// `quads` as triangles for distance queries: four round each quad's middle. The vertices are
@@ -422,19 +420,17 @@ pub fn fidelity(
             mesh_pts.extend([a, (a + b) * 0.5, (a + b + c) / 3.0]);
         }
     }
-    let (mesh_to_surface, far_mesh) = max_distance(query, &mesh_pts, far, &mut far_samples)?;
+    let (mesh_to_surface, far_mesh) = farthest(&mesh_pts, &distances(query, &mesh_pts)?, far, &mut far_samples);
     let surf_pts = surface_samples(surface, features, tolerance::SURFACE_SAMPLE_STEP_REL_H * h);
     // The distance to the boundary split either way, the farther.
     let mut to_mesh = vec![0.0f64; surf_pts.len()];
     for first in 0..2 {
         let boundary = SurfaceQuery::new(&mesh.nodes, &quad_split(quads, first), false)?;
-        for ((c, _), (d, p)) in boundary.closest_points(&surf_pts)?.iter().zip(to_mesh.iter_mut().zip(&surf_pts)) {
-            *d = d.max((*c - *p).length());
+        for (d, x) in to_mesh.iter_mut().zip(distances(&boundary, &surf_pts)?) {
+            *d = d.max(x);
         }
     }
-    far_samples.extend(surf_pts.iter().zip(&to_mesh).filter(|&(_, &d)| d > far).map(|(p, _)| *p));
-    let (surface_to_mesh, far_surface) =
-        surf_pts.iter().zip(&to_mesh).fold((0.0, DVec3::ZERO), |a, (p, &d)| if d > a.0 { (d, *p) } else { a });
+    let (surface_to_mesh, far_surface) = farthest(&surf_pts, &to_mesh, far, &mut far_samples);
     let hausdorff = mesh_to_surface.max(surface_to_mesh);
     let farthest = if surface_to_mesh >= mesh_to_surface { far_surface } else { far_mesh };
     Ok(Fidelity {

@@ -242,14 +242,29 @@ fn stray_and_spread(d: &[f64], pts: &[DVec3; 4], near: &[u32], points: &[DVec3],
 /// small hole's wall the quads above and below a node keep its farthest quad as far until each
 /// node of the line has moved.
 fn takes(now: f64, spread_now: f64, far: f64, spread: f64) -> Option<bool> {
-    let keep = 1.0 - tolerance::FOLLOW_MOVE_MIN_GAIN;
-    if far < now * keep {
+    if gains(now, far) {
         Some(false)
-    } else if far <= now && spread < spread_now * keep {
+    } else if far <= now && spread < spread_now * (1.0 - tolerance::FOLLOW_MOVE_MIN_GAIN) {
         Some(true)
     } else {
         None
     }
+}
+
+/// Does a move that leaves its quads `far` at most bring them in from `now` by
+/// [`tolerance::FOLLOW_MOVE_MIN_GAIN`] of it?
+fn gains(now: f64, far: f64) -> bool {
+    far < now * (1.0 - tolerance::FOLLOW_MOVE_MIN_GAIN)
+}
+
+/// Would node `n` at `q` make one of its edges a sliver's: shorter than
+/// [`tolerance::SLIVER_EDGE_REL_H`] of a cell, and than its shortest is where it stands?
+fn thins(f: &Fitted, topo: &Topology, n: usize, q: DVec3) -> bool {
+    let shortest = |q: DVec3| {
+        topo.neighbours(n).iter().map(|&m| (f.mesh.nodes[m as usize] - q).length()).fold(f64::INFINITY, f64::min)
+    };
+    let e = shortest(q);
+    e < tolerance::SLIVER_EDGE_REL_H * f.h && e < shortest(f.mesh.nodes[n])
 }
 
 /// How far the boundary quads stray, as the stage reads it: the quads, which lie flat on a planar
@@ -281,7 +296,6 @@ fn group_move(
     floor: f64,
     corner_points: &crate::hex::project::CornerPoints,
 ) -> Result<Option<Placed>, CgalError> {
-    let sliver = tolerance::SLIVER_EDGE_REL_H * f.h;
     let l = group.iter().map(|&n| shortest_edge_but(f, topo, n, None)).fold(f64::INFINITY, f64::min);
     let cands: Vec<(Role, DVec3)> = STEPS
         .into_iter()
@@ -296,9 +310,6 @@ fn group_move(
     let hexes = hexes_of(f, topo, group);
     let skin_now: Vec<f64> = group.iter().map(|&n| skin.worst(f, projector, n, f.mesh.nodes[n])).collect();
     let home: Vec<DVec3> = group.iter().map(|&n| f.mesh.nodes[n]).collect();
-    let shortest = |f: &Fitted, n: usize, q: DVec3| {
-        topo.neighbours(n).iter().map(|&m| (f.mesh.nodes[m as usize] - q).length()).fold(f64::INFINITY, f64::min)
-    };
     let mut admissible: Vec<Placed> = Vec::new();
     for chunk in proj.chunks(group.len()) {
         let moved: Vec<(usize, DVec3)> = group.iter().zip(chunk).map(|(&n, &(p, _))| (n, p)).collect();
@@ -308,8 +319,7 @@ fn group_move(
         // One node after the other, each judged with those before it moved.
         let mut fine = true;
         for (k, &(n, p)) in moved.iter().enumerate() {
-            let (e, e_now) = (shortest(f, n, p), shortest(f, n, f.mesh.nodes[n]));
-            if (e < sliver && e < e_now) || !skin.allows(skin_now[k], f, projector, n, p) {
+            if thins(f, topo, n, p) || !skin.allows(skin_now[k], f, projector, n, p) {
                 fine = false;
                 break;
             }
@@ -342,7 +352,7 @@ fn group_move(
                 stray(&d[at..at + SAMPLES], &placed(m, qi), &read.near[qi], read.points)
             })
             .fold(0.0, f64::max);
-        if far < now * (1.0 - tolerance::FOLLOW_MOVE_MIN_GAIN) && best.map_or(true, |(b, _)| far < b) {
+        if gains(now, far) && best.map_or(true, |(b, _)| far < b) {
             best = Some((far, i));
         }
     }
@@ -458,7 +468,6 @@ pub fn follow(
     let slides = |n: usize| matches!(f.roles[n], Role::Patch(_) | Role::Surface | Role::Curve(_));
     let corner_points = crate::hex::project::CornerPoints::of(&f.roles, f.h);
     let same = tolerance::MIN_EDGE_REL_H * f.h;
-    let sliver = tolerance::SLIVER_EDGE_REL_H * f.h;
     // Nodes whose quads changed since they were last tried (all, at first).
     let mut dirty = vec![true; f.mesh.nodes.len()];
     // The quads of nodes that moved, read again; their nodes dirty.
@@ -593,18 +602,6 @@ pub fn follow(
                         let coupled = u.into_iter().flat_map(|u| {
                             proj[offsets[i] + per_node..offsets[i] + 2 * per_node].iter().map(move |&c| (c, Some(u)))
                         });
-                        // No edge of the node's made a sliver's (shorter than that, and than it was).
-                        let shortest = |q: DVec3| {
-                            topo.neighbours(n)
-                                .iter()
-                                .map(|&m| (f.mesh.nodes[m as usize] - q).length())
-                                .fold(f64::INFINITY, f64::min)
-                        };
-                        let edge_now = shortest(here);
-                        let thins = |q: DVec3| {
-                            let e = shortest(q);
-                            e < sliver && e < edge_now
-                        };
                         // Steps across a curve or a flat patch project onto one point: each taken once.
                         let mut taken: Vec<Candidate> = Vec::new();
                         for ((p, t), u) in single.chain(coupled) {
@@ -615,7 +612,7 @@ pub fn follow(
                                 || taken.iter().any(|&((q, _), v)| v == u && (q - p).length() <= same);
                             if !again
                                 && !corner_points.near(p)
-                                && !thins(p)
+                                && !thins(&f, &topo, n, p)
                                 && keeps(&f, hexes, &moved, floor)
                                 && skin.allows(skin_now, &f, projector, n, p)
                             {
