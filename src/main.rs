@@ -142,6 +142,14 @@ struct MeshArgs {
     /// Write `.msh` output in Gmsh's binary variant (smaller, faster to read).
     #[arg(long)]
     binary: bool,
+    /// Keep every boundary node exactly on the input surface. By default the nodes of curved
+    /// faces are set off it by half the sag of their quads, outwards where the face is convex and
+    /// inwards where it is concave, so that each quad crosses the surface instead of cutting
+    /// inside it: the distance to the input halves there (a cylinder meshed with 46,000 hexes:
+    /// 0.033 % of the diagonal on the surface, 0.019 % set off), and so does the volume's error.
+    /// Corners and the nodes of flat faces never move off.
+    #[arg(long)]
+    on_surface: bool,
     /// Print nothing but errors.
     #[arg(short, long)]
     quiet: bool,
@@ -238,6 +246,7 @@ fn mesh(args: &MeshArgs) -> anyhow::Result<u8> {
         blocks: args.blocks == "on",
         smooth: !args.no_smooth,
         refine: args.refine_far,
+        on_surface: args.on_surface,
         reentrant_rows: args.reentrant_rows == "on",
         frame: match args.frame {
             FrameArg::Aabb => FrameChoice::Aabb,

@@ -3,7 +3,7 @@
 //! ```text
 //! TriangleSoup ─surface─▶ Surface ─features─▶ FeatureModel ─orient, frame─▶ GridFrame (+ Surface in
 //!   the grid's frame) ─classify─▶ CellClasses ─sculpt─▶ HexMesh
-//!   ─assign─▶ Assignment ─pillow─▶ HexMesh ─fit─▶ Fitted ─smooth─▶ Fitted ─quality, fidelity─▶ RunReport
+//!   ─assign─▶ Assignment ─pillow─▶ HexMesh ─fit─▶ Fitted ─smooth, follow, sag─▶ Fitted ─quality, fidelity─▶ RunReport
 //! ```
 //!
 //! Each stage is a function from one typed result to the next; in debug builds and tests every
@@ -81,6 +81,8 @@ pub struct Params {
     /// mesh again with the sculpted grid refined there (see [`run`]). Off by default: so far the
     /// refined meshes stray farther (see `tolerance::REFINE_REACH_REL_H`).
     pub refine: bool,
+    /// Keep every boundary node on the surface: no offset by half the quads' sag (see `hex::sag`).
+    pub on_surface: bool,
     /// Run every stage's `validate()` (always on in debug builds).
     pub validate: bool,
 }
@@ -98,6 +100,7 @@ impl Default for Params {
             smooth: true,
             reentrant_rows: true,
             refine: false,
+            on_surface: false,
             validate: cfg!(debug_assertions),
         }
     }
@@ -240,6 +243,8 @@ pub struct RunReport {
     pub smoothing: hex::smooth::SmoothStats,
     /// Boundary nodes slid nearer the surface after smoothing (see `hex::follow`).
     pub follow: hex::follow::FollowStats,
+    /// Boundary nodes set off the surface by half their quads' sag (see `hex::sag`).
+    pub sag: hex::sag::SagStats,
     pub quality: QualityReport,
     pub fidelity: fidelity::Fidelity,
     /// Capture of the CAD curves and corners by the mesh boundary.
@@ -447,9 +452,10 @@ fn check<E: ToString>(
 
 /// Boundary nodes lying on each CAD curve and corner (within [`tolerance::MIN_EDGE_REL_H`] of
 /// `h`, which covers the snapping of faces onto grid planes and is still far below any node
-/// spacing), found through a grid of the curves' segments.
+/// spacing), found through a grid of the curves' segments; `nodes` where they stood on the
+/// surface (before `hex::sag` set them off it).
 fn feature_node_sets(
-    mesh: &hex::HexMesh,
+    nodes: &[DVec3],
     quads: &[[u32; 4]],
     world: &Surface,
     features: &FeatureModel,
@@ -463,7 +469,7 @@ fn feature_node_sets(
     let mut curves = vec![Vec::new(); features.curves.len()];
     let mut corners = vec![Vec::new(); features.corners.len()];
     for &n in &boundary {
-        let p = mesh.nodes[n as usize];
+        let p = nodes[n as usize];
         if let Some(k) = features.corners.iter().position(|k| (world.vertices[k.vertex as usize] - p).length() <= tol) {
             corners[k].push(n);
         }
@@ -1040,18 +1046,15 @@ fn run_once(
         },
     );
 
-    let (mut fitted, follow) = if captured || !params.smooth {
+    let planar: Vec<bool> = feature_model.patches.iter().map(|p| p.planar).collect();
+    let (fitted, follow) = if captured || !params.smooth {
         (fitted, hex::follow::FollowStats::default())
     } else {
-        let planar: Vec<bool> = feature_model.patches.iter().map(|p| p.planar).collect();
         let turns: Vec<(glam::DVec3, [u32; 2])> =
             feature_model.turn_corners().into_iter().map(|(v, pair)| (solid.vertices[v as usize], pair)).collect();
         hex::follow::follow(fitted, &projector, &solid, &planar, &turns, world.bbox.diagonal())?
     };
     check(v, "follow", || fitted.mesh.validate())?;
-    // Back to the input's coordinates.
-    let back = rotation.transpose();
-    fitted.mesh.nodes.iter_mut().for_each(|p| *p = back * *p);
     clock.done(
         "follow",
         if follow.farthest_before > tolerance::FOLLOW_WITHIN_REL_DIAG {
@@ -1074,6 +1077,34 @@ fn run_once(
                 follow.group_moves,
                 100.0 * follow.farthest_before,
                 100.0 * follow.farthest_after
+            )
+        },
+    );
+
+    // Where the boundary nodes lie on the surface, before any is set off it: the node sets of the
+    // CAD curves and corners are read there.
+    let on_surface = fitted.mesh.nodes.clone();
+    let (mut fitted, sag) = if captured || !params.smooth || params.on_surface {
+        (fitted, hex::sag::SagStats::default())
+    } else {
+        let normals: Vec<glam::DVec3> =
+            feature_model.patches.iter().map(|p| rotation * glam::DVec3::from(p.normal)).collect();
+        hex::sag::offset(fitted, &projector, &planar, &normals)?
+    };
+    check(v, "offset", || fitted.mesh.validate())?;
+    // Back to the input's coordinates.
+    let back = rotation.transpose();
+    fitted.mesh.nodes.iter_mut().for_each(|p| *p = back * *p);
+    let on_surface: Vec<DVec3> = on_surface.into_iter().map(|p| back * p).collect();
+    clock.done(
+        "offset",
+        if params.on_surface {
+            "not run: boundary nodes kept on the surface".to_string()
+        } else {
+            format!(
+                "{} boundary nodes set off the surface by half their quads' sag (at most {:.3} h; {} with the node \
+                 under them), {} held on it by their hexes",
+                sag.nodes, sag.largest_rel_h, sag.with_under, sag.held
             )
         },
     );
@@ -1151,6 +1182,7 @@ fn run_once(
         boundary_classes,
         smoothing,
         follow,
+        sag,
         quality,
         fidelity,
         features_captured,
@@ -1160,7 +1192,7 @@ fn run_once(
         refinement: None,
         stages: clock.stages,
     };
-    let node_sets = feature_node_sets(&fitted.mesh, &quads, &world, &feature_model, h);
+    let node_sets = feature_node_sets(&on_surface, &quads, &world, &feature_model, h);
     Ok(RunOutput {
         fitted,
         scaled_jacobian,

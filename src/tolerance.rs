@@ -580,6 +580,19 @@ pub const FOLLOW_MOVE_MIN_GAIN: f64 = 0.01;
 pub const FOLLOW_GROUP_QUADS: usize = 16;
 pub const FOLLOW_GROUP_ROUNDS: usize = 1;
 
+/// Boundary nodes set off the surface by half their quads' sag (`hex::sag`) move at most this
+/// many cells. Half the sag of a quad a cell wide on a radius of half a cell is 0.13 h; the
+/// largest offsets at the default size are 0.014 h (the cylinder), 0.033 h (featuretype) and
+/// 0.035 h (plate_holes), so the bound holds only a node whose quads read a sag that is no sag
+/// (a quad across a fold).
+pub const SAG_OFFSET_MAX_REL_H: f64 = 0.1;
+
+/// `hex::sag`: the nodes of a hex that an offset would take below where it was or the mesh's
+/// minimum are set off by these shares of what they were in turn (half, a quarter), then not at
+/// all. featuretype at the default size: 4,579 nodes set off, 292 of them with the node under
+/// them, 54 held on the surface.
+pub const SAG_OFFSET_CUTS: [f64; 2] = [0.5, 0.5];
+
 /// `--max-hausdorff` (`pipeline::run_within`): at most this many runs in all,
 pub const TARGET_RUNS: usize = 5;
 /// each with cells the last run's times the square root of the target over its distance, times

@@ -209,3 +209,38 @@ fn refining_where_the_mesh_strays_brings_the_sphere_nearer() {
     // Off by default.
     assert!(mesh("sphere.stl", &params(1500)).report.refinement.is_none());
 }
+
+#[test]
+fn nodes_set_off_by_half_the_sag_bring_curved_parts_nearer_and_keep_the_rest() {
+    // At the default size (about 46,000 and 51,000 hexes): 0.033 % -> 0.019 % and 0.053 % ->
+    // 0.041 % of the diagonal. Coarser, the cylinder's farthest place is by its rims, whose hexes
+    // are the mesh's poorest (0.600) and hold their nodes on the surface.
+    let auto = Params { validate: true, ..Params::default() };
+    for name in ["cylinder.stl", "torus.stl"] {
+        let on = mesh(name, &Params { on_surface: true, ..auto.clone() });
+        let off = mesh(name, &auto);
+        let (a, b) = (&on.report, &off.report);
+        assert_eq!((a.sag.nodes, a.quality.hexes), (0, b.quality.hexes), "{name}");
+        assert!(b.sag.nodes > 0, "{name}: {:?}", b.sag);
+        assert!(
+            b.fidelity.hausdorff_rel < 0.85 * a.fidelity.hausdorff_rel,
+            "{name}: {} on the surface, {} set off",
+            a.fidelity.hausdorff_rel,
+            b.fidelity.hausdorff_rel
+        );
+        // No hex goes below the mesh's minimum, and the nodes of the CAD curves and corners are
+        // the same nodes.
+        assert!(b.quality.min_scaled_jacobian >= a.quality.min_scaled_jacobian, "{name}");
+        assert_eq!(b.quality.inverted, 0, "{name}");
+        assert_eq!(on.node_sets, off.node_sets, "{name}");
+        assert_valid(name, &off.fitted.mesh);
+        // Each node where it stood on the surface, or off it by less than the bound.
+        let bound = hexsculpt::tolerance::SAG_OFFSET_MAX_REL_H * off.fitted.h * (1.0 + 1e-9);
+        let mut moved = 0;
+        for (p, q) in on.fitted.mesh.nodes.iter().zip(&off.fitted.mesh.nodes) {
+            assert!((*p - *q).length() <= bound, "{name}: {p} -> {q}");
+            moved += usize::from(p != q);
+        }
+        assert!(moved >= b.sag.nodes, "{name}");
+    }
+}

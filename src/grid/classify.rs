@@ -156,9 +156,14 @@ pub fn classify(
     for t in &tris {
         let (lo, hi) = tri_bbox(t);
         let r: [(usize, usize); 3] = std::array::from_fn(|a| cell_range(&frame.coords[a], lo[a], hi[a]));
-        for k in r[2].0 / bs..=(r[2].1.max(r[2].0 + 1) - 1) / bs {
-            for j in r[1].0 / bs..=(r[1].1.max(r[1].0 + 1) - 1) / bs {
-                for i in r[0].0 / bs..=(r[0].1.max(r[0].0 + 1) - 1) / bs {
+        // A triangle at the grid's far side starts at its last cell, not past it.
+        let span = |a: usize, n: usize| {
+            let first = (r[a].0 / bs).min(n - 1);
+            first..=((r[a].1.max(r[a].0 + 1) - 1) / bs).clamp(first, n - 1)
+        };
+        for k in span(2, bz) {
+            for j in span(1, by) {
+                for i in span(0, bx) {
                     block[block_id(i, j, k)] = Block::Surface;
                 }
             }

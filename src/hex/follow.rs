@@ -89,12 +89,12 @@ pub struct FollowStats {
 }
 
 /// How many points of a quad [`samples`] takes.
-const SAMPLES: usize = 6;
+pub(crate) const SAMPLES: usize = 6;
 
 /// The points of a quad (corners in order) sampled for its distance from the surface: its edges'
 /// midpoints and its diagonals' midpoints. A reader of the mesh may split a quad along either
 /// diagonal, and a quad that is not flat is two different pairs of triangles then.
-fn samples(q: &[DVec3; 4]) -> [DVec3; SAMPLES] {
+pub(crate) fn samples(q: &[DVec3; 4]) -> [DVec3; SAMPLES] {
     [
         (q[0] + q[1]) * 0.5,
         (q[1] + q[2]) * 0.5,

@@ -9,6 +9,7 @@ pub mod project;
 pub mod refine;
 pub mod regularise;
 pub mod resmooth;
+pub mod sag;
 pub mod sculpt;
 pub mod smooth;
 pub mod untangle;
