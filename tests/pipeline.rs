@@ -189,9 +189,11 @@ fn a_grid_too_large_for_memory_is_refused_with_a_size_that_fits() {
 
 #[test]
 fn refining_where_the_mesh_strays_brings_the_sphere_nearer() {
-    // At 1,500 cells the sphere strays 0.18 % of its diagonal, nearly everywhere: every sculpted
-    // hex is split, sculpted again at the finer cells, and the mesh comes out nearer.
-    let p = Params { refine: true, ..params(1500) };
+    // At 1,500 cells the sphere with its nodes on the surface strays 0.18 % of its diagonal,
+    // nearly everywhere: every sculpted hex is split, sculpted again at the finer cells, and the
+    // mesh comes out nearer. (Set off by half the sags, it strays 0.14 % at a few places only,
+    // and refined there it comes out farther: the refinement is still off by default.)
+    let p = Params { refine: true, on_surface: true, ..params(1500) };
     let out = mesh("sphere.stl", &p);
     assert_valid("sphere", &out.fitted.mesh);
     let r = out.report.refinement.as_ref().expect("the first mesh strays beyond 0.1 %");
@@ -207,7 +209,7 @@ fn refining_where_the_mesh_strays_brings_the_sphere_nearer() {
     // The rounds stop once the samples still far off lie where the grid was refined already.
     assert!(r.runs.len() <= 1 + hexsculpt::tolerance::REFINE_ROUNDS);
     // Off by default.
-    assert!(mesh("sphere.stl", &params(1500)).report.refinement.is_none());
+    assert!(mesh("sphere.stl", &Params { on_surface: true, ..params(1500) }).report.refinement.is_none());
 }
 
 #[test]
