@@ -19,7 +19,7 @@
 //!
 //! At the default size the cylinder (46,368 hexes) went from 0.033 % to 0.019 % of the
 //! diagonal, the sphere from 0.044 % to 0.025 %, the thin ring from 0.056 % to 0.035 %,
-//! featuretype from 0.1005 % to 0.090 % read from the written file (its own reading stays at
+//! featuretype from 0.099 % to 0.090 % read from the written file (its own reading stays at
 //! 0.100 %: the freeform wall's tip, whose nodes its hexes hold); minima unchanged.
 //!
 //! Not guaranteed: that a node lies on the surface (by design each is off it by the largest
