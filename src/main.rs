@@ -144,10 +144,11 @@ struct MeshArgs {
     binary: bool,
     /// Keep every boundary node exactly on the input surface. By default the nodes of curved
     /// faces are set off it by half the sag of their quads, outwards where the face is convex and
-    /// inwards where it is concave, so that each quad crosses the surface instead of cutting
-    /// inside it: the distance to the input halves there (a cylinder meshed with 46,000 hexes:
-    /// 0.033 % of the diagonal on the surface, 0.019 % set off), and so does the volume's error.
-    /// Corners and the nodes of flat faces never move off.
+    /// inwards where it is concave, so that each quad crosses the surface instead of cutting its
+    /// chord: where the sag sets the distance to the input, that distance halves (a cylinder
+    /// meshed with 46,000 hexes: 0.033 % of the diagonal on the surface, 0.019 % set off), and
+    /// the volume comes nearer the solid's. Corners and the nodes of flat faces never move off;
+    /// the node sets of CAD curves and corners are the same either way.
     #[arg(long)]
     on_surface: bool,
     /// Print nothing but errors.
