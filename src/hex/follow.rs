@@ -393,8 +393,14 @@ fn keeps(f: &Fitted, hexes: &[(u32, f64)], moved: &[(usize, DVec3)], floor: f64)
     hexes.iter().all(|&(h, before)| {
         let pts = f.mesh.hexes[h as usize]
             .map(|m| moved.iter().find(|&&(n, _)| n == m as usize).map_or(f.mesh.nodes[m as usize], |&(_, p)| p));
-        scaled_jacobian(&pts) >= before.min(floor).max(before - tolerance::FOLLOW_MAX_SJ_LOSS)
+        keeps_hex(before, scaled_jacobian(&pts), floor)
     })
+}
+
+/// Does a hex whose scaled Jacobian was `before` keep it at `now`: at `before` or `floor`,
+/// whichever is lower, having lost no more than [`tolerance::FOLLOW_MAX_SJ_LOSS`]?
+pub(crate) fn keeps_hex(before: f64, now: f64, floor: f64) -> bool {
+    now >= before.min(floor).max(before - tolerance::FOLLOW_MAX_SJ_LOSS)
 }
 
 /// Slide the patch nodes of the quads farthest from the surface (see the module); `solid` is the

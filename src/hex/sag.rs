@@ -27,8 +27,9 @@
 //! does not run), nor that the farthest place comes in: where hexes hold its nodes it stays.
 use crate::cgal::CgalError;
 use crate::hex::fit::Fitted;
-use crate::hex::follow::{samples, SAMPLES};
+use crate::hex::follow::{keeps_hex, samples, SAMPLES};
 use crate::hex::project::{Projector, Role};
+use crate::hex::smooth::{SweepOrder, Topology};
 use crate::quality::{hex_points, scaled_jacobian};
 use crate::tolerance;
 use glam::DVec3;
@@ -148,6 +149,7 @@ pub fn offset(
 ) -> Result<(Fitted, SagStats), CgalError> {
     let mut stats = SagStats::default();
     let wanted = offsets(&f, projector, planar, plane_normals)?;
+    // Offsets below the length at which two corners count as one are not worth a move.
     let moved: Vec<(usize, DVec3)> = wanted
         .iter()
         .enumerate()
@@ -159,13 +161,11 @@ pub fn offset(
     }
     let before: Vec<f64> = (0..f.mesh.hexes.len()).map(|h| scaled_jacobian(&hex_points(&f.mesh, h))).collect();
     let floor = before.iter().copied().fold(f64::INFINITY, f64::min);
-    let (off, inc) = f.mesh.node_hexes();
-    let hexes_of = |n: usize| &inc[off[n] as usize..off[n + 1] as usize];
+    let topo = Topology::of(&f, SweepOrder::Forward, vec![true; f.mesh.nodes.len()]);
     let fails = |f: &Fitted, n: usize| {
-        hexes_of(n).iter().any(|&h| {
-            let b = before[h as usize];
-            scaled_jacobian(&hex_points(&f.mesh, h as usize)) < b.min(floor).max(b - tolerance::FOLLOW_MAX_SJ_LOSS)
-        })
+        topo.hexes(n)
+            .iter()
+            .any(|&h| !keeps_hex(before[h as usize], scaled_jacobian(&hex_points(&f.mesh, h as usize)), floor))
     };
     let start: Vec<DVec3> = moved.iter().map(|&(n, _)| f.mesh.nodes[n]).collect();
     // All at once, then those of failing hexes by less, until none fail: each round looks at the
@@ -200,7 +200,7 @@ pub fn offset(
         if scale[i] > 0.0 {
             continue;
         }
-        let Some(u) = under(&f, hexes_of(n), n) else { continue };
+        let Some(u) = under(&f, topo.hexes(n), n) else { continue };
         let (at_n, at_u) = (f.mesh.nodes[n], f.mesh.nodes[u]);
         f.mesh.nodes[n] = at_n + v;
         f.mesh.nodes[u] = at_u + v;
@@ -223,7 +223,9 @@ pub fn offset(
     Ok((f, stats))
 }
 
-/// The one free node all of `hexes` (node `n`'s) have besides `n`, if there is one.
+/// The one free node all of `hexes` (node `n`'s) have besides `n`, if there is one. Unlike
+/// `follow::under` it is read from the hexes alone, edge or no edge to `n`; the two pick a
+/// different node, or one of them none, at a few nodes (4 of featuretype's at 42,000 cells).
 fn under(f: &Fitted, hexes: &[u32], n: usize) -> Option<usize> {
     let (first, rest) = hexes.split_first()?;
     let mut common: Vec<u32> = f.mesh.hexes[*first as usize].to_vec();
