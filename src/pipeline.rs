@@ -1103,8 +1103,8 @@ fn run_once(
         } else {
             format!(
                 "{} boundary nodes set off the surface by half their quads' sag (at most {:.3} h; {} with the node \
-                 under them), {} held on it by their hexes",
-                sag.nodes, sag.largest_rel_h, sag.with_under, sag.held
+                 under them, {} with their hexes' other nodes placed anew), {} held on it by their hexes",
+                sag.nodes, sag.largest_rel_h, sag.with_under, sag.with_round, sag.held
             )
         },
     );

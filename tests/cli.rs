@@ -187,15 +187,15 @@ fn target_runs(extra: &[&str]) -> (i32, String, serde_json::Value) {
 
 #[test]
 fn a_hausdorff_target_meshes_again_with_smaller_cells_until_the_mesh_is_within_it() {
-    // The sphere at 1,500 cells strays 0.14 % of its diagonal (0.18 % with every node on the
-    // surface, `--on-surface`): 0.12 % takes a second run.
-    let (code, stdout, json) = target_runs(&["--max-hausdorff", "0.12"]);
+    // The sphere at 1,500 cells strays 0.095 % of its diagonal (0.18 % with every node on the
+    // surface, `--on-surface`): 0.085 % takes a second run (0.077 %).
+    let (code, stdout, json) = target_runs(&["--max-hausdorff", "0.085"]);
     assert_eq!(code, 0, "{stdout}");
     let t = &json["hausdorff_target"];
     let runs = t["runs"].as_array().unwrap();
     assert!(runs.len() >= 2, "{t}");
     let (target, kept) = (t["target_rel"].as_f64().unwrap(), t["kept"].as_u64().unwrap() as usize);
-    assert!((target - 0.0012).abs() < 1e-12);
+    assert!((target - 0.00085).abs() < 1e-12);
     assert!(t["met"].as_bool().unwrap() && t["stopped"].is_null(), "{t}");
     assert_eq!(kept, runs.len() - 1, "the first run within the target ends the search: {t}");
     let rel = |r: &serde_json::Value| r["hausdorff_rel"].as_f64().unwrap();
@@ -209,7 +209,7 @@ fn a_hausdorff_target_meshes_again_with_smaller_cells_until_the_mesh_is_within_i
     assert_eq!(json["fidelity"]["hausdorff_rel"].as_f64().unwrap(), rel(&runs[kept]));
     assert_eq!(json["grid"]["cell_size"].as_f64().unwrap(), size(&runs[kept]));
     assert_eq!(json["quality"]["hexes"].as_u64(), runs[kept]["hexes"].as_u64());
-    let line = format!("Hausdorff target 0.120 % of the diagonal met by run {} of {}", kept + 1, runs.len());
+    let line = format!("Hausdorff target 0.085 % of the diagonal met by run {} of {}", kept + 1, runs.len());
     assert!(stdout.contains(&line), "{stdout}");
 
     // A target the first mesh meets: one run.

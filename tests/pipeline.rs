@@ -3,6 +3,7 @@ mod common;
 use common::*;
 use hexsculpt::hex::HexMesh;
 use hexsculpt::pipeline::{run, Boundary, Params, RunOutput, Size};
+use hexsculpt::quality::scaled_jacobians;
 
 fn params(cells: usize) -> Params {
     Params { size: Size::Cells(cells), validate: true, ..Params::default() }
@@ -244,5 +245,26 @@ fn nodes_set_off_by_half_the_sag_bring_curved_parts_nearer_and_keep_the_rest() {
             moved += usize::from(p != q);
         }
         assert!(moved >= b.sag.nodes, "{name}");
+        // Every hex keeps to where it was or the mesh's minimum, whichever is lower, and loses no
+        // more than the bound.
+        let (sa, sb) = (scaled_jacobians(&on.fitted.mesh), scaled_jacobians(&off.fitted.mesh));
+        let floor = sa.iter().copied().fold(f64::INFINITY, f64::min);
+        for (h, (&was, &now)) in sa.iter().zip(&sb).enumerate() {
+            let least = was.min(floor).max(was - hexsculpt::tolerance::FOLLOW_MAX_SJ_LOSS);
+            assert!(now >= least - 1e-12, "{name}: hex {h} {was} -> {now}");
+        }
+        // On the torus the hexes of 25 nodes hold them on the surface until the other nodes of
+        // their hexes are placed anew round them; then none.
+        if name == "torus.stl" {
+            assert!(b.sag.with_round > 0 && b.sag.held < b.sag.with_round, "{:?}", b.sag);
+        }
     }
+    // The bracket's held nodes (42 before they could be set off with the nodes round them placed
+    // anew, 19 after): no sliver made, the minimum kept. (Its farthest place, by a planar face's
+    // corner, stays where it is.)
+    let on = mesh("bracket_holes_fillet.stl", &Params { on_surface: true, ..auto.clone() }).report;
+    let off = mesh("bracket_holes_fillet.stl", &auto).report;
+    assert!(off.sag.with_round > 0, "{:?}", off.sag);
+    assert_eq!(off.quality.slivers, on.quality.slivers);
+    assert!(off.quality.min_scaled_jacobian >= on.quality.min_scaled_jacobian);
 }

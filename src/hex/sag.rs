@@ -15,12 +15,20 @@
 //! where it was or the mesh's minimum, whichever is lower, nor lose more than
 //! [`tolerance::FOLLOW_MAX_SJ_LOSS`]: nodes of hexes that would are set off by half as much, a
 //! quarter, then not at all; a node held so tries once more with the node under it (the one
-//! interior node all its hexes have) moved as far, which keeps the outer layer's shape.
+//! interior node all its hexes have) moved as far, which keeps the outer layer's shape, and
+//! last at its full offset with the other free nodes of its hexes, and those inside a planar
+//! patch (in its plane), placed anew round it by a compass search on their hexes' smallest scaled
+//! Jacobian (each within [`tolerance::SAG_OFFSET_MAX_REL_H`] of where it stood, no edge made
+//! thinner than [`tolerance::THIN_EDGE_REL_H`], no quad of a planar node's but the held node's
+//! farther off the surface). Hexes near the mesh's minimum hold their nodes: at a re-entrant
+//! curve on a pocket floor the layer under the floor is a tenth of a cell thick, and a curve
+//! node's move of 0.03 h along the floor tilts its hexes' short edges from 0.313 to 0.296; with
+//! the floor's nodes beside it placed anew they keep.
 //!
 //! At the default size the cylinder (46,368 hexes) went from 0.033 % to 0.019 % of the
 //! diagonal, the sphere from 0.044 % to 0.025 %, the thin ring from 0.056 % to 0.035 %,
-//! featuretype from 0.099 % to 0.090 % read from the written file (its own reading stays at
-//! 0.100 %: the freeform wall's tip, whose nodes its hexes hold); minima unchanged.
+//! featuretype from 0.099 % to 0.090 % read from the written file, then to 0.083 % with held
+//! nodes' surroundings placed anew (plate_holes 0.053 % to 0.043 %); no minimum fell.
 //!
 //! Not guaranteed: that a node lies on the surface (by design each is off it by the largest
 //! half-sag of its quads, 0.1 h at most; with [`crate::pipeline::Params::on_surface`] the stage
@@ -29,7 +37,7 @@ use crate::cgal::CgalError;
 use crate::hex::fit::Fitted;
 use crate::hex::follow::{keeps_hex, samples, SAMPLES};
 use crate::hex::project::{Projector, Role};
-use crate::hex::smooth::{SweepOrder, Topology};
+use crate::hex::smooth::{shortest_edge, SweepOrder, Topology};
 use crate::quality::{hex_points, scaled_jacobian};
 use crate::tolerance;
 use glam::DVec3;
@@ -40,6 +48,8 @@ pub struct SagStats {
     pub nodes: usize,
     /// Of `nodes`, those whose node under them moved as far.
     pub with_under: usize,
+    /// Of `nodes`, those set off with the free and planar nodes of their hexes placed anew.
+    pub with_round: usize,
     /// Nodes that would have moved but that their hexes held on the surface.
     pub held: usize,
     /// The largest offset, in cells.
@@ -162,11 +172,9 @@ pub fn offset(
     let before: Vec<f64> = (0..f.mesh.hexes.len()).map(|h| scaled_jacobian(&hex_points(&f.mesh, h))).collect();
     let floor = before.iter().copied().fold(f64::INFINITY, f64::min);
     let topo = Topology::of(&f, SweepOrder::Forward, vec![true; f.mesh.nodes.len()]);
-    let fails = |f: &Fitted, n: usize| {
-        topo.hexes(n)
-            .iter()
-            .any(|&h| !keeps_hex(before[h as usize], scaled_jacobian(&hex_points(&f.mesh, h as usize)), floor))
-    };
+    let origin = f.mesh.nodes.clone();
+    let keep = Keep { topo: &topo, origin: &origin, before: &before, floor };
+    let fails = |f: &Fitted, n: usize| keep.fails(f, n);
     let start: Vec<DVec3> = moved.iter().map(|&(n, _)| f.mesh.nodes[n]).collect();
     // All at once, then those of failing hexes by less, until none fail: each round looks at the
     // mesh as the last one left it, in node order.
@@ -212,6 +220,14 @@ pub fn offset(
             stats.with_under += 1;
         }
     }
+    // Held nodes try last at their full offset, the other nodes of their hexes placed anew.
+    let skin = Skin::of(&f);
+    for (i, &(n, v)) in moved.iter().enumerate() {
+        if scale[i] == 0.0 && placed_round(&mut f, &keep, &skin, projector, (planar, plane_normals), n, start[i] + v)? {
+            scale[i] = 1.0;
+            stats.with_round += 1;
+        }
+    }
     for (i, &(_, v)) in moved.iter().enumerate() {
         if scale[i] > 0.0 {
             stats.nodes += 1;
@@ -221,6 +237,160 @@ pub fn offset(
         }
     }
     Ok((f, stats))
+}
+
+/// What a move must keep: no hex below [`keeps_hex`] against its value before the offsets.
+struct Keep<'a> {
+    topo: &'a Topology,
+    /// Where each node stood before the offsets.
+    origin: &'a [DVec3],
+    before: &'a [f64],
+    floor: f64,
+}
+
+impl Keep<'_> {
+    /// Does a hex of node `n` fail to keep?
+    fn fails(&self, f: &Fitted, n: usize) -> bool {
+        self.topo.hexes(n).iter().any(|&h| !self.keeps(h as usize, scaled_jacobian(&hex_points(&f.mesh, h as usize))))
+    }
+
+    fn keeps(&self, h: usize, now: f64) -> bool {
+        keeps_hex(self.before[h], now, self.floor)
+    }
+}
+
+/// The boundary quads, and each node's.
+struct Skin {
+    quads: Vec<[u32; 4]>,
+    of: Vec<Vec<usize>>,
+}
+
+impl Skin {
+    fn of(f: &Fitted) -> Skin {
+        let quads = f.mesh.boundary_quads();
+        let mut of = vec![Vec::new(); f.mesh.nodes.len()];
+        for (k, q) in quads.iter().enumerate() {
+            q.iter().for_each(|&m| of[m as usize].push(k));
+        }
+        Skin { quads, of }
+    }
+
+    /// The farthest of each of quads `qs`' samples from the surface.
+    fn farthest(&self, f: &Fitted, projector: &Projector, qs: &[usize]) -> Result<Vec<f64>, CgalError> {
+        let pts: Vec<(Role, DVec3)> = qs
+            .iter()
+            .flat_map(|&k| samples(&self.quads[k].map(|m| f.mesh.nodes[m as usize])))
+            .map(|p| (Role::Surface, p))
+            .collect();
+        let d: Vec<f64> =
+            projector.project(&pts)?.iter().zip(&pts).map(|(&(c, _), &(_, p))| (c - p).length()).collect();
+        Ok(d.chunks(SAMPLES).map(|d| d.iter().copied().fold(0.0, f64::max)).collect())
+    }
+}
+
+/// Node `n` moved to `to`, the free nodes of its hexes and those inside a planar patch (in their
+/// plane) placed anew round it by [`place_anew`]: kept if every hex of theirs keeps and no quad
+/// of the planar nodes but `n`'s comes farther off the surface (a node slid over its patch's
+/// rim); otherwise all go back. `planes`: which patches are planar, and their normals.
+fn placed_round(
+    f: &mut Fitted,
+    keep: &Keep,
+    skin: &Skin,
+    projector: &Projector,
+    planes: (&[bool], &[DVec3]),
+    n: usize,
+    to: DVec3,
+) -> Result<bool, CgalError> {
+    let mut round: Vec<usize> =
+        keep.topo.hexes(n).iter().flat_map(|&h| f.mesh.hexes[h as usize]).map(|m| m as usize).collect();
+    round.sort_unstable();
+    round.dedup();
+    let round: Vec<(usize, Vec<DVec3>)> =
+        round.into_iter().filter(|&m| m != n).filter_map(|m| Some((m, directions(f, m, planes)?))).collect();
+    let mut beside: Vec<usize> = round
+        .iter()
+        .filter(|&&(m, _)| !f.roles[m].is_free())
+        .flat_map(|&(m, _)| skin.of[m].iter().copied())
+        .filter(|&q| !skin.quads[q].contains(&(n as u32)))
+        .collect();
+    beside.sort_unstable();
+    beside.dedup();
+    let off = skin.farthest(f, projector, &beside)?;
+    let at: Vec<DVec3> = std::iter::once(n).chain(round.iter().map(|&(m, _)| m)).map(|m| f.mesh.nodes[m]).collect();
+    f.mesh.nodes[n] = to;
+    for _ in 0..tolerance::SAG_PLACE_PASSES {
+        for (m, dirs) in &round {
+            place_anew(f, keep, *m, dirs);
+        }
+    }
+    let slack = tolerance::MIN_EDGE_REL_H * f.h;
+    let kept = !keep.fails(f, n)
+        && !round.iter().any(|&(m, _)| keep.fails(f, m))
+        && skin.farthest(f, projector, &beside)?.iter().zip(&off).all(|(&now, &was)| now <= was + slack);
+    if !kept {
+        std::iter::once(n).chain(round.iter().map(|&(m, _)| m)).zip(at).for_each(|(m, p)| f.mesh.nodes[m] = p);
+    }
+    Ok(kept)
+}
+
+/// The directions node `m` may be placed anew along: any for a free node, in its plane for a
+/// node inside a planar patch; none for others.
+fn directions(f: &Fitted, m: usize, (planar, normals): (&[bool], &[DVec3])) -> Option<Vec<DVec3>> {
+    match f.roles[m] {
+        Role::Free => Some(vec![DVec3::X, DVec3::NEG_X, DVec3::Y, DVec3::NEG_Y, DVec3::Z, DVec3::NEG_Z]),
+        Role::Patch(k) if planar[k as usize] => {
+            let (a, b) = normals[k as usize].any_orthonormal_pair();
+            Some(vec![a, -a, b, -b])
+        }
+        _ => None,
+    }
+}
+
+/// Compass search for node `m` along `dirs`, at steps of [`tolerance::OPTIMISE_STEPS`] of
+/// [`tolerance::SAG_PLACE_STEP_REL_H`] `h`, for the largest smallest scaled Jacobian of its
+/// hexes: no hex of its that keeps may come to fail `keep`, and no edge of its come shorter than
+/// [`tolerance::THIN_EDGE_REL_H`] `h` (or than it was, if shorter); nor may the node go farther
+/// than [`tolerance::SAG_OFFSET_MAX_REL_H`] `h` from where it stood before the offsets.
+fn place_anew(f: &mut Fitted, keep: &Keep, m: usize, dirs: &[DVec3]) {
+    let from = keep.origin[m];
+    let hexes = keep.topo.hexes(m);
+    let values =
+        |f: &Fitted| -> Vec<f64> { hexes.iter().map(|&h| scaled_jacobian(&hex_points(&f.mesh, h as usize))).collect() };
+    let mut now = values(f);
+    let mut best = now.iter().copied().fold(f64::INFINITY, f64::min);
+    let shortest = shortest_edge(f, keep.topo, m).min(tolerance::THIN_EDGE_REL_H * f.h);
+    let reach = tolerance::SAG_OFFSET_MAX_REL_H * f.h;
+    for s in tolerance::OPTIMISE_STEPS {
+        let step = s * tolerance::SAG_PLACE_STEP_REL_H * f.h;
+        loop {
+            let p = f.mesh.nodes[m];
+            let mut pick = None;
+            for d in dirs {
+                f.mesh.nodes[m] = p + *d * step;
+                if (f.mesh.nodes[m] - from).length() > reach {
+                    continue;
+                }
+                let v = values(f);
+                let w = v.iter().copied().fold(f64::INFINITY, f64::min);
+                let kept =
+                    hexes.iter().zip(v.iter().zip(&now)).all(|(&h, (&v, &was))| v >= was || keep.keeps(h as usize, v));
+                if w > best + tolerance::OPTIMISE_MIN_GAIN && kept && shortest_edge(f, keep.topo, m) >= shortest {
+                    best = w;
+                    pick = Some((f.mesh.nodes[m], v));
+                }
+            }
+            match pick {
+                Some((q, v)) => {
+                    f.mesh.nodes[m] = q;
+                    now = v;
+                }
+                None => {
+                    f.mesh.nodes[m] = p;
+                    break;
+                }
+            }
+        }
+    }
 }
 
 /// The one free node all of `hexes` (node `n`'s) have besides `n`, if there is one. Unlike
