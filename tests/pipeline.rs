@@ -260,11 +260,16 @@ fn nodes_set_off_by_half_the_sag_bring_curved_parts_nearer_and_keep_the_rest() {
         }
     }
     // The bracket's held nodes (42 before they could be set off with the nodes round them placed
-    // anew, 19 after): no sliver made, the minimum kept. (Its farthest place, by a planar face's
-    // corner, stays where it is.)
+    // anew, 5 after): no sliver made, the minimum kept, nearer (0.083 % -> 0.075 %).
     let on = mesh("bracket_holes_fillet.stl", &Params { on_surface: true, ..auto.clone() }).report;
     let off = mesh("bracket_holes_fillet.stl", &auto).report;
     assert!(off.sag.with_round > 0, "{:?}", off.sag);
     assert_eq!(off.quality.slivers, on.quality.slivers);
     assert!(off.quality.min_scaled_jacobian >= on.quality.min_scaled_jacobian);
+    assert!(
+        off.fidelity.hausdorff_rel < on.fidelity.hausdorff_rel,
+        "{} {}",
+        on.fidelity.hausdorff_rel,
+        off.fidelity.hausdorff_rel
+    );
 }

@@ -16,11 +16,11 @@
 //! [`tolerance::FOLLOW_MAX_SJ_LOSS`]: nodes of hexes that would are set off by half as much, a
 //! quarter, then not at all; a node held so tries once more with the node under it (the one
 //! interior node all its hexes have) moved as far, which keeps the outer layer's shape, and
-//! last at its full offset with the other free nodes of its hexes, and those inside a planar
-//! patch (in its plane), placed anew round it by a compass search on their hexes' smallest scaled
-//! Jacobian (each within [`tolerance::SAG_OFFSET_MAX_REL_H`] of where it stood, no edge made
-//! thinner than [`tolerance::THIN_EDGE_REL_H`], no quad of a planar node's but the held node's
-//! farther off the surface). Hexes near the mesh's minimum hold their nodes: at a re-entrant
+//! last at its full offset, half and a quarter, with the other free nodes of its hexes and those
+//! inside a planar patch (in its plane) placed anew round it by a compass search on their hexes'
+//! smallest scaled Jacobian (each within [`tolerance::SAG_OFFSET_MAX_REL_H`] of where it stood,
+//! no edge made thinner than [`tolerance::THIN_EDGE_REL_H`], no quad of a planar node's but the
+//! held node's farther off the surface). Hexes near the mesh's minimum hold their nodes: at a re-entrant
 //! curve on a pocket floor the layer under the floor is a tenth of a cell thick, and a curve
 //! node's move of 0.03 h along the floor tilts its hexes' short edges from 0.313 to 0.296; with
 //! the floor's nodes beside it placed anew they keep.
@@ -220,12 +220,19 @@ pub fn offset(
             stats.with_under += 1;
         }
     }
-    // Held nodes try last at their full offset, the other nodes of their hexes placed anew.
+    // Held nodes try last with the other nodes of their hexes placed anew round them: at their
+    // full offset, then by the same shares as before.
     let skin = Skin::of(&f);
     for (i, &(n, v)) in moved.iter().enumerate() {
-        if scale[i] == 0.0 && placed_round(&mut f, &keep, &skin, projector, (planar, plane_normals), n, start[i] + v)? {
-            scale[i] = 1.0;
-            stats.with_round += 1;
+        let mut share = 1.0;
+        for cut in std::iter::once(1.0).chain(tolerance::SAG_OFFSET_CUTS) {
+            share *= cut;
+            if scale[i] == 0.0
+                && placed_round(&mut f, &keep, &skin, projector, (planar, plane_normals), n, start[i] + v * share)?
+            {
+                scale[i] = share;
+                stats.with_round += 1;
+            }
         }
     }
     for (i, &(_, v)) in moved.iter().enumerate() {
