@@ -20,10 +20,10 @@
 //! inside a planar patch (in its plane) placed anew round it by a compass search on their hexes'
 //! smallest scaled Jacobian (each within [`tolerance::SAG_OFFSET_MAX_REL_H`] of where it stood,
 //! no edge made thinner than [`tolerance::THIN_EDGE_REL_H`], no quad of a planar node's but the
-//! held node's farther off the surface). Hexes near the mesh's minimum hold their nodes: at a re-entrant
-//! curve on a pocket floor the layer under the floor is a tenth of a cell thick, and a curve
-//! node's move of 0.03 h along the floor tilts its hexes' short edges from 0.313 to 0.296; with
-//! the floor's nodes beside it placed anew they keep.
+//! held node's farther off the surface). Hexes near the mesh's minimum hold their nodes: at a
+//! re-entrant curve on a pocket floor the layer under the floor is a tenth of a cell thick, and a
+//! curve node's move of 0.03 h along the floor tilts its hexes' short edges from 0.313 to 0.296;
+//! with the floor's nodes beside it placed anew they keep.
 //!
 //! At the default size the cylinder (46,368 hexes) went from 0.033 % to 0.019 % of the
 //! diagonal, the sphere from 0.044 % to 0.025 %, the thin ring from 0.056 % to 0.035 %,
