@@ -590,16 +590,18 @@ pub const SAG_OFFSET_MAX_REL_H: f64 = 0.1;
 /// `hex::sag`: the nodes of a hex that an offset would take below where it was or the mesh's
 /// minimum are set off by these shares of what they were in turn (half, a quarter), then not at
 /// all. featuretype at the default size: 4,630 nodes set off, 292 of them with the node under
-/// them and 51 with the nodes round them placed anew (`SAG_PLACE_PASSES`), 3 held on the surface
-/// (54 before the last try).
+/// them and 1,231 (held or cut short before) with the nodes round them placed anew
+/// (`SAG_PLACE_PASSES`), 3 held on the surface (54 before the last try).
 pub const SAG_OFFSET_CUTS: [f64; 2] = [0.5, 0.5];
 
-/// `hex::sag`: a node still held tries last, at its full offset and then by `SAG_OFFSET_CUTS`,
-/// with the other free nodes of its hexes and those inside a planar patch placed anew round it:
-/// this many passes of a compass search over them, at steps of `OPTIMISE_STEPS` of
-/// `SAG_PLACE_STEP_REL_H` cells. featuretype, read from the written file: at 42,000 cells 0.103 %
-/// -> 0.102 % of the diagonal, at 51,000 0.123 -> 0.104 %, at 57,000 0.103 -> 0.093 %, at 60,000
-/// 0.110 -> 0.094 % (at the full offset alone 0.110 %, with half too 0.100 %).
+/// `hex::sag`: a node held or cut short tries last, at its full offset and then by
+/// `SAG_OFFSET_CUTS`, with the other free nodes of its hexes and those inside a planar patch
+/// placed anew round it: this many passes of a compass search over them, at steps of
+/// `OPTIMISE_STEPS` of `SAG_PLACE_STEP_REL_H` cells. featuretype, read from the written file: the
+/// default size 0.090 -> 0.076 % of the diagonal, 51,000 cells 0.123 -> 0.104 %, 60,000 0.110 ->
+/// 0.093 %, 70,000 0.115 -> 0.094 %, but 57,000 0.103 -> 0.103 % (0.093 % with held nodes only
+/// trying; with those at the full offset only, 60,000 stayed at 0.110 %). 1.2 s more on
+/// featuretype, 0.1-0.3 s on the other parts.
 pub const SAG_PLACE_PASSES: usize = 2;
 pub const SAG_PLACE_STEP_REL_H: f64 = 0.25;
 

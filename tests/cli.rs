@@ -188,7 +188,7 @@ fn target_runs(extra: &[&str]) -> (i32, String, serde_json::Value) {
 #[test]
 fn a_hausdorff_target_meshes_again_with_smaller_cells_until_the_mesh_is_within_it() {
     // The sphere at 1,500 cells strays 0.095 % of its diagonal (0.18 % with every node on the
-    // surface, `--on-surface`): 0.085 % takes a second run (0.077 %).
+    // surface, `--on-surface`): 0.085 % takes a second run (0.080 %).
     let (code, stdout, json) = target_runs(&["--max-hausdorff", "0.085"]);
     assert_eq!(code, 0, "{stdout}");
     let t = &json["hausdorff_target"];

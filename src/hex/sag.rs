@@ -15,20 +15,22 @@
 //! where it was or the mesh's minimum, whichever is lower, nor lose more than
 //! [`tolerance::FOLLOW_MAX_SJ_LOSS`]: nodes of hexes that would are set off by half as much, a
 //! quarter, then not at all; a node held so tries once more with the node under it (the one
-//! interior node all its hexes have) moved as far, which keeps the outer layer's shape, and
-//! last at its full offset, half and a quarter, with the other free nodes of its hexes and those
-//! inside a planar patch (in its plane) placed anew round it by a compass search on their hexes'
-//! smallest scaled Jacobian (each within [`tolerance::SAG_OFFSET_MAX_REL_H`] of where it stood,
-//! no edge made thinner than [`tolerance::THIN_EDGE_REL_H`], no quad of a planar node's but the
-//! held node's farther off the surface). Hexes near the mesh's minimum hold their nodes: at a
-//! re-entrant curve on a pocket floor the layer under the floor is a tenth of a cell thick, and a
-//! curve node's move of 0.03 h along the floor tilts its hexes' short edges from 0.313 to 0.296;
-//! with the floor's nodes beside it placed anew they keep.
+//! interior node all its hexes have) moved as far, which keeps the outer layer's shape. Last, a
+//! node held or cut short tries its full offset, half and a quarter (down to the share it has),
+//! with the other free nodes of its hexes and those inside a planar patch (in its plane) placed
+//! anew round it by a compass search on their hexes' smallest scaled Jacobian (each within
+//! [`tolerance::SAG_OFFSET_MAX_REL_H`] of where it stood, no edge made thinner than
+//! [`tolerance::THIN_EDGE_REL_H`], no quad of a planar node's but the node's farther off the
+//! surface, and the node's quads no farther off at their farthest). Hexes near the mesh's minimum
+//! hold their nodes: at a re-entrant curve on a pocket floor the layer under the floor is a tenth
+//! of a cell thick, and a curve node's move of 0.03 h along the floor tilts its hexes' short edges
+//! from 0.313 to 0.296; with the floor's nodes beside it placed anew they keep.
 //!
 //! At the default size the cylinder (46,368 hexes) went from 0.033 % to 0.019 % of the
 //! diagonal, the sphere from 0.044 % to 0.025 %, the thin ring from 0.056 % to 0.035 %,
-//! featuretype from 0.099 % to 0.090 % read from the written file, then to 0.083 % with held
-//! nodes' surroundings placed anew (plate_holes 0.053 % to 0.043 %); no minimum fell.
+//! featuretype from 0.099 % to 0.090 % read from the written file, then to 0.076 % with the
+//! surroundings of held and cut-short nodes placed anew (plate_holes 0.053 % to 0.043 %, the
+//! gear 0.026 % to 0.020 %); no minimum fell.
 //!
 //! Not guaranteed: that a node lies on the surface (by design each is off it by the largest
 //! half-sag of its quads, 0.1 h at most; with [`crate::pipeline::Params::on_surface`] the stage
@@ -48,7 +50,8 @@ pub struct SagStats {
     pub nodes: usize,
     /// Of `nodes`, those whose node under them moved as far.
     pub with_under: usize,
-    /// Of `nodes`, those set off with the free and planar nodes of their hexes placed anew.
+    /// Of `nodes`, those set off (held, or cut short, before) with the free and planar nodes of
+    /// their hexes placed anew.
     pub with_round: usize,
     /// Nodes that would have moved but that their hexes held on the surface.
     pub held: usize,
@@ -220,18 +223,20 @@ pub fn offset(
             stats.with_under += 1;
         }
     }
-    // Held nodes try last with the other nodes of their hexes placed anew round them: at their
-    // full offset, then by the same shares as before.
+    // Nodes held or cut short try last with the other nodes of their hexes placed anew round
+    // them: at their full offset, then by the same shares as before, down to the one they have.
     let skin = Skin::of(&f);
     for (i, &(n, v)) in moved.iter().enumerate() {
         let mut share = 1.0;
         for cut in std::iter::once(1.0).chain(tolerance::SAG_OFFSET_CUTS) {
             share *= cut;
-            if scale[i] == 0.0
-                && placed_round(&mut f, &keep, &skin, projector, (planar, plane_normals), n, start[i] + v * share)?
-            {
+            if share <= scale[i] {
+                break;
+            }
+            if placed_round(&mut f, &keep, &skin, projector, (planar, plane_normals), n, start[i] + v * share)? {
                 scale[i] = share;
                 stats.with_round += 1;
+                break;
             }
         }
     }
@@ -296,9 +301,9 @@ impl Skin {
 }
 
 /// Node `n` moved to `to`, the free nodes of its hexes and those inside a planar patch (in their
-/// plane) placed anew round it by [`place_anew`]: kept if every hex of theirs keeps and no quad
-/// of the planar nodes but `n`'s comes farther off the surface (a node slid over its patch's
-/// rim); otherwise all go back. `planes`: which patches are planar, and their normals.
+/// plane) placed anew round it by [`place_anew`]: kept if every hex of theirs keeps, no quad of
+/// the planar nodes but `n`'s comes farther off the surface (a node slid over its patch's rim)
+/// and `n`'s quads are no farther off at their farthest; otherwise all go back. `planes`: which patches are planar, and their normals.
 fn placed_round(
     f: &mut Fitted,
     keep: &Keep,
@@ -323,6 +328,11 @@ fn placed_round(
     beside.sort_unstable();
     beside.dedup();
     let off = skin.farthest(f, projector, &beside)?;
+    let own = &skin.of[n];
+    let farthest_own = |f: &Fitted| -> Result<f64, CgalError> {
+        Ok(skin.farthest(f, projector, own)?.into_iter().fold(0.0, f64::max))
+    };
+    let own_before = farthest_own(f)?;
     let at: Vec<DVec3> = std::iter::once(n).chain(round.iter().map(|&(m, _)| m)).map(|m| f.mesh.nodes[m]).collect();
     f.mesh.nodes[n] = to;
     for _ in 0..tolerance::SAG_PLACE_PASSES {
@@ -333,7 +343,8 @@ fn placed_round(
     let slack = tolerance::MIN_EDGE_REL_H * f.h;
     let kept = !keep.fails(f, n)
         && !round.iter().any(|&(m, _)| keep.fails(f, m))
-        && skin.farthest(f, projector, &beside)?.iter().zip(&off).all(|(&now, &was)| now <= was + slack);
+        && skin.farthest(f, projector, &beside)?.iter().zip(&off).all(|(&now, &was)| now <= was + slack)
+        && farthest_own(f)? <= own_before + slack;
     if !kept {
         std::iter::once(n).chain(round.iter().map(|&(m, _)| m)).zip(at).for_each(|(m, p)| f.mesh.nodes[m] = p);
     }
