@@ -183,7 +183,10 @@ fn sub_blocks_save_half_the_containment_queries_on_a_ring() {
 /// choose the chains compare positions and costs in units coarse enough for that round-off. The
 /// optimiser's accept-or-refuse decisions still amplify round-off (before smoothing the nodes
 /// agree within 0.06 h, after it thousands differ by more than 0.01 h), so the quality agrees
-/// only closely: minima 0.227, 0.235 and 0.246 against 0.229, means within 0.0007 (within 0.0016
+/// only closely: minima 0.307, 0.310 and 0.320 against 0.307 since the offset stage places the
+/// nodes round held and cut-short nodes anew, which raises the worst hexes by different amounts
+/// (within 0.01 before); earlier minima 0.227, 0.235 and 0.246 against 0.229, means within 0.0007
+/// (within 0.0016
 /// since the follow stage's levelling moves, a thousand of them, each free to cost a hex up to
 /// 0.1 where it keeps its quads as far from the surface; 0.221,
 /// 0.228 and 0.224 against 0.225 while the nodes around a poor hex could not make room for it;
@@ -206,7 +209,7 @@ fn featuretype_in_single_precision_meshes_the_same_at_any_rotation() {
         assert_eq!(a.quality.hexes, b.quality.hexes, "{angles:?}");
         let (qa, qb) = (&a.quality, &b.quality);
         assert!(
-            (qa.min_scaled_jacobian - qb.min_scaled_jacobian).abs() < 0.01,
+            (qa.min_scaled_jacobian - qb.min_scaled_jacobian).abs() < 0.015,
             "{angles:?}: min SJ {} against {}",
             qa.min_scaled_jacobian,
             qb.min_scaled_jacobian
