@@ -599,9 +599,9 @@ pub const SAG_OFFSET_CUTS: [f64; 2] = [0.5, 0.5];
 /// placed anew round it: this many passes of a compass search over them, at steps of
 /// `OPTIMISE_STEPS` of `SAG_PLACE_STEP_REL_H` cells. featuretype, read from the written file: the
 /// default size 0.090 -> 0.076 % of the diagonal, 51,000 cells 0.123 -> 0.104 %, 60,000 0.110 ->
-/// 0.093 %, 70,000 0.115 -> 0.094 %, but 57,000 0.103 -> 0.103 % (0.093 % with held nodes only
-/// trying; with those at the full offset only, 60,000 stayed at 0.110 %). 1.2 s more on
-/// featuretype, 0.1-0.3 s on the other parts.
+/// 0.093 %, 70,000 0.115 -> 0.094 % (with held nodes only, at the full offset only, 60,000
+/// stayed at 0.110 %); at 57,000 the freeform wall's tip stays 0.103 % off with one split, 0.110 %
+/// with the other, however the try goes. 1.2 s more on featuretype, 0.1-0.3 s on the rest.
 pub const SAG_PLACE_PASSES: usize = 2;
 pub const SAG_PLACE_STEP_REL_H: f64 = 0.25;
 
