@@ -82,21 +82,20 @@ fn in_plane(f: &Fitted, q: &[u32; 4], planar: &[bool]) -> bool {
 /// Each boundary node's offset (see the module), or zero.
 fn offsets(
     f: &Fitted,
+    skin: &Skin,
     projector: &Projector,
     planar: &[bool],
     plane_normals: &[DVec3],
 ) -> Result<Vec<DVec3>, CgalError> {
-    let quads = f.mesh.boundary_quads();
-    let curved: Vec<&[u32; 4]> = quads.iter().filter(|q| !in_plane(f, q, planar)).collect();
-    let pts: Vec<DVec3> = curved.iter().flat_map(|q| samples(&q.map(|n| f.mesh.nodes[n as usize]))).collect();
-    let asked: Vec<(Role, DVec3)> = pts.iter().map(|&p| (Role::Surface, p)).collect();
-    let hits = projector.project(&asked)?;
+    let quads = &skin.quads;
+    let curved: Vec<usize> = (0..quads.len()).filter(|&k| !in_plane(f, &quads[k], planar)).collect();
+    let (pts, hits) = skin.sampled(f, projector, &curved)?;
     let d: Vec<f64> = hits.iter().zip(&pts).map(|(&(c, t), &p)| (c - p).dot(projector.normal(t))).collect();
     // Patch nodes: the largest of their quads' offsets.
     let mut along_normal = vec![0.0f64; f.mesh.nodes.len()];
-    for (q, d) in curved.iter().zip(d.chunks(SAMPLES)) {
+    for (&k, d) in curved.iter().zip(d.chunks(SAMPLES)) {
         let o = halving(d);
-        for &n in q.iter() {
+        for &n in quads[k].iter() {
             if o.abs() > along_normal[n as usize].abs() {
                 along_normal[n as usize] = o;
             }
@@ -105,7 +104,7 @@ fn offsets(
     // Curve nodes: their chords along the curve (each boundary edge once, from the quad that has
     // it in increasing order), the farthest from it.
     let mut chords: Vec<(usize, usize, [u32; 2])> = Vec::new();
-    for q in &quads {
+    for q in quads {
         for k in 0..4 {
             let (a, b) = (q[k] as usize, q[(k + 1) % 4] as usize);
             let pair = match (f.roles[a], f.roles[b]) {
@@ -161,7 +160,8 @@ pub fn offset(
     plane_normals: &[DVec3],
 ) -> Result<(Fitted, SagStats), CgalError> {
     let mut stats = SagStats::default();
-    let wanted = offsets(&f, projector, planar, plane_normals)?;
+    let skin = Skin::of(&f);
+    let wanted = offsets(&f, &skin, projector, planar, plane_normals)?;
     // Offsets below the length at which two corners count as one are not worth a move.
     let moved: Vec<(usize, DVec3)> = wanted
         .iter()
@@ -177,7 +177,6 @@ pub fn offset(
     let topo = Topology::of(&f, SweepOrder::Forward, vec![true; f.mesh.nodes.len()]);
     let origin = f.mesh.nodes.clone();
     let keep = Keep { topo: &topo, origin: &origin, before: &before, floor };
-    let fails = |f: &Fitted, n: usize| keep.fails(f, n);
     let start: Vec<DVec3> = moved.iter().map(|&(n, _)| f.mesh.nodes[n]).collect();
     // All at once, then those of failing hexes by less, until none fail: each round looks at the
     // mesh as the last one left it, in node order.
@@ -186,7 +185,7 @@ pub fn offset(
         for (i, &(n, v)) in moved.iter().enumerate() {
             f.mesh.nodes[n] = start[i] + v * scale[i];
         }
-        let failing: Vec<usize> = (0..moved.len()).filter(|&i| scale[i] > 0.0 && fails(&f, moved[i].0)).collect();
+        let failing: Vec<usize> = (0..moved.len()).filter(|&i| scale[i] > 0.0 && keep.fails(&f, moved[i].0)).collect();
         if failing.is_empty() {
             break;
         }
@@ -197,7 +196,7 @@ pub fn offset(
     }
     // Scaling others down may leave a hex failing still: its nodes go back, until none is left.
     loop {
-        let back: Vec<usize> = (0..moved.len()).filter(|&i| scale[i] > 0.0 && fails(&f, moved[i].0)).collect();
+        let back: Vec<usize> = (0..moved.len()).filter(|&i| scale[i] > 0.0 && keep.fails(&f, moved[i].0)).collect();
         if back.is_empty() {
             break;
         }
@@ -215,7 +214,7 @@ pub fn offset(
         let (at_n, at_u) = (f.mesh.nodes[n], f.mesh.nodes[u]);
         f.mesh.nodes[n] = at_n + v;
         f.mesh.nodes[u] = at_u + v;
-        if fails(&f, n) || fails(&f, u) {
+        if keep.fails(&f, n) || keep.fails(&f, u) {
             f.mesh.nodes[n] = at_n;
             f.mesh.nodes[u] = at_u;
         } else {
@@ -225,7 +224,6 @@ pub fn offset(
     }
     // Nodes held or cut short try last with the other nodes of their hexes placed anew round
     // them: at their full offset, then by the same shares as before, down to the one they have.
-    let skin = Skin::of(&f);
     for (i, &(n, v)) in moved.iter().enumerate() {
         let mut share = 1.0;
         for cut in std::iter::once(1.0).chain(tolerance::SAG_OFFSET_CUTS) {
@@ -271,6 +269,9 @@ impl Keep<'_> {
     }
 }
 
+/// Sample points, and their nearest points on the surface with the triangles they lie on.
+type Sampled = (Vec<DVec3>, Vec<(DVec3, u32)>);
+
 /// The boundary quads, and each node's.
 struct Skin {
     quads: Vec<[u32; 4]>,
@@ -287,15 +288,20 @@ impl Skin {
         Skin { quads, of }
     }
 
+    /// The samples of quads `qs` (`follow::samples`, [`SAMPLES`] each in turn), and their nearest
+    /// points on the surface with the triangles they lie on.
+    fn sampled(&self, f: &Fitted, projector: &Projector, qs: &[usize]) -> Result<Sampled, CgalError> {
+        let pts: Vec<DVec3> =
+            qs.iter().flat_map(|&k| samples(&self.quads[k].map(|m| f.mesh.nodes[m as usize]))).collect();
+        let asked: Vec<(Role, DVec3)> = pts.iter().map(|&p| (Role::Surface, p)).collect();
+        let hits = projector.project(&asked)?;
+        Ok((pts, hits))
+    }
+
     /// The farthest of each of quads `qs`' samples from the surface.
     fn farthest(&self, f: &Fitted, projector: &Projector, qs: &[usize]) -> Result<Vec<f64>, CgalError> {
-        let pts: Vec<(Role, DVec3)> = qs
-            .iter()
-            .flat_map(|&k| samples(&self.quads[k].map(|m| f.mesh.nodes[m as usize])))
-            .map(|p| (Role::Surface, p))
-            .collect();
-        let d: Vec<f64> =
-            projector.project(&pts)?.iter().zip(&pts).map(|(&(c, _), &(_, p))| (c - p).length()).collect();
+        let (pts, hits) = self.sampled(f, projector, qs)?;
+        let d: Vec<f64> = hits.iter().zip(&pts).map(|(&(c, _), &p)| (c - p).length()).collect();
         Ok(d.chunks(SAMPLES).map(|d| d.iter().copied().fold(0.0, f64::max)).collect())
     }
 }
@@ -340,6 +346,7 @@ fn placed_round(
             place_anew(f, keep, *m, dirs);
         }
     }
+    // Nearer or farther by less than the length at which two corners count as one is no change.
     let slack = tolerance::MIN_EDGE_REL_H * f.h;
     let kept = !keep.fails(f, n)
         && !round.iter().any(|&(m, _)| keep.fails(f, m))
