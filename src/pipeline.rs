@@ -1021,8 +1021,9 @@ fn run_once(
             String::new()
         } + &if smoothing.again.off_role > 0 {
             format!(
-                "; {} of {} nodes off their curve or surface put back, their places smoothed round them",
-                smoothing.again.back_on_role, smoothing.again.off_role
+                "; {} of {} nodes off their curve or surface put back, their places smoothed round them, {} of \
+                 the rest moved towards them",
+                smoothing.again.back_on_role, smoothing.again.off_role, smoothing.again.toward_role
             )
         } else {
             String::new()

@@ -215,6 +215,9 @@ pub struct ResmoothStats {
     /// round them (see [`back_on_roles`]).
     pub off_role: usize,
     pub back_on_role: usize,
+    /// Of the nodes still off their roles after that, those moved towards them (see
+    /// [`toward_roles`]).
+    pub toward_role: usize,
     /// Rounds, places and places taken at the last bar, round hexes below
     /// [`tolerance::RESMOOTH_POOR_BELOW_SJ`] (not counted above).
     pub poor_rounds: usize,
@@ -222,7 +225,9 @@ pub struct ResmoothStats {
     pub poor_taken: usize,
 }
 
-/// [`smooth`], then up to [`ORDERS`]`.len()` rounds of smoothing again at the places still poor.
+/// [`smooth`], then up to [`ORDERS`]`.len()` rounds of smoothing again at the places still poor;
+/// the nodes smoothing let go of their roles put back where their places allow (see
+/// [`back_on_roles`]), the rest moved towards them (see [`toward_roles`]).
 pub fn smooth_by_places(
     f: Fitted,
     projector: &Projector,
@@ -252,7 +257,8 @@ pub fn smooth_by_places(
         .filter(|&(n, role)| best.roles[n as usize] != role)
         .collect();
     rs.off_role = off.len();
-    rs.back_on_role = back_on_roles(&mut best, &off, projector)?;
+    let targets: Vec<Role> = (0..best.mesh.nodes.len() as u32).map(target).collect();
+    rs.back_on_role = back_on_roles(&mut best, &off, &targets, projector)?;
     // The nodes still off their roles stay where smoothing left them.
     let mut held = vec![false; best.mesh.nodes.len()];
     off.iter().filter(|&&(n, role)| best.roles[n as usize] != role).for_each(|&(n, _)| held[n as usize] = true);
@@ -264,15 +270,17 @@ pub fn smooth_by_places(
         ));
     }
     // Then the places round hexes sound but poor, none taken that leaves a node off its role.
-    let targets: Vec<Role> = (0..best.mesh.nodes.len() as u32).map(target).collect();
     let poor = tolerance::RESMOOTH_POOR_BELOW_SJ;
     let mut at_poor = ResmoothStats::default();
     again_by_places(&mut best, &start, poor, Some(&targets), projector, &mut at_poor, progress)?;
     (rs.poor_rounds, rs.poor_places, rs.poor_taken) = (at_poor.rounds, at_poor.places, at_poor.taken);
     drop(start);
     stats.again = rs;
-    let (best, regularised) = crate::hex::regularise::regularise(best, &held, projector, progress)?;
+    let (mut best, regularised) = crate::hex::regularise::regularise(best, &held, projector, progress)?;
     stats.regularised = regularised;
+    // Last, the nodes still off their roles go towards them as far as their hexes let them.
+    let still: Vec<(u32, Role)> = off.iter().copied().filter(|&(n, role)| best.roles[n as usize] != role).collect();
+    stats.again.toward_role = toward_roles(&mut best, &still, projector)?;
     Ok((best, stats))
 }
 
@@ -319,14 +327,22 @@ fn again_by_places(
 
 /// Put the nodes `off` on their roles again (a patch, a curve, the surface), each place round
 /// them (grown [`HOPS`] hops) smoothed again with them held there, in each of [`BACK_ORDERS`]
-/// until one serves. A place is taken when more of its nodes end on their roles, no more of its hexes
-/// are inverted, and its minimum stays at least where it was or at
-/// [`tolerance::ON_CURVE_KEEP_SJ`]. They are the side copies at corners where two split chains
+/// until one serves. A place is taken when more of its nodes end on their roles, its nodes
+/// together stray less from their roles (see [`strays`]), no more of its hexes are inverted, and
+/// its minimum stays at least where it was or at [`tolerance::ON_CURVE_KEEP_SJ`]. Smoothing a
+/// place again may let go of nodes that were on their roles: at featuretype's 54,000 cells one
+/// put two nodes back on a curve and let three others go off the surface, by up to 0.11 h, and
+/// the mesh was 0.162 % of the diagonal off there instead of 0.096 %. They are the side copies at corners where two split chains
 /// meet a re-entrant curve that could not go onto it when smoothing ended (on the gear, whose
 /// tooth roots end at such corners on both end faces, each left the curve's first cell up to 0.4
 /// h off it), and the nodes smoothing let go of at hexes that stayed inverted. Returns how many
 /// went back.
-fn back_on_roles(best: &mut Fitted, off: &[(u32, Role)], projector: &Projector) -> Result<usize, CgalError> {
+fn back_on_roles(
+    best: &mut Fitted,
+    off: &[(u32, Role)],
+    targets: &[Role],
+    projector: &Projector,
+) -> Result<usize, CgalError> {
     if off.is_empty() {
         return Ok(0);
     }
@@ -364,11 +380,16 @@ fn back_on_roles(best: &mut Fitted, off: &[(u32, Role)], projector: &Projector) 
             }
         }
         let (b, _) = smooth_only(again, projector, order, movable, &|_| {})?;
+        let (was_off, now_off) = (strays(best, &open, targets, projector)?, strays(&b, &open, targets, projector)?);
+        let mut nearer = was_off.iter().zip(&now_off).map(|(was, now)| now < was);
         open.retain(|place| {
             let (was, now) = (Score::of(best, &place.hexes), Score::of(&b, &place.hexes));
             let (before, after) = (on(best, place), on(&b, place));
-            let keep =
-                after > before && now.inverted <= was.inverted && now.min >= was.min.min(tolerance::ON_CURVE_KEEP_SJ);
+            let nearer = nearer.next().expect("a stray sum per place");
+            let keep = after > before
+                && nearer
+                && now.inverted <= was.inverted
+                && now.min >= was.min.min(tolerance::ON_CURVE_KEEP_SJ);
             if keep {
                 take(best, &b, place);
                 put += after - before;
@@ -377,4 +398,78 @@ fn back_on_roles(best: &mut Fitted, off: &[(u32, Role)], projector: &Projector) 
         });
     }
     Ok(put)
+}
+
+/// For each of `places`, how far its nodes stray from where their roles (`targets`) would put
+/// them in `f`, summed: a node on its role counts nothing, one off it the distance to its role.
+fn strays(f: &Fitted, places: &[Place], targets: &[Role], projector: &Projector) -> Result<Vec<f64>, CgalError> {
+    let off: Vec<(usize, usize)> = places
+        .iter()
+        .enumerate()
+        .flat_map(|(i, p)| p.nodes.iter().filter(|&&n| f.roles[n] != targets[n]).map(move |&n| (i, n)))
+        .collect();
+    let items: Vec<(Role, DVec3)> = off.iter().map(|&(_, n)| (targets[n], f.mesh.nodes[n])).collect();
+    let mut sums = vec![0.0; places.len()];
+    for (&(i, n), (q, _)) in off.iter().zip(projector.project(&items)?) {
+        sums[i] += (q - f.mesh.nodes[n]).length();
+    }
+    Ok(sums)
+}
+
+/// Move each of the nodes `off` (left off their roles) towards where its role would have it, as far
+/// as its hexes keep to [`crate::hex::follow::keeps_hex`] and no edge of it comes shorter than
+/// [`tolerance::THIN_EDGE_REL_H`] (or than it was, if shorter): all the way (and onto its role),
+/// three quarters, half or a quarter of the way. They are mostly curve nodes let go of at turns
+/// of their chains, tethered within [`tolerance::RELEASE_CURVE_REACH_REL_H`] of their curve on
+/// the patch beyond, where untangling pushed them as far as the tether let them: at featuretype's
+/// 42,000 cells one stood 0.08 h up a counterbore's wall, and the rim below it, 38 degrees of arc
+/// between its neighbours, was 0.102 % of the diagonal from the mesh; moved half-way back, 0.086 %.
+/// Without the edge guard a node 0.06 h from the next along its curve came nearer still, and the
+/// mesh farther there (0.093 -> 0.099 %, featuretype at 60,000 cells). Returns how many moved.
+fn toward_roles(f: &mut Fitted, off: &[(u32, Role)], projector: &Projector) -> Result<usize, CgalError> {
+    if off.is_empty() {
+        return Ok(0);
+    }
+    let topo = crate::hex::smooth::Topology::of(f, SweepOrder::Forward, vec![true; f.mesh.nodes.len()]);
+    let floor = crate::quality::scaled_jacobians(&f.mesh).into_iter().fold(f64::INFINITY, f64::min);
+    let items: Vec<(Role, DVec3)> = off.iter().map(|&(n, role)| (role, f.mesh.nodes[n as usize])).collect();
+    let onto = projector.project(&items)?;
+    let mut moved = 0;
+    for (&(n, role), &(q, t)) in off.iter().zip(&onto) {
+        let n = n as usize;
+        let sj = |f: &Fitted| -> Vec<f64> {
+            topo.hexes(n).iter().map(|&h| scaled_jacobian(&hex_points(&f.mesh, h as usize))).collect()
+        };
+        let shortest = |f: &Fitted| {
+            topo.neighbours(n)
+                .iter()
+                .map(|&m| (f.mesh.nodes[m as usize] - f.mesh.nodes[n]).length())
+                .fold(f64::INFINITY, f64::min)
+        };
+        let before = sj(f);
+        let thin = shortest(f).min(tolerance::THIN_EDGE_REL_H * f.h);
+        let here = f.mesh.nodes[n];
+        let now_role = f.roles[n];
+        for frac in [1.0, 0.75, 0.5, 0.25] {
+            let (p, tri, r) = if frac == 1.0 {
+                (q, t, role)
+            } else {
+                let p = here + (q - here) * frac;
+                let (p, tri) = projector.project(&[(now_role, p)])?[0];
+                (p, tri, now_role)
+            };
+            f.mesh.nodes[n] = p;
+            let after = sj(f);
+            if shortest(f) >= thin
+                && before.iter().zip(&after).all(|(&b, &a)| crate::hex::follow::keeps_hex(b, a, floor))
+            {
+                f.roles[n] = r;
+                f.on_triangle[n] = tri;
+                moved += 1;
+                break;
+            }
+            f.mesh.nodes[n] = here;
+        }
+    }
+    Ok(moved)
 }
