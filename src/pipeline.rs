@@ -1104,8 +1104,9 @@ fn run_once(
         } else {
             format!(
                 "{} boundary nodes set off the surface by half their quads' sag (at most {:.3} h; {} with the node \
-                 under them, {} with their hexes' other nodes placed anew), {} held on it by their hexes",
-                sag.nodes, sag.largest_rel_h, sag.with_under, sag.with_round, sag.held
+                 under them, {} with their hexes' other nodes placed anew; {} on tight folds, along the surface's \
+                 normal too), {} held on it by their hexes",
+                sag.nodes, sag.largest_rel_h, sag.with_under, sag.with_round, sag.on_smooth_curves, sag.held
             )
         },
     );

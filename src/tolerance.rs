@@ -580,6 +580,17 @@ pub const FOLLOW_MOVE_MIN_GAIN: f64 = 0.01;
 pub const FOLLOW_GROUP_QUADS: usize = 16;
 pub const FOLLOW_GROUP_ROUNDS: usize = 1;
 
+/// A curve node where the normals of its two patches (at its nearest points on them) differ by
+/// less than this is set off like a patch node as well as along its curve: by the largest offset
+/// of its quads along their mean normal. Such a curve is not sharp: it is a tight fold made a
+/// curve at the scale of the cells (a rounded tip far narrower than a cell, see
+/// `FeatureModel::with_tight_folds`), whose triangles turn a little each. The quads beside it
+/// turn sharply and sag (featuretype's freeform wall's tip turns 57 degrees over 0.6 h), and with
+/// the fold's nodes on the surface (their chords along it are straight) half that sag was left.
+/// A sharp curve (at least [`FEATURE_ANGLE_DEG`]) keeps its chords' offset only: off it along one
+/// side's normal the node would leave the other side.
+pub const SAG_SMOOTH_CURVE_DEG: f64 = FEATURE_ANGLE_DEG;
+
 /// Boundary nodes set off the surface by half their quads' sag (`hex::sag`) move at most this
 /// many cells. Half the sag of a quad a cell wide on a radius of half a cell is 0.13 h; the
 /// largest offsets at the default size are 0.014 h (the cylinder), 0.033 h (featuretype) and

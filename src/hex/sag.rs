@@ -9,7 +9,9 @@
 //! normal, the offset half-way between the farthest in and the farthest out (its corners count as
 //! on it). A patch node takes the largest offset of its quads, along the surface normal; a curve
 //! node half the farthest sag of its chords, towards the curve (in the plane of a planar patch
-//! beside it). Quads in a plane, their nodes, and corners do not move.
+//! beside it), and on a tight fold, where its two patches' normals differ by less than
+//! [`tolerance::SAG_SMOOTH_CURVE_DEG`], its quads' offset along their mean normal as well. Quads
+//! in a plane, their nodes, and corners do not move.
 //!
 //! The offsets are at most [`tolerance::SAG_OFFSET_MAX_REL_H`] of a cell, and no hex may go below
 //! where it was or the mesh's minimum, whichever is lower, nor lose more than
@@ -55,6 +57,9 @@ pub struct SagStats {
     pub with_round: usize,
     /// Nodes that would have moved but that their hexes held on the surface.
     pub held: usize,
+    /// Curve nodes where the surface does not turn sharply (tight folds), set off along its
+    /// normal by their quads' offset as well as towards their curve.
+    pub on_smooth_curves: usize,
     /// The largest offset, in cells.
     pub largest_rel_h: f64,
 }
@@ -79,14 +84,15 @@ fn in_plane(f: &Fitted, q: &[u32; 4], planar: &[bool]) -> bool {
     patch.is_some_and(|k| planar[k as usize] && q.iter().all(|&n| on(f.roles[n as usize], k)))
 }
 
-/// Each boundary node's offset (see the module), or zero.
+/// Each boundary node's offset (see the module), or zero; and how many curve nodes, where the
+/// surface does not turn sharply, take their quads' offset along its normal.
 fn offsets(
     f: &Fitted,
     skin: &Skin,
     projector: &Projector,
     planar: &[bool],
     plane_normals: &[DVec3],
-) -> Result<Vec<DVec3>, CgalError> {
+) -> Result<(Vec<DVec3>, usize), CgalError> {
     let quads = &skin.quads;
     let curved: Vec<usize> = (0..quads.len()).filter(|&k| !in_plane(f, &quads[k], planar)).collect();
     let (pts, hits) = skin.sampled(f, projector, &curved)?;
@@ -128,14 +134,35 @@ fn offsets(
             }
         }
     }
+    // Curve nodes where the surface does not turn sharply (a tight fold's), with the mean normal
+    // of their two patches there.
+    let cos_max = tolerance::SAG_SMOOTH_CURVE_DEG.to_radians().cos();
+    let curve_nodes: Vec<(usize, [u32; 2])> = (0..f.mesh.nodes.len())
+        .filter_map(|n| if let Role::Curve(pair) = f.roles[n] { Some((n, pair)) } else { None })
+        .filter(|&(_, pair)| pair[0] != pair[1] && pair.iter().all(|&k| !planar[k as usize]))
+        .collect();
+    let sides: Vec<(Role, DVec3)> =
+        curve_nodes.iter().flat_map(|&(n, pair)| pair.map(|k| (Role::Patch(k), f.mesh.nodes[n]))).collect();
+    let mut smooth_normal = vec![DVec3::ZERO; f.mesh.nodes.len()];
+    for (&(n, _), hits) in curve_nodes.iter().zip(projector.project(&sides)?.chunks(2)) {
+        if hits.iter().all(|&(_, t)| t != u32::MAX) {
+            let (a, b) = (projector.normal(hits[0].1), projector.normal(hits[1].1));
+            if a.dot(b) >= cos_max {
+                smooth_normal[n] = (a + b).normalize_or_zero();
+            }
+        }
+    }
+    let on_smooth =
+        (0..f.mesh.nodes.len()).filter(|&n| smooth_normal[n] != DVec3::ZERO && along_normal[n] != 0.0).count();
     let cap = tolerance::SAG_OFFSET_MAX_REL_H * f.h;
-    Ok((0..f.mesh.nodes.len())
+    let v = (0..f.mesh.nodes.len())
         .map(|n| {
             let v = match f.roles[n] {
                 Role::Patch(k) if planar[k as usize] => DVec3::ZERO,
                 Role::Patch(_) | Role::Surface if f.on_triangle[n] != u32::MAX => {
                     projector.normal(f.on_triangle[n]) * along_normal[n]
                 }
+                Role::Curve(_) if smooth_normal[n] != DVec3::ZERO => towards[n] + smooth_normal[n] * along_normal[n],
                 Role::Curve(pair) => pair.iter().filter(|&&k| planar[k as usize]).fold(towards[n], |v, &k| {
                     let m = plane_normals[k as usize];
                     v - m * v.dot(m)
@@ -148,7 +175,8 @@ fn offsets(
                 v
             }
         })
-        .collect())
+        .collect();
+    Ok((v, on_smooth))
 }
 
 /// Set the boundary nodes off the surface by half the sag of their quads (see the module);
@@ -161,7 +189,8 @@ pub fn offset(
 ) -> Result<(Fitted, SagStats), CgalError> {
     let mut stats = SagStats::default();
     let skin = Skin::of(&f);
-    let wanted = offsets(&f, &skin, projector, planar, plane_normals)?;
+    let (wanted, on_smooth) = offsets(&f, &skin, projector, planar, plane_normals)?;
+    stats.on_smooth_curves = on_smooth;
     // Offsets below the length at which two corners count as one are not worth a move.
     let moved: Vec<(usize, DVec3)> = wanted
         .iter()
