@@ -181,6 +181,32 @@ fn regions_take_the_patch_their_chains_name_where_every_curve_is_chained() {
     }
 }
 
+/// featuretype at three sizes near 50,000 hexes, each of which something else held more than 0.1 %
+/// of the diagonal off:
+/// - 42,000 cells (49,366 hexes): smoothing let a curve node go at a turn of its chain on a
+///   counterbore's rim, and it stood 0.08 h up the wall, 38 degrees of the rim between its
+///   neighbours on it (0.102 %); it now goes half-way back once smoothing is done;
+/// - 54,000 cells: smoothing a place again put two nodes back on a curve and let three others go
+///   off the surface, by up to 0.11 h (0.162 %); such a place is no longer taken;
+/// - 57,000 cells: the freeform wall's tip, a tight fold whose nodes the offset left on the
+///   surface, the quads beside it turning 57 degrees (0.110 %); they are set off with them.
+#[test]
+fn featuretype_near_50k_hexes_is_within_a_thousandth_of_its_diagonal() {
+    for cells in [42_000, 54_000, 57_000] {
+        let p = Params { size: Size::Cells(cells), ..Params::default() };
+        let r = run(&soup("featuretype.stl"), &p, &|_| {}).unwrap().report;
+        assert!(r.fidelity.hausdorff_rel <= 1e-3, "{cells}: Hausdorff {}", r.fidelity.hausdorff_rel);
+        assert!(r.sag.on_smooth_curves > 0, "{cells}: {:?}", r.sag);
+        if cells == 42_000 {
+            assert!(r.smoothing.again.toward_role > 0, "{cells}: {:?}", r.smoothing.again);
+        }
+        assert_eq!(r.quality.inverted, 0, "{cells}");
+        assert!(r.quality.min_scaled_jacobian >= 0.3, "{cells}: {}", r.quality.min_scaled_jacobian);
+        assert_eq!(r.features_captured.corner_capture, 1.0, "{cells}");
+        assert_eq!(r.features_captured.straddling_quads, 0, "{cells}");
+    }
+}
+
 #[test]
 fn rounded_tips_of_re_entrant_curves_get_corners_turn_by_turn() {
     // featuretype's freeform wall meets its floor in a re-entrant curve with rounded tips about
