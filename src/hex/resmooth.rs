@@ -332,11 +332,11 @@ fn again_by_places(
 /// its minimum stays at least where it was or at [`tolerance::ON_CURVE_KEEP_SJ`]. Smoothing a
 /// place again may let go of nodes that were on their roles: at featuretype's 54,000 cells one
 /// put two nodes back on a curve and let three others go off the surface, by up to 0.11 h, and
-/// the mesh was 0.162 % of the diagonal off there instead of 0.096 %. They are the side copies at corners where two split chains
-/// meet a re-entrant curve that could not go onto it when smoothing ended (on the gear, whose
-/// tooth roots end at such corners on both end faces, each left the curve's first cell up to 0.4
-/// h off it), and the nodes smoothing let go of at hexes that stayed inverted. Returns how many
-/// went back.
+/// the mesh was 0.162 % of the diagonal off there (0.092 % without that place). They are the
+/// side copies at corners where two split chains meet a re-entrant curve that could not go onto
+/// it when smoothing ended (on the gear, whose tooth roots end at such corners on both end
+/// faces, each left the curve's first cell up to 0.4 h off it), and the nodes smoothing let go of
+/// at hexes that stayed inverted. Returns how many went back.
 fn back_on_roles(
     best: &mut Fitted,
     off: &[(u32, Role)],
@@ -418,8 +418,9 @@ fn strays(f: &Fitted, places: &[Place], targets: &[Role], projector: &Projector)
 
 /// Move each of the nodes `off` (left off their roles) towards where its role would have it, as far
 /// as its hexes keep to [`crate::hex::follow::keeps_hex`] and no edge of it comes shorter than
-/// [`tolerance::THIN_EDGE_REL_H`] (or than it was, if shorter): all the way (and onto its role),
-/// three quarters, half or a quarter of the way. They are mostly curve nodes let go of at turns
+/// [`tolerance::THIN_EDGE_REL_H`] (or than it was, if shorter): by the first of
+/// [`tolerance::TOWARD_ROLE_SHARES`] of the way that serves, all of it putting the node on its
+/// role. They are mostly curve nodes let go of at turns
 /// of their chains, tethered within [`tolerance::RELEASE_CURVE_REACH_REL_H`] of their curve on
 /// the patch beyond, where untangling pushed them as far as the tether let them: at featuretype's
 /// 42,000 cells one stood 0.08 h up a counterbore's wall, and the rim below it, 38 degrees of arc
@@ -450,11 +451,11 @@ fn toward_roles(f: &mut Fitted, off: &[(u32, Role)], projector: &Projector) -> R
         let thin = shortest(f).min(tolerance::THIN_EDGE_REL_H * f.h);
         let here = f.mesh.nodes[n];
         let now_role = f.roles[n];
-        for frac in [1.0, 0.75, 0.5, 0.25] {
-            let (p, tri, r) = if frac == 1.0 {
+        for share in tolerance::TOWARD_ROLE_SHARES {
+            let (p, tri, r) = if share == 1.0 {
                 (q, t, role)
             } else {
-                let p = here + (q - here) * frac;
+                let p = here + (q - here) * share;
                 let (p, tri) = projector.project(&[(now_role, p)])?[0];
                 (p, tri, now_role)
             };
