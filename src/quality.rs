@@ -97,6 +97,11 @@ pub fn scaled_jacobians(mesh: &HexMesh) -> Vec<f64> {
     (0..mesh.hexes.len()).into_par_iter().map(|h| scaled_jacobian(&hex_points(mesh, h))).collect()
 }
 
+/// The scaled Jacobians of `hexes` of `mesh`, in their order.
+pub fn scaled_jacobians_of(mesh: &HexMesh, hexes: &[u32]) -> Vec<f64> {
+    hexes.iter().map(|&h| scaled_jacobian(&hex_points(mesh, h as usize))).collect()
+}
+
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct WorstHex {
     pub hex: usize,

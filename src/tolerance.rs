@@ -511,6 +511,7 @@ pub const RELEASE_CURVE_REACH_REL_H: f64 = 0.08;
 /// featuretype's 42,000 cells 5 of 7 such nodes go, a counterbore's rim node among them; at
 /// 60,000 cells 23 of 45, the rest held by their hexes or a short edge.
 pub const TOWARD_ROLE_SHARES: [f64; 4] = [1.0, 0.75, 0.5, 0.25];
+
 /// Smoothing: a curve or patch node of a hex that stays inverted goes anywhere on the surface, and
 /// if that is not enough, off it; either way by at most this many cells from where it was (what
 /// it may cost the Hausdorff distance).

@@ -26,7 +26,7 @@ use crate::hex::fit::Fitted;
 use crate::hex::project::Projector;
 use crate::hex::project::Role;
 use crate::hex::smooth::{smooth, smooth_only, SmoothStats, SweepOrder};
-use crate::quality::{hex_points, scaled_jacobian};
+use crate::quality::{hex_points, scaled_jacobian, scaled_jacobians_of};
 use crate::tolerance;
 use glam::DVec3;
 use rayon::prelude::*;
@@ -416,51 +416,54 @@ fn strays(f: &Fitted, places: &[Place], targets: &[Role], projector: &Projector)
     Ok(sums)
 }
 
-/// Move each of the nodes `off` (left off their roles) towards where its role would have it, as far
-/// as its hexes keep to [`crate::hex::follow::keeps_hex`] and no edge of it comes shorter than
+/// Move each of the nodes `off` (left off their roles) towards where its role would have it, as
+/// far as its hexes keep to [`crate::hex::follow::keeps_hex`] and no edge of it comes shorter than
 /// [`tolerance::THIN_EDGE_REL_H`] (or than it was, if shorter): by the first of
 /// [`tolerance::TOWARD_ROLE_SHARES`] of the way that serves, all of it putting the node on its
-/// role. They are mostly curve nodes let go of at turns
-/// of their chains, tethered within [`tolerance::RELEASE_CURVE_REACH_REL_H`] of their curve on
-/// the patch beyond, where untangling pushed them as far as the tether let them: at featuretype's
-/// 42,000 cells one stood 0.08 h up a counterbore's wall, and the rim below it, 38 degrees of arc
-/// between its neighbours, was 0.102 % of the diagonal from the mesh; moved half-way back, 0.086 %.
-/// Without the edge guard a node 0.06 h from the next along its curve came nearer still, and the
-/// mesh farther there (0.093 -> 0.099 %, featuretype at 60,000 cells). Returns how many moved.
+/// role. They are mostly curve nodes let go of at turns of their chains, tethered within
+/// [`tolerance::RELEASE_CURVE_REACH_REL_H`] of their curve on the patch beyond, where untangling
+/// pushed them as far as the tether let them: at featuretype's 42,000 cells one stood 0.08 h up a
+/// counterbore's wall, and the rim below it, 38 degrees of arc between its neighbours, was 0.102 %
+/// of the diagonal from the mesh; moved half-way back, 0.086 %. Without the edge guard a node
+/// 0.06 h from the next along its curve came nearer still, and the mesh farther there (0.093 ->
+/// 0.099 %, featuretype at 60,000 cells). Returns how many moved.
 fn toward_roles(f: &mut Fitted, off: &[(u32, Role)], projector: &Projector) -> Result<usize, CgalError> {
     if off.is_empty() {
         return Ok(0);
     }
     let topo = crate::hex::smooth::Topology::of(f, SweepOrder::Forward, vec![true; f.mesh.nodes.len()]);
     let floor = crate::quality::scaled_jacobians(&f.mesh).into_iter().fold(f64::INFINITY, f64::min);
+    // Each node's candidates, projected in one batch: the whole way onto its role, the shares
+    // short of it onto the role it has (a node moves only itself, so none depends on another).
+    let shares = tolerance::TOWARD_ROLE_SHARES.len();
     let items: Vec<(Role, DVec3)> = off.iter().map(|&(n, role)| (role, f.mesh.nodes[n as usize])).collect();
     let onto = projector.project(&items)?;
+    let partial: Vec<(Role, DVec3)> = off
+        .iter()
+        .zip(&onto)
+        .flat_map(|(&(n, _), &(q, _))| {
+            let (here, role) = (f.mesh.nodes[n as usize], f.roles[n as usize]);
+            tolerance::TOWARD_ROLE_SHARES[1..].iter().map(move |&share| (role, here + (q - here) * share))
+        })
+        .collect();
+    let partial = projector.project(&partial)?;
     let mut moved = 0;
-    for (&(n, role), &(q, t)) in off.iter().zip(&onto) {
+    for (i, (&(n, role), &whole)) in off.iter().zip(&onto).enumerate() {
         let n = n as usize;
-        let sj = |f: &Fitted| -> Vec<f64> {
-            topo.hexes(n).iter().map(|&h| scaled_jacobian(&hex_points(&f.mesh, h as usize))).collect()
-        };
         let shortest = |f: &Fitted| {
             topo.neighbours(n)
                 .iter()
                 .map(|&m| (f.mesh.nodes[m as usize] - f.mesh.nodes[n]).length())
                 .fold(f64::INFINITY, f64::min)
         };
-        let before = sj(f);
+        let before = scaled_jacobians_of(&f.mesh, topo.hexes(n));
         let thin = shortest(f).min(tolerance::THIN_EDGE_REL_H * f.h);
-        let here = f.mesh.nodes[n];
-        let now_role = f.roles[n];
-        for share in tolerance::TOWARD_ROLE_SHARES {
-            let (p, tri, r) = if share == 1.0 {
-                (q, t, role)
-            } else {
-                let p = here + (q - here) * share;
-                let (p, tri) = projector.project(&[(now_role, p)])?[0];
-                (p, tri, now_role)
-            };
+        let (here, now_role) = (f.mesh.nodes[n], f.roles[n]);
+        let candidates = std::iter::once((whole, role))
+            .chain(partial[i * (shares - 1)..(i + 1) * (shares - 1)].iter().map(|&p| (p, now_role)));
+        for ((p, tri), r) in candidates {
             f.mesh.nodes[n] = p;
-            let after = sj(f);
+            let after = scaled_jacobians_of(&f.mesh, topo.hexes(n));
             if shortest(f) >= thin
                 && before.iter().zip(&after).all(|(&b, &a)| crate::hex::follow::keeps_hex(b, a, floor))
             {

@@ -42,7 +42,7 @@ use crate::hex::fit::Fitted;
 use crate::hex::follow::{keeps_hex, samples, SAMPLES};
 use crate::hex::project::{Projector, Role};
 use crate::hex::smooth::{shortest_edge, SweepOrder, Topology};
-use crate::quality::{hex_points, scaled_jacobian};
+use crate::quality::{hex_points, scaled_jacobian, scaled_jacobians_of};
 use crate::tolerance;
 use glam::DVec3;
 
@@ -338,7 +338,8 @@ impl Skin {
 /// Node `n` moved to `to`, the free nodes of its hexes and those inside a planar patch (in their
 /// plane) placed anew round it by [`place_anew`]: kept if every hex of theirs keeps, no quad of
 /// the planar nodes but `n`'s comes farther off the surface (a node slid over its patch's rim)
-/// and `n`'s quads are no farther off at their farthest; otherwise all go back. `planes`: which patches are planar, and their normals.
+/// and `n`'s quads are no farther off at their farthest; otherwise all go back. `planes`: which
+/// patches are planar, and their normals.
 fn placed_round(
     f: &mut Fitted,
     keep: &Keep,
@@ -408,8 +409,7 @@ fn directions(f: &Fitted, m: usize, (planar, normals): (&[bool], &[DVec3])) -> O
 fn place_anew(f: &mut Fitted, keep: &Keep, m: usize, dirs: &[DVec3]) {
     let from = keep.origin[m];
     let hexes = keep.topo.hexes(m);
-    let values =
-        |f: &Fitted| -> Vec<f64> { hexes.iter().map(|&h| scaled_jacobian(&hex_points(&f.mesh, h as usize))).collect() };
+    let values = |f: &Fitted| scaled_jacobians_of(&f.mesh, hexes);
     let mut now = values(f);
     let mut best = now.iter().copied().fold(f64::INFINITY, f64::min);
     let shortest = shortest_edge(f, keep.topo, m).min(tolerance::THIN_EDGE_REL_H * f.h);
