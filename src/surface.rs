@@ -79,6 +79,11 @@ pub struct RepairReport {
     /// Shells nested an odd number of times (so bounding a void) that the input oriented outwards,
     /// as a body would be: taken as voids.
     pub nested_shells_oriented_outward: usize,
+    /// Welding was given up: merging vertices within the weld tolerance made edges non-manifold
+    /// or open where the input's own, exactly shared vertices make a closed manifold surface
+    /// (distinct vertices that close, as in fine tessellations of spline surfaces). Holds the
+    /// number of edges welding broke.
+    pub weld_skipped: usize,
 }
 
 impl RepairReport {
@@ -98,6 +103,7 @@ impl RepairReport {
         say(self.triangles_flipped, "triangles flipped to match their neighbours");
         say(self.shells_reversed, "shells reversed to face away from the solid");
         say(self.nested_shells_oriented_outward, "nested shells oriented like bodies taken as voids");
+        say(self.weld_skipped, "edges welding would make non-manifold or open: vertices kept as given, not welded");
         out
     }
 }
@@ -216,7 +222,8 @@ fn weld(soup: &TriangleSoup, weld: f64, origin: DVec3) -> (Vec<DVec3>, Vec<[u32;
         if weld > 0.0 {
             ((p - origin) / weld).floor().to_array().map(|c| c as i64)
         } else {
-            [0; 3]
+            // Exact matches only: the coordinates' bits are the bucket.
+            p.to_array().map(|c| c.to_bits() as i64)
         }
     };
     let mut buckets: HashMap<[i64; 3], Vec<u32>> = HashMap::with_capacity(soup.triangles.len());
@@ -364,10 +371,32 @@ fn drop_duplicates(triangles: &mut Vec<[u32; 3]>, source: &mut Vec<u32>) -> usiz
 /// the triangles in the file nor their orientation); check that every edge has exactly two
 /// triangles; orient each shell consistently; nest shells by exact parity and orient outer shells
 /// outwards and cavities inwards; refuse self-intersections (CGAL).
+///
+/// Welding is a repair: where it makes edges non-manifold or open that the input's exactly shared
+/// vertices keep closed and manifold (distinct vertices closer than the tolerance, as a fine
+/// tessellation of a spline surface has), the input's own vertices are kept instead, and the
+/// report says so.
 pub fn build_surface(soup: &TriangleSoup) -> Result<Surface, SurfaceError> {
-    let mut report = RepairReport::default();
     let bbox_in = Aabb::of(soup.triangles.iter().flatten().copied());
     let tol = tolerance::WELD_REL_DIAG * bbox_in.diagonal();
+    match build_welded(soup, tol) {
+        Err(e @ (SurfaceError::NonManifold { .. } | SurfaceError::Open { .. })) if tol > 0.0 => {
+            let broken = match &e {
+                SurfaceError::NonManifold { count, .. } | SurfaceError::Open { count, .. } => *count,
+                _ => 0,
+            };
+            let mut exact = build_welded(soup, 0.0).map_err(|_| e)?;
+            exact.report.weld_skipped = broken;
+            Ok(exact)
+        }
+        other => other,
+    }
+}
+
+/// [`build_surface`] with vertices welded within `tol` (exact copies only when `tol` is 0).
+fn build_welded(soup: &TriangleSoup, tol: f64) -> Result<Surface, SurfaceError> {
+    let mut report = RepairReport::default();
+    let bbox_in = Aabb::of(soup.triangles.iter().flatten().copied());
     let (vertices, welded, moved) = weld(soup, tol, bbox_in.min);
     report.vertices_welded = moved;
 

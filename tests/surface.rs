@@ -301,3 +301,22 @@ fn cavities_and_separate_bodies() {
     assert_eq!(out.report.quality.inverted, 0);
     assert!((out.report.volume_ratio - 1.0).abs() < 0.03);
 }
+
+#[test]
+fn welding_that_would_break_a_closed_surface_is_given_up() {
+    // Two boxes whose edges pass within 1e-7 of the diagonal of each other: welded within the
+    // tolerance (1e-5 of it) the two edges become one edge of four triangles, but as given the
+    // two shells are closed and manifold, so the input's own vertices are kept.
+    let gap = 1e-7;
+    let mut t = shapes::cuboid(DVec3::ZERO, DVec3::ONE);
+    t.extend(shapes::cuboid(DVec3::new(1.0 + gap, 1.0 + gap, 0.0), DVec3::new(2.0, 2.0, 1.0)));
+    let s = build_surface(&soup_of(t)).unwrap();
+    assert_eq!(s.shells.len(), 2);
+    assert_eq!(s.report.weld_skipped, 1, "{:?}", s.report);
+    assert!(s.report.lines().iter().any(|l| l.contains("not welded")), "{:?}", s.report.lines());
+    // Exactly shared, the edge is non-manifold either way, and refused.
+    let mut t = shapes::cuboid(DVec3::ZERO, DVec3::ONE);
+    t.extend(shapes::cuboid(DVec3::new(1.0, 1.0, 0.0), DVec3::new(2.0, 2.0, 1.0)));
+    let e = build_surface(&soup_of(t)).unwrap_err();
+    assert!(matches!(e, SurfaceError::NonManifold { count: 1, .. }), "{e}");
+}
