@@ -302,13 +302,10 @@ fn mesh(args: &MeshArgs) -> anyhow::Result<u8> {
     if !quiet {
         println!("{}", out.report.summary());
         println!("wrote {}", args.output.display());
-    } else if !out.report.valid() {
-        eprintln!(
-            "warning: {} inverted hexes, {} coincident node pairs, {} hanging nodes; the mesh is not valid for analysis",
-            out.report.quality.inverted,
-            out.report.quality.coincident_node_pairs,
-            out.report.quality.hanging_nodes
-        );
+    } else {
+        for w in out.report.warnings() {
+            eprintln!("{}: {w}", args.input.display());
+        }
     }
     Ok(if out.report.valid() { 0 } else { EXIT_INVERTED })
 }

@@ -1349,7 +1349,18 @@ impl RunReport {
                 "\nWARNING: {} inverted hexes (scaled Jacobian <= 0); the worst, hex {}, is near ({:.4}, {:.4}, {:.4}). Not a valid analysis mesh.",
                 q.inverted, w.hex, w.centre[0], w.centre[1], w.centre[2]
             );
+        } else if q.below_0_2 > 0 {
+            let w = &q.worst[0];
+            s += &format!(
+                "\nWARNING: {} hexes have a scaled Jacobian below {} (the worst {:.4}, hex {}, near ({:.4}, {:.4}, {:.4})): nearly flat, they may stiffen or stop an analysis; a smaller --size usually helps.",
+                q.below_0_2, tolerance::POOR_SJ, w.scaled_jacobian, w.hex, w.centre[0], w.centre[1], w.centre[2]
+            );
         }
         s
+    }
+
+    /// The summary's warning lines alone (what `--quiet` still prints).
+    pub fn warnings(&self) -> Vec<String> {
+        self.summary().lines().filter(|l| l.starts_with("WARNING")).map(str::to_string).collect()
     }
 }
