@@ -379,13 +379,13 @@ fn drop_duplicates(triangles: &mut Vec<[u32; 3]>, source: &mut Vec<u32>) -> usiz
 pub fn build_surface(soup: &TriangleSoup) -> Result<Surface, SurfaceError> {
     let bbox_in = Aabb::of(soup.triangles.iter().flatten().copied());
     let tol = tolerance::WELD_REL_DIAG * bbox_in.diagonal();
-    match build_welded(soup, tol) {
+    match build_welded(soup, tol, tol) {
         Err(e @ (SurfaceError::NonManifold { .. } | SurfaceError::Open { .. })) if tol > 0.0 => {
             let broken = match &e {
                 SurfaceError::NonManifold { count, .. } | SurfaceError::Open { count, .. } => *count,
                 _ => 0,
             };
-            let mut exact = build_welded(soup, 0.0).map_err(|_| e)?;
+            let mut exact = build_welded(soup, 0.0, tol).map_err(|_| e)?;
             exact.report.weld_skipped = broken;
             Ok(exact)
         }
@@ -393,11 +393,12 @@ pub fn build_surface(soup: &TriangleSoup) -> Result<Surface, SurfaceError> {
     }
 }
 
-/// [`build_surface`] with vertices welded within `tol` (exact copies only when `tol` is 0).
-fn build_welded(soup: &TriangleSoup, tol: f64) -> Result<Surface, SurfaceError> {
+/// [`build_surface`] with vertices welded within `weld_tol` (exact copies only when it is 0) and
+/// T-junctions split where a vertex is within `tol` of an edge.
+fn build_welded(soup: &TriangleSoup, weld_tol: f64, tol: f64) -> Result<Surface, SurfaceError> {
     let mut report = RepairReport::default();
     let bbox_in = Aabb::of(soup.triangles.iter().flatten().copied());
-    let (vertices, welded, moved) = weld(soup, tol, bbox_in.min);
+    let (vertices, welded, moved) = weld(soup, weld_tol, bbox_in.min);
     report.vertices_welded = moved;
 
     let mut triangles = Vec::with_capacity(welded.len());
