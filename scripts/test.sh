@@ -2,7 +2,9 @@
 # The test suite: install what is missing, check formatting, build and run every test.
 # Besides the build dependencies, the tests use real clients of hexsculpt's output: CalculiX
 # (Debian's calculix-ccx) solves a meshed bracket; meshio, netCDF4 and gmsh (PyPI, in a venv
-# under target/) read every written format back. Last, a short run of each fuzz target.
+# under target/) read every written format back; a subset of the generated corpus (build123d,
+# in another venv under target/) is meshed with quality floors. Last, a short run of each fuzz
+# target.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/ensure-deps.sh
@@ -19,6 +21,16 @@ if ! "$venv/bin/python" -c "import meshio, netCDF4, gmsh" >/dev/null 2>&1; then
   "$venv/bin/pip" install -q "meshio==5.3.5" "netCDF4==1.7.2" "gmsh==4.15.2"
 fi
 export HEXSCULPT_PYTHON="$PWD/$venv/bin/python"
+# The corpus subset tests/corpus.rs meshes: generated with the corpus generator's CAD kernel
+# (build123d, in target/corpus-venv), again whenever the generator or the list changes.
+ci_parts=scripts/corpus/ci-parts.txt
+if [ ! -f target/corpus-ci/manifest.json ] || [ scripts/corpus/generate.py -nt target/corpus-ci/manifest.json ] \
+    || [ "$ci_parts" -nt target/corpus-ci/manifest.json ]; then
+  bash scripts/corpus/venv.sh target/corpus-venv
+  target/corpus-venv/bin/python scripts/corpus/generate.py target/corpus-ci \
+    --only "$(grep -v '^#' "$ci_parts" | awk 'NF {print $1}' | paste -sd, -)"
+fi
+export HEXSCULPT_CORPUS_CI="$PWD/target/corpus-ci"
 if cargo fmt --version >/dev/null 2>&1; then
   cargo fmt --all -- --check
 fi
