@@ -2,7 +2,7 @@
 """Why parts miss the bars: for a results folder of run.py, each missed bar split by what
 hexsculpt's own report says about the part, so that a change can aim at the commonest cause.
 
-    python causes.py OUT [--half tune|test|all]
+    python causes.py OUT [--half tune|test|all] [--timeout S]
 
 Causes read from the report (PART.report.json):
 - curves left out: the assignment found no chain of mesh edges for some CAD curve;
@@ -40,8 +40,10 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("out")
     ap.add_argument("--half", default="all")
+    ap.add_argument("--timeout", type=float, help="seconds over which a part counts as not meshed")
     a = ap.parse_args()
     rs = [json.load(open(os.path.join(a.out, f))) for f in sorted(os.listdir(a.out)) if f.endswith(".result.json")]
+    rs = [table.within(r, a.timeout) if a.timeout else r for r in rs]
     rs = [r for r in rs if a.half == "all" or r["half"] == a.half]
     meshed = [r for r in rs if table.status(r) == "meshed"]
     timeouts = [r for r in rs if r["exit"] == "timeout"]
