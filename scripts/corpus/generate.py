@@ -61,7 +61,7 @@ def inner_point(rng, reach):
 
 
 def prismatic(rng):
-    from build123d import Box, Cylinder, Polygon, Pos, Rot, SlotOverall, extrude, Align
+    from build123d import Box, Cylinder, Plane, Polygon, Pos, Rot, SlotOverall, extrude
     n = rng.randint(4, 8)
     pts = star_polygon(rng, n, 0.35, 0.5)
     h = rng.uniform(0.15, 0.6)
@@ -94,7 +94,6 @@ def prismatic(rng):
         elif kind == "dovetail":
             top, bot, d = rng.uniform(0.06, 0.12), rng.uniform(0.12, 0.2), h * rng.uniform(0.2, 0.5)
             prof = Polygon((-top / 2, 0), (top / 2, 0), (bot / 2, -d), (-bot / 2, -d), (-top / 2, 0))
-            from build123d import Plane
             cutter = extrude(Plane.XZ * prof, amount=1.5, both=True)
             part -= Pos(x, y, h) * Rot(0, 0, rng.uniform(0, 180)) * cutter
         else:  # wedge: an oblique plane cut
@@ -150,7 +149,6 @@ def blended(rng):
     if kind == "lblock":
         t1, t2 = lx * rng.uniform(0.3, 0.5), lz * rng.uniform(0.3, 0.5)
         part = Box(lx, ly, t2) + Pos(-(lx - t1) / 2, 0, (lz - t2) / 2) * Box(t1, ly, lz)
-        part = Pos(0, 0, 0) * part
         inner = part.edges().filter_by(Axis.Y).sort_by(lambda e: abs(e.center().X + (lx - t1) / 2 - t1 / 2)
                                                          + abs(e.center().Z - t2 / 2))[0]
         part = fillet(inner, min(t1, t2) * rng.uniform(0.3, 0.8))
@@ -211,19 +209,17 @@ def thin(rng):
         if u:
             part += Pos(l1 - t / 2, 0, l2 / 2) * Box(t, w, l2)
         rb = t * rng.uniform(0.5, 2.0)
-        bends = part.edges().filter_by(Axis.Y)
-        inner = [e for e in bends if abs(e.center().Z - t) < 1e-6 and (abs(e.center().X - t) < 1e-6
-                 or (u and abs(e.center().X - (l1 - t)) < 1e-6))]
-        outer = [e for e in bends if abs(e.center().Z) < 1e-6 and (abs(e.center().X) < 1e-6
-                 or (u and abs(e.center().X - l1) < 1e-6))]
-        part = fillet(inner, rb)
-        part = fillet([e for e in part.edges().filter_by(Axis.Y) if abs(e.center().Z) < 1e-6 and
-                       (abs(e.center().X) < 1e-6 or (u and abs(e.center().X - l1) < 1e-6))], rb + t * 0.999)
+
+        def bends(shape, z, x0, x1):
+            """Edges along y at height z on the first leg's face at x0 (and, for a U, at x1)."""
+            return [e for e in shape.edges().filter_by(Axis.Y) if abs(e.center().Z - z) < 1e-6
+                    and (abs(e.center().X - x0) < 1e-6 or (u and abs(e.center().X - x1) < 1e-6))]
+        part = fillet(bends(part, t, t, l1 - t), rb)  # inside the bends
+        part = fillet(bends(part, 0, 0, l1), rb + t * 0.999)  # outside, about the same centre
         for _ in range(rng.randint(0, 3)):
             hr = min(w, l1) * rng.uniform(0.05, 0.12)
             part -= Pos(rng.uniform(0.3, 0.7) * l1, rng.uniform(-0.2, 0.2) * w, 0) * Cylinder(hr, 4 * t)
         params = dict(width=round(w, 4), legs=[round(l1, 4), round(l2, 4)], u=u, bend=round(rb, 4))
-        del outer
     params.update(kind=kind, wall=round(t, 4))
     return part, params
 
@@ -280,7 +276,7 @@ def combo(rng):
             elif kind == "sphere-cut":
                 part -= Pos(x, y, lz / 2) * Sphere(rng.uniform(0.08, 0.2))
             elif kind == "rib":
-                part += Pos(x, 0, lz / 2 + 0.05) * Box(0.04, ly * 0.8, 0.1 + lz * 0.0)
+                part += Pos(x, 0, lz / 2 + 0.05) * Box(0.04, ly * 0.8, 0.1)
             elif kind == "fillet":
                 part = fillet(part.edges().filter_by(Axis.Z), min(lx, ly) * 0.05)
             else:
