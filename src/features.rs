@@ -305,7 +305,43 @@ pub struct SharpEdge {
     pub convex: bool,
 }
 
+/// CAD corners closer than a spacing to another one: the grid cannot give each a node (see
+/// `hex::assign`), so the features between them go uncaptured at that cell size.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct CrowdedCorners {
+    /// Corners with another within the spacing.
+    pub count: usize,
+    /// The distance between the closest two, and the point half-way between them.
+    pub closest: f64,
+    pub near: [f64; 3],
+}
+
 impl FeatureModel {
+    /// The corners closer than `spacing` to another one (none: `None`), found by a sweep along x.
+    pub fn crowded_corners(&self, spacing: f64) -> Option<CrowdedCorners> {
+        let p: Vec<DVec3> = self.corners.iter().map(|k| DVec3::from_array(k.position)).collect();
+        let mut order: Vec<usize> = (0..p.len()).collect();
+        order.sort_by(|&i, &j| p[i].x.total_cmp(&p[j].x).then(i.cmp(&j)));
+        let mut crowded = vec![false; p.len()];
+        let mut best: Option<(f64, DVec3)> = None;
+        for (a, &i) in order.iter().enumerate() {
+            for &j in order[a + 1..].iter().take_while(|&&j| p[j].x - p[i].x < spacing) {
+                let d = p[i].distance(p[j]);
+                if d < spacing {
+                    (crowded[i], crowded[j]) = (true, true);
+                    if best.is_none_or(|(b, _)| d < b) {
+                        best = Some((d, (p[i] + p[j]) * 0.5));
+                    }
+                }
+            }
+        }
+        best.map(|(closest, near)| CrowdedCorners {
+            count: crowded.iter().filter(|&&c| c).count(),
+            closest,
+            near: near.to_array(),
+        })
+    }
+
     pub fn planar_patches(&self) -> usize {
         self.patches.iter().filter(|p| p.planar).count()
     }

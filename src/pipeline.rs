@@ -237,6 +237,9 @@ pub struct RunReport {
     pub reentrant_turn_corners: usize,
     /// Rounded edges far narrower than a cell made curves (see `FeatureModel::with_tight_folds`).
     pub tight_folds: usize,
+    /// CAD corners closer than [`tolerance::CORNER_SPACING_REL_H`] cells to another, which get no
+    /// node each: features smaller than the cells.
+    pub crowded_corners: Option<features::CrowdedCorners>,
     /// How the hexes meet the boundary in the sculpted mesh, and in the final mesh.
     pub sculpted_classes: fidelity::BoundaryClasses,
     pub boundary_classes: fidelity::BoundaryClasses,
@@ -738,6 +741,17 @@ fn run_once(
     let with_reentrant =
         feature_model.clone().with_tight_turns(&world, tolerance::REENTRANT_TURN_WINDOW_REL_H * h, spacing, true);
     let feature_model = feature_model.with_tight_turns(&world, window, spacing, false);
+    // Said before meshing: corners closer than the spacing get no node each, and the features
+    // between them (chamfers, small steps, fillet ends) are not captured at this size.
+    let crowded_corners = feature_model.crowded_corners(spacing);
+    if let Some(c) = &crowded_corners {
+        progress(&format!(
+            "            {} CAD corners are closer than {} cell to another (the closest two {:.4e} apart): the features between them are smaller than the cells",
+            c.count,
+            tolerance::CORNER_SPACING_REL_H,
+            c.closest
+        ));
+    }
     let with_reentrant = (with_reentrant.corners.len() > feature_model.corners.len()).then_some(with_reentrant);
     frame::check_thickness(&solid.bbox, h)?;
     let frame = GridFrame::through_planes(&solid.bbox, h, &planes)?;
@@ -1180,6 +1194,7 @@ fn run_once(
         reentrant_rows_left_out: reentrant.left_out,
         reentrant_turn_corners: reentrant_turns,
         tight_folds,
+        crowded_corners,
         sculpted_classes,
         boundary_classes,
         smoothing,
@@ -1323,6 +1338,16 @@ impl RunReport {
                 p[0],
                 p[1],
                 p[2]
+            );
+        }
+        let missed_corners = self.features_captured.corners > 0 && self.features_captured.corner_capture < 1.0;
+        if let Some(c) = self.crowded_corners.as_ref().filter(|_| missed_corners) {
+            // The cells that put the closest two a spacing apart, and about how many hexes.
+            let size = c.closest / tolerance::CORNER_SPACING_REL_H;
+            let hexes = q.hexes as f64 * (self.grid.cell_size / size).powi(3);
+            s += &format!(
+                "\nWARNING: {} CAD corners are closer than {} cell to another, the closest two {:.4e} apart near ({:.4}, {:.4}, {:.4}): features between them are smaller than the cells, and some corners have no node; --size {:.4e} (about {:.0} hexes) gives each a node.",
+                c.count, tolerance::CORNER_SPACING_REL_H, c.closest, c.near[0], c.near[1], c.near[2], size * 0.999, hexes
             );
         }
         if self.mesh_regions == self.bodies && self.mesh_euler != self.solid_euler {

@@ -71,6 +71,11 @@ fn check_family(family: &str) {
         // Nearly flat hexes are never written without a word: the summary (and --quiet) warns.
         let warned = r.warnings().iter().any(|w| w.contains("scaled Jacobian below"));
         assert_eq!(warned, q.below_0_2 > 0, "{got}: {} hexes below 0.2, warnings {:?}", q.below_0_2, r.warnings());
+        // Corners missed because they stand closer than a cell to another are named, with a size.
+        let crowded = r.assignment.as_ref().is_some_and(|a| a.corners_too_close > 0);
+        let missed = r.features_captured.corners > 0 && r.features_captured.corner_capture < 1.0;
+        let named = r.warnings().iter().any(|w| w.contains("closer than") && w.contains("--size"));
+        assert_eq!(named, crowded && missed, "{got}: crowded {crowded}, corners missed {missed}");
         let min_floor = if p.min_sj < 0.1 { p.min_sj - 0.02 } else { p.min_sj - 0.05 };
         assert!(q.min_scaled_jacobian >= min_floor, "{got}: min below {min_floor:.3}");
         assert!(q.mean_scaled_jacobian >= p.mean_sj - 0.01, "{got}: mean below {:.3}", p.mean_sj - 0.01);

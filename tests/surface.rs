@@ -320,3 +320,16 @@ fn welding_that_would_break_a_closed_surface_is_given_up() {
     let e = build_surface(&soup_of(t)).unwrap_err();
     assert!(matches!(e, SurfaceError::NonManifold { count: 1, .. }), "{e}");
 }
+
+#[test]
+fn corners_closer_than_the_spacing_are_counted_with_the_closest_pair() {
+    let s = build_surface(&soup_of(shapes::cuboid(DVec3::ZERO, DVec3::new(1.0, 2.0, 3.0)))).unwrap();
+    let f = features(&s, FEATURE_ANGLE_DEG);
+    assert_eq!(f.corners.len(), 8);
+    assert_eq!(f.crowded_corners(0.99), None);
+    let c = f.crowded_corners(1.5).unwrap();
+    // Only the four edges of length 1 bring two corners within 1.5.
+    assert_eq!((c.count, c.closest), (8, 1.0));
+    assert_eq!(c.near[0], 0.5);
+    assert!(f.crowded_corners(2.5).is_some_and(|c| c.count == 8 && c.closest == 1.0));
+}
