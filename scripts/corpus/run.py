@@ -3,7 +3,8 @@
 print the corpus table (scripts/corpus/table.py).
 
     python run.py DIR [--out OUT] [--jobs J] [--half tune|test|all] [--cells N] [--timeout S]
-                      [--invariance] [--checker PATH --check-python PY] [--binary PATH]
+                      [--invariance] [--mesh-args "--boundary both"] [--checker PATH --check-python PY]
+                      [--binary PATH]
 
 DIR is a generated corpus (with manifest.json: families, halves, smooth parts) or any folder of
 STL files (each then counts as family "folder", half "all"). Each part is meshed at the default
@@ -77,6 +78,7 @@ def mesh(a, stl, vtu, report):
     cmd = [a.binary, "mesh", stl, "-o", vtu, "--report", report, "--threads", "1", "--quiet"]
     if a.cells:
         cmd += ["--cells", str(a.cells)]
+    cmd += a.mesh_args.split()
     t0 = time.monotonic()
     try:
         pr = subprocess.run(cmd, capture_output=True, text=True, timeout=a.timeout)
@@ -147,6 +149,7 @@ def main(argv=None):
     ap.add_argument("--timeout", type=float, default=300, help="seconds per run before it counts as failed")
     ap.add_argument("--only", help="comma-separated part names")
     ap.add_argument("--invariance", action="store_true", help="also mesh a moved, shuffled copy of each part")
+    ap.add_argument("--mesh-args", default="", help="more options for hexsculpt mesh, e.g. '--boundary both'")
     ap.add_argument("--keep", action="store_true", help="keep the meshes")
     ap.add_argument("--fresh", action="store_true", help="mesh again parts that have a result already")
     ap.add_argument("--binary", default=os.path.join(HERE, "..", "..", "target", "release", "hexsculpt"))
