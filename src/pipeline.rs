@@ -1342,7 +1342,8 @@ impl RunReport {
         }
         let missed_corners = self.features_captured.corners > 0 && self.features_captured.corner_capture < 1.0;
         if let Some(c) = self.crowded_corners.as_ref().filter(|_| missed_corners) {
-            // The cells that put the closest two a spacing apart, and about how many hexes.
+            // The cells that put the closest two a spacing apart (a thousandth under, so that
+            // round-off cannot leave them crowded), and about how many hexes that makes.
             let size = c.closest / tolerance::CORNER_SPACING_REL_H;
             let hexes = q.hexes as f64 * (self.grid.cell_size / size).powi(3);
             s += &format!(
