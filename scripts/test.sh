@@ -3,8 +3,10 @@
 # Besides the build dependencies, the tests use real clients of hexsculpt's output: CalculiX
 # (Debian's calculix-ccx) solves a meshed bracket; meshio, netCDF4 and gmsh (PyPI, in a venv
 # under target/) read every written format back; a subset of the generated corpus (build123d,
-# in another venv under target/) is meshed with quality floors. Last, a short run of each fuzz
-# target.
+# in another venv under target/) is meshed with quality floors. Fuzzing is not part of it: it
+# builds the crate a second time with coverage instrumentation (3.3 minutes on 2 cores, half the
+# budget of a CI run) and explores rather than checks; `bash scripts/fuzz.sh` runs it, and the
+# inputs it has found run here as tests (tests/fuzz_regressions.rs).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/ensure-deps.sh
@@ -35,5 +37,3 @@ if cargo fmt --version >/dev/null 2>&1; then
   cargo fmt --all -- --check
 fi
 cargo test --release --locked
-# The fuzz targets build and run briefly (HEXSCULPT_FUZZ_SECONDS each, default 20); a crash fails.
-bash scripts/fuzz.sh "${HEXSCULPT_FUZZ_SECONDS:-20}"

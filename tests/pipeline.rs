@@ -48,8 +48,9 @@ fn smooth_parts_mesh_without_inverted_hexes() {
 /// and the zip must remove some of them too. Where the pillow's curve chains leave no inverted
 /// hexes (smooth parts, the plate with holes and the through hole at this size), the default's
 /// minimum scaled Jacobian must also be at least `none`'s; at this coarse size featuretype's
-/// features are one or two cells across and `none` can come out higher by leaving its edges (the
-/// comparison at the default size is the next test).
+/// features are one or two cells across and `none` can come out higher by leaving its edges (at
+/// the default size the default mode's floors in tests/quality_floors.rs sit above `none`'s
+/// minima there).
 #[test]
 fn every_boundary_mode_is_valid_and_the_default_removes_flattened_hexes() {
     use hexsculpt::grid::orient::FrameChoice;
@@ -107,49 +108,11 @@ fn every_boundary_mode_is_valid_and_the_default_removes_flattened_hexes() {
     }
 }
 
-/// At the default size (about 50,000 hexes), the size the quality bar is set for, the default
-/// mode's minimum scaled Jacobian is at least `none`'s on every CAD part, and so is its curve
-/// capture. Measured: featuretype 0.300 against 0.121, the bracket 0.378 against 0.000, the gear
-/// 0.301 against 0.059, plate_holes 0.393 against 0.230, the cylinder on a plate 0.461 against
-/// 0.102, the plate with a hole 0.514 against 0.154. (At a few thousand cells `none` can come out
-/// higher, by leaving the CAD edges: see ARCHITECTURE.md.) Both meshes are validated; the other
-/// two modes are, on five parts at a coarser size, by the test before.
-#[test]
-fn at_the_default_size_the_default_mode_is_no_worse_than_none_on_every_cad_part() {
-    let parts = [
-        ("featuretype.stl", soup("featuretype.stl")),
-        ("bracket_holes_fillet.stl", soup("bracket_holes_fillet.stl")),
-        ("plate_holes.stl", soup("plate_holes.stl")),
-        ("gear", gear()),
-        ("boss", as_stored(hexsculpt::shapes::plate_with_circle(2.0, 0.6, 0.7, 48, Some(1.0)))),
-        ("hole", as_stored(hexsculpt::shapes::plate_with_circle(2.0, 0.8, 0.7, 48, None))),
-    ];
-    for (name, part) in parts {
-        let report = |boundary| {
-            let out = run(&part, &Params { boundary, ..Params::default() }, &|_| {})
-                .unwrap_or_else(|e| panic!("{name}: {e}"));
-            assert_valid(name, &out.fitted.mesh);
-            out.report
-        };
-        let (default, none) = (report(Params::default().boundary), report(Boundary::None));
-        let (d, n) = (&default.quality, &none.quality);
-        assert!(d.inverted <= n.inverted, "{name}: {} inverted against none's {}", d.inverted, n.inverted);
-        assert!(
-            d.min_scaled_jacobian >= n.min_scaled_jacobian,
-            "{name}: default min SJ {} below none's {}",
-            d.min_scaled_jacobian,
-            n.min_scaled_jacobian
-        );
-        let (dc, nc) = (default.features_captured.curve_capture, none.features_captured.curve_capture);
-        assert!(dc >= nc, "{name}: default captures {dc} of the curve samples, none {nc}");
-        assert_eq!(default.boundary_classes.flattened(), 0, "{name}: flattened hexes left");
-    }
-}
-
 #[test]
 fn one_and_two_threads_give_identical_meshes() {
-    // (featuretype at a few thousand cells has its features unresolved and smooths twice as long.)
-    for (name, cells) in [("torus.stl", 5000), ("featuretype.stl", 35000)] {
+    // featuretype, with its CAD curves and corners, on one and two threads (and its triangles in
+    // other orders) is tests/properties.rs's `order_winding_and_threads_give_byte_identical_files`.
+    for (name, cells) in [("torus.stl", 5000)] {
         let a = with_threads(1, || mesh(name, &params(cells)));
         let b = with_threads(2, || mesh(name, &params(cells)));
         assert!(a.fitted.mesh == b.fitted.mesh, "{name}: the meshes differ");

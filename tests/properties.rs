@@ -89,7 +89,8 @@ fn vtu_bytes(out: &RunOutput, path: &std::path::Path) -> Vec<u8> {
     std::fs::read(path).unwrap()
 }
 
-/// 6 cases: any order of the triangles, any whole-shell winding, 1 or 2 threads: the same file.
+/// Two threads, then 5 cases of any order of the triangles, any whole-shell winding, 1 or 2
+/// threads: the same file as on one thread.
 /// (At 35,000 cells: at a few thousand, featuretype's features are not resolved and its
 /// smoothing takes twice as long.)
 #[test]
@@ -98,7 +99,9 @@ fn order_winding_and_threads_give_byte_identical_files() {
     let dir = std::env::temp_dir().join(format!("hexsculpt-prop-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let reference = vtu_bytes(&with_threads(1, || mesh(part.clone(), cells)), &dir.join("ref.vtu"));
-    runner(6)
+    let two = vtu_bytes(&with_threads(2, || mesh(part.clone(), cells)), &dir.join("two.vtu"));
+    assert!(two == reference, "two threads: different file");
+    runner(5)
         .run(&(any::<u64>(), any::<bool>(), 1usize..=2), |(seed, flip, threads)| {
             let mut tris = part.clone();
             let mut s = seed | 1;

@@ -2,6 +2,13 @@
 //! measures, so that a regression fails. The numbers measured are in ARCHITECTURE.md and the
 //! README; the parts are the fixtures, the two generated plates with a circular rim and the
 //! generated gear (the same as `cargo run --example shape_stl boss|hole|gear`).
+//!
+//! The boundary layer earns its place here too. With `--boundary none` at the same size the CAD
+//! parts measured: featuretype min SJ 0.141, 46.6 % of its curve samples captured and 2,283
+//! hexes flattened by movement; the bracket 0.0002, 84.7 % and 1,255; plate_holes 0.230, 61.7 %
+//! and 609; the gear 0.088, 39.3 % and 2,530; the boss 0.114, 84.5 % and 683; the hole 0.154,
+//! 91.7 % and 470. Every floor below sits above those minima and captures, and no flattened hex
+//! is allowed: a default that fell to `none`'s level fails.
 mod common;
 use common::*;
 use hexsculpt::pipeline::{run, Params};
@@ -29,6 +36,12 @@ fn check_with(soup: &hexsculpt::io::stl::TriangleSoup, f: &Floor, params: &Param
     assert!(q.mean_scaled_jacobian >= f.mean_sj, "{}: mean SJ {}", f.name, q.mean_scaled_jacobian);
     assert!(q.below_0_2 <= f.max_poor, "{}: {} hexes below 0.2", f.name, q.below_0_2);
     assert!(q.slivers <= f.max_slivers, "{}: {} slivers", f.name, q.slivers);
+    // The boundary layer leaves no hex that movement flattens (two or three boundary faces away
+    // from CAD curves and corners, edge-only boundary hexes); `none` leaves thousands.
+    if params.boundary == Params::default().boundary {
+        let flattened = out.report.boundary_classes.flattened();
+        assert_eq!(flattened, 0, "{}: {flattened} flattened hexes left", f.name);
+    }
     out.report
 }
 
@@ -61,7 +74,7 @@ fn plates_with_a_circular_rim_are_valid() {
     // In double precision one hex of the thin layer under the rim came
     // out flat (scaled Jacobian about 1e-15, its tucked nodes almost in the plate's plane) until
     // smoothing untangled flat hexes like inverted ones.
-    check(
+    let boss_report = check(
         &as_stored(boss()),
         &Floor { name: "boss", min_sj: 0.3, mean_sj: 0.97, max_inverted: 0, max_poor: 0, max_slivers: 0 },
     );
@@ -70,10 +83,15 @@ fn plates_with_a_circular_rim_are_valid() {
         &Floor { name: "boss (f64)", min_sj: 0.3, mean_sj: 0.97, max_inverted: 0, max_poor: 0, max_slivers: 0 },
     );
     let hole = hexsculpt::shapes::plate_with_circle(2.0, 0.8, 0.7, 48, None);
-    check(
+    let report = check(
         &as_stored(hole),
         &Floor { name: "hole", min_sj: 0.45, mean_sj: 0.98, max_inverted: 0, max_poor: 0, max_slivers: 0 },
     );
+    // Every curve sample within 0.1 h of a mesh edge, on both (`none`: 84.5 % and 91.7 %).
+    for (name, r) in [("boss", &boss_report), ("hole", &report)] {
+        let c = r.features_captured.curve_capture;
+        assert!(c >= 0.995, "{name}: curves {c}");
+    }
 }
 
 #[test]

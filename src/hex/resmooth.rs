@@ -239,11 +239,14 @@ pub fn smooth_by_places(
         on_triangle: f.on_triangle.clone(),
         later_on_curve: f.later_on_curve.clone(),
     };
+    let mut clock = Clock(std::time::Instant::now());
     let (mut best, mut stats) = smooth(f, projector, progress)?;
+    stats.seconds.first = clock.lap();
     let mut rs = ResmoothStats::default();
     for below in BARS {
         again_by_places(&mut best, &start, below, None, projector, &mut rs, progress)?;
     }
+    stats.seconds.again = clock.lap();
     // Where smoothing let nodes go of their roles, or left a corner's side copy off its curve,
     // try them on again with their places smoothed round them.
     let mut later: Vec<(u32, Role)> = start.later_on_curve.iter().map(|&(n, pair)| (n, Role::Curve(pair))).collect();
@@ -259,6 +262,7 @@ pub fn smooth_by_places(
     rs.off_role = off.len();
     let targets: Vec<Role> = (0..best.mesh.nodes.len() as u32).map(target).collect();
     rs.back_on_role = back_on_roles(&mut best, &off, &targets, projector)?;
+    stats.seconds.back_on_role = clock.lap();
     // The nodes still off their roles stay where smoothing left them.
     let mut held = vec![false; best.mesh.nodes.len()];
     off.iter().filter(|&&(n, role)| best.roles[n as usize] != role).for_each(|&(n, _)| held[n as usize] = true);
@@ -274,14 +278,29 @@ pub fn smooth_by_places(
     let mut at_poor = ResmoothStats::default();
     again_by_places(&mut best, &start, poor, Some(&targets), projector, &mut at_poor, progress)?;
     (rs.poor_rounds, rs.poor_places, rs.poor_taken) = (at_poor.rounds, at_poor.places, at_poor.taken);
+    stats.seconds.poor = clock.lap();
     drop(start);
     stats.again = rs;
     let (mut best, regularised) = crate::hex::regularise::regularise(best, &held, projector, progress)?;
     stats.regularised = regularised;
+    stats.seconds.regularise = clock.lap();
     // Last, the nodes still off their roles go towards them as far as their hexes let them.
     let still: Vec<(u32, Role)> = off.iter().copied().filter(|&(n, role)| best.roles[n as usize] != role).collect();
     stats.again.toward_role = toward_roles(&mut best, &still, projector)?;
+    stats.seconds.toward_role = clock.lap();
     Ok((best, stats))
+}
+
+/// Seconds since the last lap.
+struct Clock(std::time::Instant);
+
+impl Clock {
+    fn lap(&mut self) -> f64 {
+        let now = std::time::Instant::now();
+        let s = (now - self.0).as_secs_f64();
+        self.0 = now;
+        s
+    }
 }
 
 /// Up to [`ORDERS`]`.len()` rounds of smoothing again, from `start`, at the places round the
