@@ -58,7 +58,12 @@ pub const BARS: [f64; 2] = [tolerance::FLAT_SJ, tolerance::FOCUS_BELOW_SJ];
 /// by 0.002-0.004 at two), in up to half as much time again. Five, since featuretype's rounded
 /// pocket corner became a corner: three rounds left three hexes at 0.275 there at the default size,
 /// the fourth order mends them (0.301). A round runs only while hexes below its bar are left, so
-/// a mesh the first rounds mend does not pay for the others.
+/// a mesh the first rounds mend does not pay for the others. On the corpus (every fourth part of
+/// each half, 42 tune and 39 test parts) the five rounds at 0.3 took 19, 10, 3, 1 and 1 places
+/// (tune) and 18, 7, 9, 1 and 2 (test); round after round round inverted and flat hexes 5, 3, 0,
+/// 0, 1 and 2, 1, 4, 1, 1. A round after one that took nothing still took a place 11 times in 69
+/// on the tune half (turned-0127's fifth round at 0.3 took one; its minimum is 0.301), so the rounds do not stop
+/// at the first that takes nothing.
 pub const ORDERS: [SweepOrder; 5] = [
     SweepOrder::Reverse,
     SweepOrder::Shuffled(1),
@@ -66,6 +71,15 @@ pub const ORDERS: [SweepOrder; 5] = [
     SweepOrder::Shuffled(3),
     SweepOrder::Shuffled(4),
 ];
+
+/// Rounds at the places round hexes below [`tolerance::RESMOOTH_POOR_BELOW_SJ`], sound but poor:
+/// the first three of [`ORDERS`]. Measured on the corpus (every fourth part of each half, 42
+/// tune and 39 test parts, 90 s each), the five rounds at this bar took 13, 3, 2, 0 and 0 places
+/// on the tune half and 17, 4, 1, 0 and 0 on the test half; the fourth and fifth rounds cost 23
+/// and 19 s there and took none. A round that takes no place leaves the mesh as it was, so these
+/// parts mesh the same with three. (At the other bars later rounds still take places, on both
+/// halves: see [`ORDERS`].)
+pub const POOR_ROUNDS: usize = 3;
 
 /// The orders the places round nodes put back on their roles are smoothed in, until one serves
 /// (see [`back_on_roles`]). featuretype puts 15 of its 30 back in the first, 22 in two and 24 in
@@ -244,7 +258,7 @@ pub fn smooth_by_places(
     stats.seconds.first = clock.lap();
     let mut rs = ResmoothStats::default();
     for below in BARS {
-        again_by_places(&mut best, &start, below, None, projector, &mut rs, progress)?;
+        again_by_places(&mut best, &start, below, ORDERS.len(), None, projector, &mut rs, progress)?;
     }
     stats.seconds.again = clock.lap();
     // Where smoothing let nodes go of their roles, or left a corner's side copy off its curve,
@@ -276,7 +290,7 @@ pub fn smooth_by_places(
     // Then the places round hexes sound but poor, none taken that leaves a node off its role.
     let poor = tolerance::RESMOOTH_POOR_BELOW_SJ;
     let mut at_poor = ResmoothStats::default();
-    again_by_places(&mut best, &start, poor, Some(&targets), projector, &mut at_poor, progress)?;
+    again_by_places(&mut best, &start, poor, POOR_ROUNDS, Some(&targets), projector, &mut at_poor, progress)?;
     (rs.poor_rounds, rs.poor_places, rs.poor_taken) = (at_poor.rounds, at_poor.places, at_poor.taken);
     stats.seconds.poor = clock.lap();
     drop(start);
@@ -303,19 +317,21 @@ impl Clock {
     }
 }
 
-/// Up to [`ORDERS`]`.len()` rounds of smoothing again, from `start`, at the places round the
-/// hexes of `best` below `below`, each place taken where it comes out better and, given `roles`,
-/// leaves none of its nodes off them.
+/// Up to `rounds` rounds (the first of [`ORDERS`]) of smoothing again, from `start`, at the
+/// places round the hexes of `best` below `below`, each place taken where it comes out better
+/// and, given `roles`, leaves none of its nodes off them.
+#[allow(clippy::too_many_arguments)]
 fn again_by_places(
     best: &mut Fitted,
     start: &Start,
     below: f64,
+    rounds: usize,
     roles: Option<&[Role]>,
     projector: &Projector,
     rs: &mut ResmoothStats,
     progress: &dyn Fn(&str),
 ) -> Result<(), CgalError> {
-    for (round, &order) in ORDERS.iter().enumerate() {
+    for (round, &order) in ORDERS.iter().take(rounds).enumerate() {
         let places = places(best, below, HOPS + GROW_HOPS * round);
         let nodes: usize = places.iter().map(|p| p.nodes.len()).sum();
         if places.is_empty() || nodes as f64 > MAX_SHARE * best.mesh.nodes.len() as f64 {
