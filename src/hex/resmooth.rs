@@ -60,10 +60,10 @@ pub const BARS: [f64; 2] = [tolerance::FLAT_SJ, tolerance::FOCUS_BELOW_SJ];
 /// the fourth order mends them (0.301). A round runs only while hexes below its bar are left, so
 /// a mesh the first rounds mend does not pay for the others. On the corpus (every fourth part of
 /// each half, 42 tune and 39 test parts) the five rounds at 0.3 took 19, 10, 3, 1 and 1 places
-/// (tune) and 18, 7, 9, 1 and 2 (test); round after round round inverted and flat hexes 5, 3, 0,
-/// 0, 1 and 2, 1, 4, 1, 1. A round after one that took nothing still took a place 11 times in 69
-/// on the tune half (turned-0127's fifth round at 0.3 took one; its minimum is 0.301), so the rounds do not stop
-/// at the first that takes nothing.
+/// (tune) and 18, 7, 9, 1 and 2 (test); the rounds round inverted and flat hexes took 5, 3, 0,
+/// 0 and 1, and 2, 1, 4, 1 and 1. A round after one that took nothing still took a place 11 times
+/// in 69 on the tune half (one of them a fifth round at 0.3 on a turned part whose minimum is
+/// 0.301), so the rounds do not stop at the first that takes nothing.
 pub const ORDERS: [SweepOrder; 5] = [
     SweepOrder::Reverse,
     SweepOrder::Shuffled(1),
@@ -74,7 +74,7 @@ pub const ORDERS: [SweepOrder; 5] = [
 
 /// Rounds at the places round hexes below [`tolerance::RESMOOTH_POOR_BELOW_SJ`], sound but poor:
 /// the first three of [`ORDERS`]. Measured on the corpus (every fourth part of each half, 42
-/// tune and 39 test parts, 90 s each), the five rounds at this bar took 13, 3, 2, 0 and 0 places
+/// tune and 39 test parts, 90 s each; `scripts/corpus/rounds.py`), the five rounds at this bar took 13, 3, 2, 0 and 0 places
 /// on the tune half and 17, 4, 1, 0 and 0 on the test half; the fourth and fifth rounds cost 23
 /// and 19 s there and took none. A round that takes no place leaves the mesh as it was, so these
 /// parts mesh the same with three. (At the other bars later rounds still take places, on both
@@ -258,7 +258,8 @@ pub fn smooth_by_places(
     stats.seconds.first = clock.lap();
     let mut rs = ResmoothStats::default();
     for below in BARS {
-        again_by_places(&mut best, &start, below, ORDERS.len(), None, projector, &mut rs, progress)?;
+        let log = again_by_places(&mut best, &start, below, ORDERS.len(), None, projector, &mut rs, progress)?;
+        stats.rounds.extend(log);
     }
     stats.seconds.again = clock.lap();
     // Where smoothing let nodes go of their roles, or left a corner's side copy off its curve,
@@ -290,7 +291,8 @@ pub fn smooth_by_places(
     // Then the places round hexes sound but poor, none taken that leaves a node off its role.
     let poor = tolerance::RESMOOTH_POOR_BELOW_SJ;
     let mut at_poor = ResmoothStats::default();
-    again_by_places(&mut best, &start, poor, POOR_ROUNDS, Some(&targets), projector, &mut at_poor, progress)?;
+    let log = again_by_places(&mut best, &start, poor, POOR_ROUNDS, Some(&targets), projector, &mut at_poor, progress)?;
+    stats.rounds.extend(log);
     (rs.poor_rounds, rs.poor_places, rs.poor_taken) = (at_poor.rounds, at_poor.places, at_poor.taken);
     stats.seconds.poor = clock.lap();
     drop(start);
@@ -303,6 +305,19 @@ pub fn smooth_by_places(
     stats.again.toward_role = toward_roles(&mut best, &still, projector)?;
     stats.seconds.toward_role = clock.lap();
     Ok((best, stats))
+}
+
+/// One round of smoothing again at the places below a bar: which round of its bar (from 1),
+/// how many places and nodes it smoothed, how many places it took, and its wall time.
+/// `scripts/corpus/rounds.py` sums them over a corpus run's reports, per bar and round.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Round {
+    pub bar: f64,
+    pub round: usize,
+    pub places: usize,
+    pub nodes: usize,
+    pub taken: usize,
+    pub seconds: f64,
 }
 
 /// Seconds since the last lap.
@@ -319,7 +334,7 @@ impl Clock {
 
 /// Up to `rounds` rounds (the first of [`ORDERS`]) of smoothing again, from `start`, at the
 /// places round the hexes of `best` below `below`, each place taken where it comes out better
-/// and, given `roles`, leaves none of its nodes off them.
+/// and, given `roles`, leaves none of its nodes off them. Returns what each round did.
 #[allow(clippy::too_many_arguments)]
 fn again_by_places(
     best: &mut Fitted,
@@ -330,8 +345,10 @@ fn again_by_places(
     projector: &Projector,
     rs: &mut ResmoothStats,
     progress: &dyn Fn(&str),
-) -> Result<(), CgalError> {
+) -> Result<Vec<Round>, CgalError> {
+    let mut log = Vec::new();
     for (round, &order) in ORDERS.iter().take(rounds).enumerate() {
+        let clock = std::time::Instant::now();
         let places = places(best, below, HOPS + GROW_HOPS * round);
         let nodes: usize = places.iter().map(|p| p.nodes.len()).sum();
         if places.is_empty() || nodes as f64 > MAX_SHARE * best.mesh.nodes.len() as f64 {
@@ -356,8 +373,10 @@ fn again_by_places(
             "            smoothed again at {} places with hexes {what} ({nodes} nodes), in another order: {taken} better",
             places.len(),
         ));
+        let seconds = clock.elapsed().as_secs_f64();
+        log.push(Round { bar: below, round: round + 1, places: places.len(), nodes, taken, seconds });
     }
-    Ok(())
+    Ok(log)
 }
 
 /// Put the nodes `off` on their roles again (a patch, a curve, the surface), each place round

@@ -95,6 +95,8 @@ pub struct SmoothStats {
     pub regularised: crate::hex::regularise::RegulariseStats,
     /// Wall time of each of the stage's steps (see [`crate::hex::resmooth::smooth_by_places`]).
     pub seconds: SmoothSeconds,
+    /// Each round of smoothing again at the places below a bar, in order.
+    pub rounds: Vec<crate::hex::resmooth::Round>,
 }
 
 /// Where the smoothing stage's time goes, in seconds of wall time: the first smoothing of the
