@@ -253,15 +253,17 @@ pub fn smooth_by_places(
         on_triangle: f.on_triangle.clone(),
         later_on_curve: f.later_on_curve.clone(),
     };
-    let mut clock = Clock(std::time::Instant::now());
+    let mut laps = Laps::start();
     let (mut best, mut stats) = smooth(f, projector, progress)?;
-    stats.seconds.first = clock.lap();
+    stats.seconds.first = laps.lap();
     let mut rs = ResmoothStats::default();
     for below in BARS {
-        let log = again_by_places(&mut best, &start, below, ORDERS.len(), None, projector, &mut rs, progress)?;
+        let log = again_by_places(&mut best, &start, below, ORDERS.len(), None, projector, progress)?;
+        let (rounds, places, taken) = totals(&log);
+        (rs.rounds, rs.places, rs.taken) = (rs.rounds + rounds, rs.places + places, rs.taken + taken);
         stats.rounds.extend(log);
     }
-    stats.seconds.again = clock.lap();
+    stats.seconds.again = laps.lap();
     // Where smoothing let nodes go of their roles, or left a corner's side copy off its curve,
     // try them on again with their places smoothed round them.
     let mut later: Vec<(u32, Role)> = start.later_on_curve.iter().map(|&(n, pair)| (n, Role::Curve(pair))).collect();
@@ -277,7 +279,7 @@ pub fn smooth_by_places(
     rs.off_role = off.len();
     let targets: Vec<Role> = (0..best.mesh.nodes.len() as u32).map(target).collect();
     rs.back_on_role = back_on_roles(&mut best, &off, &targets, projector)?;
-    stats.seconds.back_on_role = clock.lap();
+    stats.seconds.back_on_role = laps.lap();
     // The nodes still off their roles stay where smoothing left them.
     let mut held = vec![false; best.mesh.nodes.len()];
     off.iter().filter(|&&(n, role)| best.roles[n as usize] != role).for_each(|&(n, _)| held[n as usize] = true);
@@ -290,20 +292,19 @@ pub fn smooth_by_places(
     }
     // Then the places round hexes sound but poor, none taken that leaves a node off its role.
     let poor = tolerance::RESMOOTH_POOR_BELOW_SJ;
-    let mut at_poor = ResmoothStats::default();
-    let log = again_by_places(&mut best, &start, poor, POOR_ROUNDS, Some(&targets), projector, &mut at_poor, progress)?;
+    let log = again_by_places(&mut best, &start, poor, POOR_ROUNDS, Some(&targets), projector, progress)?;
+    (rs.poor_rounds, rs.poor_places, rs.poor_taken) = totals(&log);
     stats.rounds.extend(log);
-    (rs.poor_rounds, rs.poor_places, rs.poor_taken) = (at_poor.rounds, at_poor.places, at_poor.taken);
-    stats.seconds.poor = clock.lap();
+    stats.seconds.poor = laps.lap();
     drop(start);
     stats.again = rs;
     let (mut best, regularised) = crate::hex::regularise::regularise(best, &held, projector, progress)?;
     stats.regularised = regularised;
-    stats.seconds.regularise = clock.lap();
+    stats.seconds.regularise = laps.lap();
     // Last, the nodes still off their roles go towards them as far as their hexes let them.
     let still: Vec<(u32, Role)> = off.iter().copied().filter(|&(n, role)| best.roles[n as usize] != role).collect();
     stats.again.toward_role = toward_roles(&mut best, &still, projector)?;
-    stats.seconds.toward_role = clock.lap();
+    stats.seconds.toward_role = laps.lap();
     Ok((best, stats))
 }
 
@@ -320,10 +321,19 @@ pub struct Round {
     pub seconds: f64,
 }
 
-/// Seconds since the last lap.
-struct Clock(std::time::Instant);
+/// How many rounds `log` holds, the places they smoothed and the places they took.
+fn totals(log: &[Round]) -> (usize, usize, usize) {
+    (log.len(), log.iter().map(|r| r.places).sum(), log.iter().map(|r| r.taken).sum())
+}
 
-impl Clock {
+/// Wall time in laps: each [`Laps::lap`] gives the seconds since the one before.
+struct Laps(std::time::Instant);
+
+impl Laps {
+    fn start() -> Laps {
+        Laps(std::time::Instant::now())
+    }
+
     fn lap(&mut self) -> f64 {
         let now = std::time::Instant::now();
         let s = (now - self.0).as_secs_f64();
@@ -335,7 +345,6 @@ impl Clock {
 /// Up to `rounds` rounds (the first of [`ORDERS`]) of smoothing again, from `start`, at the
 /// places round the hexes of `best` below `below`, each place taken where it comes out better
 /// and, given `roles`, leaves none of its nodes off them. Returns what each round did.
-#[allow(clippy::too_many_arguments)]
 fn again_by_places(
     best: &mut Fitted,
     start: &Start,
@@ -343,19 +352,16 @@ fn again_by_places(
     rounds: usize,
     roles: Option<&[Role]>,
     projector: &Projector,
-    rs: &mut ResmoothStats,
     progress: &dyn Fn(&str),
 ) -> Result<Vec<Round>, CgalError> {
     let mut log = Vec::new();
     for (round, &order) in ORDERS.iter().take(rounds).enumerate() {
-        let clock = std::time::Instant::now();
+        let mut laps = Laps::start();
         let places = places(best, below, HOPS + GROW_HOPS * round);
         let nodes: usize = places.iter().map(|p| p.nodes.len()).sum();
         if places.is_empty() || nodes as f64 > MAX_SHARE * best.mesh.nodes.len() as f64 {
             break;
         }
-        rs.places += places.len();
-        rs.rounds += 1;
         let mut movable = vec![false; best.mesh.nodes.len()];
         let mut again = best.clone();
         for &n in places.iter().flat_map(|p| &p.nodes) {
@@ -367,14 +373,12 @@ fn again_by_places(
         again.later_on_curve = start.later_on_curve.iter().copied().filter(|&(n, _)| movable[n as usize]).collect();
         let (b, _) = smooth_only(again, projector, order, movable, &|_| {})?;
         let taken = take_better(best, &b, &places, roles).len();
-        rs.taken += taken;
         let what = if below <= tolerance::FLAT_SJ { "inverted or flat".to_string() } else { format!("below {below}") };
         progress(&format!(
             "            smoothed again at {} places with hexes {what} ({nodes} nodes), in another order: {taken} better",
             places.len(),
         ));
-        let seconds = clock.elapsed().as_secs_f64();
-        log.push(Round { bar: below, round: round + 1, places: places.len(), nodes, taken, seconds });
+        log.push(Round { bar: below, round: round + 1, places: places.len(), nodes, taken, seconds: laps.lap() });
     }
     Ok(log)
 }
