@@ -3,7 +3,7 @@
 #   bash scripts/fuzz.sh [SECONDS_PER_TARGET] [TARGET...]     (default 30 s, all three targets)
 # Seeds: the fixtures and the structured mutations of `cargo run --example fuzz_seeds`. A crash
 # stops the run and leaves the input in fuzz/artifacts/; check it in under fixtures/fuzz/ with a
-# name that says what it exercises, and tests/fuzz_regressions.rs runs it from then on.
+# name that says what it exercises, and tests/suite/fuzz_regressions.rs runs it from then on.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 secs="${1:-30}"

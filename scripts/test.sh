@@ -6,7 +6,7 @@
 # in another venv under target/) is meshed with quality floors. Fuzzing is not part of it: it
 # builds the crate a second time with coverage instrumentation (3.3 minutes on 2 cores, half the
 # budget of a CI run) and explores rather than checks; `bash scripts/fuzz.sh` runs it, and the
-# inputs it has found run here as tests (tests/fuzz_regressions.rs).
+# inputs it has found run here as tests (tests/suite/fuzz_regressions.rs).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/ensure-deps.sh
@@ -23,7 +23,7 @@ if ! "$venv/bin/python" -c "import meshio, netCDF4, gmsh" >/dev/null 2>&1; then
   "$venv/bin/pip" install -q "meshio==5.3.5" "netCDF4==1.7.2" "gmsh==4.15.2"
 fi
 export HEXSCULPT_PYTHON="$PWD/$venv/bin/python"
-# The corpus subset tests/corpus.rs meshes: generated with the corpus generator's CAD kernel
+# The corpus subset tests/suite/corpus.rs meshes: generated with the corpus generator's CAD kernel
 # (build123d, in target/corpus-venv), again whenever the generator or the list changes.
 ci_parts=scripts/corpus/ci-parts.txt
 if [ ! -f target/corpus-ci/manifest.json ] || [ scripts/corpus/generate.py -nt target/corpus-ci/manifest.json ] \

@@ -25,7 +25,7 @@ pub(crate) mod ffi {
 // SAFETY: a SurfaceQuery is fully built (AABB tree, distance acceleration and side-of tree) in
 // its constructor and never mutated afterwards; all its methods are const, and CGAL 5.5 guards
 // its lazily built parts with a mutex when CGAL_HAS_THREADS is set (the default on Linux).
-// Concurrent queries from rayon threads are tested in tests/bridge.rs.
+// Concurrent queries from rayon threads are tested in tests/suite/bridge.rs.
 unsafe impl Send for ffi::SurfaceQuery {}
 unsafe impl Sync for ffi::SurfaceQuery {}
 

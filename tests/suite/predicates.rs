@@ -1,8 +1,8 @@
 //! Property tests: Rust's exact point classification against CGAL's `Side_of_triangle_mesh` on
 //! points drawn to hit the degenerate cases (vertices, edges, faces, rows through vertices and
 //! along edges, points a hair off a face). Zero disagreements allowed.
-mod common;
-use common::*;
+
+use crate::common::*;
 use glam::DVec3;
 use hexsculpt::cgal::{Side, SurfaceQuery};
 use hexsculpt::grid::{classify_point, NodeClass};

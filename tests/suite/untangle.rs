@@ -1,7 +1,7 @@
 //! Untangling: a block of hexes whose inner nodes have been thrown across each other comes out
 //! of the smoother with every hex valid, its boundary held.
-mod common;
-use common::*;
+
+use crate::common::*;
 use glam::DVec3;
 use hexsculpt::cgal::SurfaceQuery;
 use hexsculpt::hex::fit::Fitted;

@@ -1,6 +1,6 @@
 //! The command line as a user meets it: exit codes, one-line errors, no output on failure.
-mod common;
-use common::*;
+
+use crate::common::*;
 use std::path::Path;
 use std::process::Command;
 
@@ -14,14 +14,20 @@ fn hexsculpt(args: &[&str]) -> (i32, String, String) {
 }
 
 fn tmp(name: &str) -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("hexsculpt-cli-{}", std::process::id()));
+    tmp_in("", name)
+}
+
+/// `name` in sub-folder `folder` of the tests' folder: where a test looks for what else was
+/// left beside its output, no other test writes.
+fn tmp_in(folder: &str, name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("hexsculpt-cli-{}", std::process::id())).join(folder);
     std::fs::create_dir_all(&d).unwrap();
     d.join(name)
 }
 
 /// Exit code 2, exactly one line on stderr containing `what`, and no output file.
 fn refused(input: &Path, what: &str) {
-    let out = tmp(&format!("{}.vtu", input.file_name().unwrap().to_string_lossy()));
+    let out = tmp_in("refused", &format!("{}.vtu", input.file_name().unwrap().to_string_lossy()));
     let (code, _, err) = hexsculpt(&["mesh", input.to_str().unwrap(), "-o", out.to_str().unwrap(), "--cells", "2000"]);
     assert_eq!(code, 2, "{}: {err}", input.display());
     assert_eq!(err.trim_end().lines().count(), 1, "one line expected: {err}");

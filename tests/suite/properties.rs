@@ -1,6 +1,6 @@
 //! Property tests over the whole pipeline below the default size (fixed seed, stated case counts).
-mod common;
-use common::*;
+
+use crate::common::*;
 use glam::DVec3;
 use hexsculpt::io::vtu::{write_vtu, VtuFields};
 use hexsculpt::pipeline::{run, Params, RunOutput, Size};

@@ -1,8 +1,8 @@
 //! Capture of CAD corners and curves: the sculpting paper's two cases (Figure 10, a re-entrant
 //! corner; Figure 11, a cylinder standing on a plate) and a through hole, with both capture
 //! strategies.
-mod common;
-use common::*;
+
+use crate::common::*;
 use hexsculpt::grid::orient::FrameChoice;
 use hexsculpt::pipeline::{run, Capture, Params, RunOutput, Size};
 use hexsculpt::shapes;
@@ -128,7 +128,7 @@ fn chords_round_small_arcs_stay_close_enough_to_count_against_the_meshs_own_edge
     // 0.06 h. Held at the capture tolerance itself (0.1 h) the chords sagged to just over it:
     // 96.8 % and 80 quads.
     let s = soup("featuretype.stl");
-    let out = run(&s, &Params::default(), &|_| {}).unwrap();
+    let out = default_mesh("featuretype.stl");
     let mesh = &out.fitted.mesh;
     let quads = mesh.boundary_quads();
     let mut edges: Vec<f64> = quads
@@ -152,8 +152,7 @@ fn plate_holes_boundary_stays_within_a_thousandth_of_the_diagonal() {
     // of the diagonal off the mesh); its corner fillets (radius two cells) had quads spanning 12 to
     // 48 degrees of arc, and after smoothing their nodes slide along the fillet to bring the
     // farthest quads nearer. By this measure 0.062 % now, 0.121 % before both.
-    let out = run(&soup("plate_holes.stl"), &Params::default(), &|_| {}).unwrap();
-    let r = &out.report;
+    let r = &default_mesh("plate_holes.stl").report;
     // Three planes a hole and axis with two by two cells (30), four with three by three.
     assert!(r.frame.column_planes >= 36, "{} column planes", r.frame.column_planes);
     assert!(r.follow.moves > 0 && r.follow.farthest_after < 0.95 * r.follow.farthest_before, "{:?}", r.follow);
@@ -223,8 +222,10 @@ fn rounded_tips_of_re_entrant_curves_get_corners_turn_by_turn() {
     // read a third of a cell apart across its curved faces, each quad split the farther way.
     // Where single nodes stop, a farthest quad's edges and the quad whole move as one: 0.1003 %
     // (at 40,000 cells 0.107 % -> 0.103 %).
-    for (size, turns, within) in [(Size::Auto, 3, 1.01e-3), (Size::Cells(40_000), 2, 1.05e-3)] {
-        let out = run(&soup("featuretype.stl"), &Params { size, ..Params::default() }, &|_| {}).unwrap();
+    let at_40k = run(&soup("featuretype.stl"), &Params { size: Size::Cells(40_000), ..Params::default() }, &|_| {});
+    let at_40k = at_40k.unwrap();
+    let runs = [(Size::Auto, default_mesh("featuretype.stl"), 3, 1.01e-3), (Size::Cells(40_000), &at_40k, 2, 1.05e-3)];
+    for (size, out, turns, within) in runs {
         let r = &out.report;
         assert_eq!(r.reentrant_turn_corners, turns, "{size:?}");
         if size == Size::Auto {

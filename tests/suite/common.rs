@@ -28,3 +28,18 @@ pub fn gear() -> TriangleSoup {
 pub fn with_threads<T: Send>(n: usize, f: impl FnOnce() -> T + Send) -> T {
     rayon::ThreadPoolBuilder::new().num_threads(n).build().unwrap().install(f)
 }
+
+/// Fixture `name` meshed at the default size (`Params::default()`), once per test run: several
+/// subjects read featuretype's default-size mesh, each run of it costs seconds, and
+/// `Params::default()` meshes the same whatever asks for it (validation changes no mesh).
+pub fn default_mesh(name: &str) -> &'static hexsculpt::pipeline::RunOutput {
+    use std::collections::BTreeMap;
+    use std::sync::{Mutex, OnceLock};
+    type Cell = &'static OnceLock<hexsculpt::pipeline::RunOutput>;
+    static MESHES: Mutex<BTreeMap<String, Cell>> = Mutex::new(BTreeMap::new());
+    let cell: Cell = *MESHES.lock().unwrap().entry(name.to_string()).or_insert_with(|| Box::leak(Box::default()));
+    cell.get_or_init(|| {
+        hexsculpt::pipeline::run(&soup(name), &hexsculpt::pipeline::Params::default(), &|_| {})
+            .unwrap_or_else(|e| panic!("{name}: {e}"))
+    })
+}

@@ -1,7 +1,7 @@
 //! The CGAL bridge: Rust's exact classification against CGAL on every grid node, concurrent
 //! queries, and errors instead of aborts.
-mod common;
-use common::*;
+
+use crate::common::*;
 use glam::DVec3;
 use hexsculpt::cgal::{oriented_bounding_box, Side, SurfaceQuery};
 use hexsculpt::grid::{classify, GridFrame, NodeClass};

@@ -1,6 +1,6 @@
 //! The input as a solid: repair, refusal, shells and the feature graph.
-mod common;
-use common::*;
+
+use crate::common::*;
 use glam::DVec3;
 use hexsculpt::features::features;
 use hexsculpt::io::stl::{parse_stl, to_ascii_stl};

@@ -3,7 +3,7 @@
 //! here. `scripts/test.sh` generates them (`scripts/corpus/generate.py`, the parts named in
 //! `scripts/corpus/ci-parts.txt`) into `target/corpus-ci`, or `HEXSCULPT_CORPUS_CI` names the
 //! folder. Each part's floors sit a stated margin below what this build measures at its size
-//! (`tests/corpus_data/measured.rs`): the minimum scaled Jacobian 0.05 below (0.02 where it is under 0.1),
+//! (`tests/suite/corpus_data/measured.rs`): the minimum scaled Jacobian 0.05 below (0.02 where it is under 0.1),
 //! the mean 0.01 below, the Hausdorff distance 25 % above, the curve capture 2 points below.
 use hexsculpt::io::stl::read_stl;
 use hexsculpt::pipeline::{run, Params, Size};
@@ -46,7 +46,11 @@ fn listed() -> Vec<(String, usize)> {
 #[test]
 fn every_listed_part_has_its_measurement() {
     let names: Vec<(String, usize)> = MEASURED.iter().map(|p| (p.name.to_string(), p.cells)).collect();
-    assert_eq!(listed(), names, "scripts/corpus/ci-parts.txt and tests/corpus_data/measured.rs list the same parts");
+    assert_eq!(
+        listed(),
+        names,
+        "scripts/corpus/ci-parts.txt and tests/suite/corpus_data/measured.rs list the same parts"
+    );
 }
 
 fn check_family(family: &str) {

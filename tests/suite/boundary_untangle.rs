@@ -1,7 +1,7 @@
 //! Untangling the pillowed boundary on the surface: quads folded over on a patch come out unfolded,
 //! their nodes still on the patch, the nodes on its rim where they were.
-mod common;
-use common::*;
+
+use crate::common::*;
 use glam::DVec3;
 use hexsculpt::cgal::SurfaceQuery;
 use hexsculpt::hex::fit::{corner_sine, untangle_boundary};

@@ -1,8 +1,8 @@
 //! A mesh that solves: CalculiX (`ccx`) runs a linear static analysis on the `.inp` hexsculpt
 //! writes for an L-shaped bracket, fixed on one CAD face and loaded on another, and the result is
 //! checked against the same analysis on a finer mesh.
-mod common;
-use common::*;
+
+use crate::common::*;
 use hexsculpt::io::solver::{write_inp, Groups};
 use hexsculpt::pipeline::{run, Params, Size};
 use hexsculpt::shapes;

@@ -1,7 +1,7 @@
 //! Every format hexsculpt writes, read back by an independent reader (meshio, in Python), with
 //! the same nodes, connectivity and groups.
-mod common;
-use common::*;
+
+use crate::common::*;
 use hexsculpt::io::solver::{write_inp, write_msh, Groups};
 use hexsculpt::io::vtu::write_vtu;
 use hexsculpt::pipeline::{run, Params, Size};

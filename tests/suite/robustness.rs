@@ -1,6 +1,6 @@
 //! Interrupted runs leave no output; pathological but valid solids get a defined answer.
-mod common;
-use common::*;
+
+use crate::common::*;
 use glam::DVec3;
 use hexsculpt::pipeline::{run, Params, Size};
 use hexsculpt::shapes;

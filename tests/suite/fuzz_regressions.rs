@@ -1,7 +1,7 @@
 //! Inputs the fuzz targets found crashing (in `fixtures/fuzz/`, each named after what it
 //! exercises): each now gives a clear refusal or a valid mesh, through every stage the fuzz
 //! targets drive.
-mod common;
+
 use hexsculpt::pipeline::{run, Params, Size};
 
 #[test]

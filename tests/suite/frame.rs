@@ -1,6 +1,6 @@
 //! The grid frame: orientation, planes through planar faces, sub-blocks, invariance.
-mod common;
-use common::*;
+
+use crate::common::*;
 use glam::DVec3;
 use hexsculpt::grid::orient::FrameChoice;
 use hexsculpt::pipeline::{run, Capture, Params, RunOutput, Size};
@@ -198,7 +198,7 @@ fn sub_blocks_save_half_the_containment_queries_on_a_ring() {
 fn featuretype_in_single_precision_meshes_the_same_at_any_rotation() {
     let part = soup("featuretype.stl").triangles;
     let p = Params::default();
-    let base = mesh(part.clone(), &p);
+    let base = default_mesh("featuretype.stl");
     for angles in [(0.3, 0.5, 0.7), (1.1, -0.4, 2.3), (-0.9, 0.2, 0.35)] {
         let r = shapes::rotation(angles.0, angles.1, angles.2);
         let moved = run(&as_stored(shapes::transform(&part, r, DVec3::new(0.1, 0.2, 0.3))), &p, &|_| {}).unwrap();

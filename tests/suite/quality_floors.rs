@@ -9,8 +9,8 @@
 //! and 609; the gear 0.088, 39.3 % and 2,530; the boss 0.114, 84.5 % and 683; the hole 0.154,
 //! 91.7 % and 470. Every floor below sits above those minima and captures, and no flattened hex
 //! is allowed: a default that fell to `none`'s level fails.
-mod common;
-use common::*;
+
+use crate::common::*;
 use hexsculpt::pipeline::{run, Params};
 
 struct Floor {
@@ -30,6 +30,19 @@ fn check(soup: &hexsculpt::io::stl::TriangleSoup, f: &Floor) -> hexsculpt::pipel
 
 fn check_with(soup: &hexsculpt::io::stl::TriangleSoup, f: &Floor, params: &Params) -> hexsculpt::pipeline::RunReport {
     let out = run(soup, params, &|_| {}).unwrap_or_else(|e| panic!("{}: {e}", f.name));
+    holds(&out, f, params.boundary == Params::default().boundary);
+    out.report
+}
+
+/// [`check`] on fixture `name`'s default-size mesh, which other subjects read too.
+fn check_fixture(name: &str, f: &Floor) -> &'static hexsculpt::pipeline::RunReport {
+    let out = default_mesh(name);
+    holds(out, f, true);
+    &out.report
+}
+
+/// Does `out` keep to floor `f` (and, `default_boundary`, leave no flattened hex)?
+fn holds(out: &hexsculpt::pipeline::RunOutput, f: &Floor, default_boundary: bool) {
     let q = &out.report.quality;
     assert!(q.inverted <= f.max_inverted, "{}: {} inverted hexes", f.name, q.inverted);
     assert!(q.min_scaled_jacobian >= f.min_sj, "{}: min SJ {}", f.name, q.min_scaled_jacobian);
@@ -38,11 +51,10 @@ fn check_with(soup: &hexsculpt::io::stl::TriangleSoup, f: &Floor, params: &Param
     assert!(q.slivers <= f.max_slivers, "{}: {} slivers", f.name, q.slivers);
     // The boundary layer leaves no hex that movement flattens (two or three boundary faces away
     // from CAD curves and corners, edge-only boundary hexes); `none` leaves thousands.
-    if params.boundary == Params::default().boundary {
+    if default_boundary {
         let flattened = out.report.boundary_classes.flattened();
         assert_eq!(flattened, 0, "{}: {flattened} flattened hexes left", f.name);
     }
-    out.report
 }
 
 #[test]
@@ -50,8 +62,8 @@ fn smooth_parts_stay_above_half() {
     // Means of 0.938, 0.926, 0.961 and 0.905 measured (0.922, 0.908, 0.961 and 0.884 before
     // nodes went towards their hexes' best-fitting boxes; the cylinder's, above 0.95, is left).
     for name in ["sphere.stl", "torus.stl", "cylinder.stl", "thin_ring.stl"] {
-        let report = check(
-            &soup(name),
+        let report = check_fixture(
+            name,
             &Floor { name, min_sj: 0.55, mean_sj: 0.9, max_inverted: 0, max_poor: 0, max_slivers: 0 },
         );
         let r = &report.smoothing.regularised;
@@ -99,7 +111,7 @@ fn cad_parts_have_no_inverted_hexes() {
     // Measured: no inverted hex on any of them. featuretype at min SJ 0.300, none below 0.3, no
     // sliver, every curve chained, 99.1 % of curve samples captured (98.1 % before slots narrower than a
     // cell were opened and the rounded tips of its pocket's top edge were made corners; 97.9 % before chords were
-    // held within 0.06 h, see tests/capture.rs; 96.5 % before its small holes got
+    // held within 0.06 h, see tests/suite/capture.rs; 96.5 % before its small holes got
     // columns of three by three cells; 0.229, 1 below 0.3 and
     // 96.5 % before rows along re-entrant curves by default and smoothing again by places; 0.225, 0, 16
     // and 96.4 % before the nodes around a poor hex could make room for it; 0.133, 2, 9 and
@@ -122,7 +134,7 @@ fn cad_parts_have_no_inverted_hexes() {
     // 12; 0.0017, 133 and 0.754 % with seven curves left out when open curves went first).
     // Mean 0.945 (0.927 before nodes went towards their hexes' best-fitting boxes).
     let ft = Floor { name: "featuretype", min_sj: 0.27, mean_sj: 0.93, max_inverted: 0, max_poor: 0, max_slivers: 10 };
-    let report = check(&soup("featuretype.stl"), &ft);
+    let report = check_fixture("featuretype.stl", &ft);
     assert!(report.quality.below_0_3 <= 2, "featuretype: {} hexes below 0.3", report.quality.below_0_3);
     // The pocket's cusp, where its floor meets its wall in a corner rounded far tighter than a
     // cell, is a fold: a curve from a tip of the top edge to one of the floor's, each a corner.
@@ -185,7 +197,7 @@ fn cad_parts_have_no_inverted_hexes() {
         report.features_captured.curve_capture
     );
     let ph = Floor { name: "plate_holes", min_sj: 0.41, mean_sj: 0.98, max_inverted: 0, max_poor: 0, max_slivers: 2 };
-    let report = check(&soup("plate_holes.stl"), &ph);
+    let report = check_fixture("plate_holes.stl", &ph);
     assert_eq!(report.mesh_euler, report.solid_euler, "plate_holes: holes closed");
     assert!(!report.summary().contains("WARNING"), "{}", report.summary());
     assert!(
@@ -207,7 +219,7 @@ fn cad_parts_have_no_inverted_hexes() {
     // over poor hexes were let go of; 0.227, 8 and 99.9 % before pattern moves and the passes
     // over hexes below 0.3).
     let bracket = Floor { name: "bracket", min_sj: 0.38, mean_sj: 0.96, max_inverted: 0, max_poor: 0, max_slivers: 2 };
-    let report = check(&soup("bracket_holes_fillet.stl"), &bracket);
+    let report = check_fixture("bracket_holes_fillet.stl", &bracket);
     assert!(report.smoothing.again.poor_taken > 0, "bracket: {:?}", report.smoothing.again);
     assert_eq!(report.mesh_euler, report.solid_euler, "bracket: holes closed");
     assert_eq!(report.quality.below_0_3, 0, "bracket: hexes below 0.3");
@@ -226,7 +238,7 @@ fn cad_parts_have_no_inverted_hexes() {
     // after smoothing (0.301 and 0.930 before); 0.301 with every region of its boundary on the
     // patch its chains name (0.394 with
     // one tooth root's region sent quad by quad to its nearest patches, which folded the boundary
-    // along two tooth tips at 80,000 cells, tests/capture.rs; 0.371 before slots narrower than a
+    // along two tooth tips at 80,000 cells, tests/suite/capture.rs; 0.371 before slots narrower than a
     // cell were opened at its tooth roots), every curve sample and corner captured, Hausdorff 0.024 % of the diagonal,
     // with the side copies at its tooth roots' corners on both end faces put on their curves by
     // smoothing their places round them (0.306, 98.9 % and 0.21 % with 20 of them left off the
@@ -258,7 +270,8 @@ fn rows_along_reentrant_rims_lift_the_bracket_and_the_boss() {
     let params = Params { validate: true, ..Params::default() };
     let bracket =
         Floor { name: "bracket (rows)", min_sj: 0.34, mean_sj: 0.96, max_inverted: 0, max_poor: 0, max_slivers: 2 };
-    let report = check_with(&soup("bracket_holes_fillet.stl"), &bracket, &params);
+    // (The default-size mesh the other subjects read: `validate` changes no mesh.)
+    let report = check_fixture("bracket_holes_fillet.stl", &bracket);
     assert!(report.reentrant_row_hexes > 0, "bracket: no rows");
     assert_eq!(report.reentrant_rows_left_out, 0, "bracket: rows left out");
     assert_eq!(report.quality.below_0_3, 0, "bracket: hexes below 0.3");

@@ -1,6 +1,6 @@
 //! End to end: fixtures in, valid all-hex meshes out.
-mod common;
-use common::*;
+
+use crate::common::*;
 use hexsculpt::hex::HexMesh;
 use hexsculpt::pipeline::{run, Boundary, Params, RunOutput, Size};
 use hexsculpt::quality::scaled_jacobians;
@@ -49,7 +49,7 @@ fn smooth_parts_mesh_without_inverted_hexes() {
 /// hexes (smooth parts, the plate with holes and the through hole at this size), the default's
 /// minimum scaled Jacobian must also be at least `none`'s; at this coarse size featuretype's
 /// features are one or two cells across and `none` can come out higher by leaving its edges (at
-/// the default size the default mode's floors in tests/quality_floors.rs sit above `none`'s
+/// the default size the default mode's floors in tests/suite/quality_floors.rs sit above `none`'s
 /// minima there).
 #[test]
 fn every_boundary_mode_is_valid_and_the_default_removes_flattened_hexes() {
@@ -111,7 +111,7 @@ fn every_boundary_mode_is_valid_and_the_default_removes_flattened_hexes() {
 #[test]
 fn one_and_two_threads_give_identical_meshes() {
     // featuretype, with its CAD curves and corners, on one and two threads (and its triangles in
-    // other orders) is tests/properties.rs's `order_winding_and_threads_give_byte_identical_files`.
+    // other orders) is tests/suite/properties.rs's `order_winding_and_threads_give_byte_identical_files`.
     for (name, cells) in [("torus.stl", 5000)] {
         let a = with_threads(1, || mesh(name, &params(cells)));
         let b = with_threads(2, || mesh(name, &params(cells)));
@@ -184,7 +184,7 @@ fn nodes_set_off_by_half_the_sag_bring_curved_parts_nearer_and_keep_the_rest() {
     let auto = Params { validate: true, ..Params::default() };
     for name in ["cylinder.stl", "torus.stl"] {
         let on = mesh(name, &Params { on_surface: true, ..auto.clone() });
-        let off = mesh(name, &auto);
+        let off = default_mesh(name);
         let (a, b) = (&on.report, &off.report);
         assert_eq!((a.sag.nodes, a.quality.hexes), (0, b.quality.hexes), "{name}");
         assert!(b.sag.nodes > 0, "{name}: {:?}", b.sag);
@@ -225,7 +225,7 @@ fn nodes_set_off_by_half_the_sag_bring_curved_parts_nearer_and_keep_the_rest() {
     // The bracket's held nodes (42 before they could be set off with the nodes round them placed
     // anew, 5 after): no sliver made, the minimum kept, nearer (0.083 % -> 0.075 %).
     let on = mesh("bracket_holes_fillet.stl", &Params { on_surface: true, ..auto.clone() }).report;
-    let off = mesh("bracket_holes_fillet.stl", &auto).report;
+    let off = &default_mesh("bracket_holes_fillet.stl").report;
     assert!(off.sag.with_round > 0, "{:?}", off.sag);
     assert_eq!(off.quality.slivers, on.quality.slivers);
     assert!(off.quality.min_scaled_jacobian >= on.quality.min_scaled_jacobian);
