@@ -36,7 +36,7 @@ pub const HOPS: usize = 4;
 /// Hops more in each later round.
 pub const GROW_HOPS: usize = 3;
 /// A round whose places hold more than this share of the mesh's nodes is not run (nor are the
-/// later rounds of its bar): smoothing most of a coarse mesh again costs as much as the first
+/// later rounds of its bar, nor putting nodes back on their roles, see [`back_on_roles`]): smoothing most of a coarse mesh again costs as much as the first
 /// smoothing and rarely comes out better (featuretype at 8,000 cells, 11,542 hexes: places of
 /// 38 % of its nodes round inverted hexes, then 36 %, 64 % and 88 % at the bar of 0.3, together
 /// one place better and 70 s instead of 26 s; both left with inverted hexes, 4 and 5).
@@ -413,6 +413,15 @@ fn back_on_roles(
     seeds.sort_unstable();
     seeds.dedup();
     let mut open = places_round(best, &seeds, HOPS);
+    // Places that hold most of a coarse mesh are smoothed again no more than [`again_by_places`]
+    // smooths them (see [`MAX_SHARE`]): featuretype at 6,000 cells has 102 nodes off their roles
+    // in one place of 58 % of its nodes, which two orders (10.7 s, twice its first smoothing)
+    // put none of back. On every fourth part of the corpus's tune half at the default size the
+    // largest share was 21 %.
+    let held: usize = open.iter().map(|p| p.nodes.len()).sum();
+    if held as f64 > MAX_SHARE * best.mesh.nodes.len() as f64 {
+        return Ok(0);
+    }
     let on = |f: &Fitted, place: &Place| {
         off.iter()
             .filter(|&&(n, role)| place.nodes.binary_search(&(n as usize)).is_ok() && f.roles[n as usize] == role)
