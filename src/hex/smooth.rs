@@ -516,6 +516,94 @@ where
     moved
 }
 
+/// Which nodes of an optimisation phase would refuse every candidate again. What a node is
+/// offered and how each offer is judged depend only on the nodes of its hexes (where they are,
+/// their roles and triangles), its own tether and the phase; within a phase, a node that was
+/// tried and refused everything, and none of whose hexes' nodes has changed since, is offered
+/// the same candidates or fewer (its last pass's step again is no candidate once it has not
+/// moved) and refuses them again. Its try is skipped: no decision changes, so neither does the
+/// mesh. Time is counted in colour classes: nodes of one class share no hex. It pays where
+/// hexes stay inverted pass after pass, as in the rounds of smoothing again at such places:
+/// featuretype at 15,000 cells meshed in 78 s instead of 105 s, to the same file. At the default
+/// size the optimisation passes' `dirty` list leaves it little (20 of 113,309 surface nodes' tries
+/// on featuretype, 6,383 of 191,033 free nodes').
+struct Settled {
+    clock: u64,
+    /// When the phase began.
+    phase: u64,
+    /// When each node last moved or had its role, triangle or tether changed.
+    changed: Vec<u64>,
+    /// When each node was last tried and refused everything (0: not yet).
+    tried: Vec<u64>,
+}
+
+impl Settled {
+    fn new(nodes: usize) -> Settled {
+        Settled { clock: 1, phase: 1, changed: vec![0; nodes], tried: vec![0; nodes] }
+    }
+
+    fn new_phase(&mut self) {
+        self.clock += 1;
+        self.phase = self.clock;
+    }
+
+    fn touch(&mut self, n: usize) {
+        self.clock += 1;
+        self.changed[n] = self.clock;
+    }
+
+    fn holds(&self, f: &Fitted, topo: &Topology, n: usize) -> bool {
+        let t = self.tried[n];
+        t > self.phase
+            && topo.hexes(n).iter().all(|&h| f.mesh.hexes[h as usize].iter().all(|&m| self.changed[m as usize] < t))
+    }
+
+    /// A tick of the clock: the time the nodes' candidates are drawn up at, for a sweep whose
+    /// candidates are drawn up before it starts.
+    fn tick(&mut self) -> u64 {
+        self.clock += 1;
+        self.clock
+    }
+
+    /// [`sweep_classes`], skipping the nodes that would refuse everything again. A node's try
+    /// counts from when it was made, or from `drawn` if its candidates were drawn up then (from
+    /// the nodes as they stood at that time). Returns how many nodes moved.
+    fn sweep<F>(
+        &mut self,
+        f: &mut Fitted,
+        topo: &Topology,
+        classes: &[Vec<usize>],
+        drawn: Option<u64>,
+        propose: F,
+    ) -> usize
+    where
+        F: Fn(&Fitted, usize) -> Option<(DVec3, u32)> + Sync,
+    {
+        let mut moved = 0;
+        for class in classes {
+            self.clock += 1;
+            let now = self.clock;
+            let this = &*self;
+            let tries: Vec<(usize, Option<(DVec3, u32)>)> =
+                class.par_iter().filter(|&&n| !this.holds(f, topo, n)).map(|&n| (n, propose(f, n))).collect();
+            for (n, m) in tries {
+                match m {
+                    Some((p, t)) => {
+                        moved += 1;
+                        f.mesh.nodes[n] = p;
+                        if f.on_triangle[n] != u32::MAX {
+                            f.on_triangle[n] = t;
+                        }
+                        self.changed[n] = now;
+                    }
+                    None => self.tried[n] = drawn.unwrap_or(now),
+                }
+            }
+        }
+        moved
+    }
+}
+
 /// The corner Jacobians of the hexes around node `n` that depend on its position, as affine
 /// functions of its offset from where it is, in units of `l` cubed (`l` the node's mean edge).
 ///
@@ -615,7 +703,7 @@ fn takes_untangling(free: bool, untangle: bool, best: Local, v: Local) -> bool {
 }
 
 /// Where a node let go of its curve, patch or the surface was, and how far from there it may go.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 struct Tether {
     at: DVec3,
     reach: f64,
@@ -983,6 +1071,7 @@ pub fn smooth_only(
     // Nodes whose hexes changed since they were last tried: a node whose hexes did not change
     // (itself included) would be offered the same candidates and refuse them again.
     let mut dirty = vec![true; n_nodes];
+    let mut settled = Settled::new(n_nodes);
     // Hexes still inverted or flat after every optimisation pass are where the smallest corner
     // Jacobian stalls: at a fold of flat hexes each node's best is where it is. The deficit then
     // moves them on, and the poor hexes it leaves are optimised again; both run only where such
@@ -1019,11 +1108,14 @@ pub fn smooth_only(
         if pass == 0 {
             done_phase = false;
             dirty.iter_mut().for_each(|d| *d = true);
+            settled.new_phase();
         }
         if done_phase {
             continue;
         }
         let before = f.mesh.nodes.clone();
+        let held_before =
+            (release != Release::Nothing).then(|| (f.roles.clone(), f.on_triangle.clone(), tethers.clone()));
         // Reflex turns are let go of once; the nodes of inverted hexes before every pass, since
         // untangling may trade one inverted hex for another. Letting go moves no node: `sj` holds.
         let released = match release {
@@ -1051,6 +1143,13 @@ pub fn smooth_only(
                 Some(k)
             }
         };
+        if let Some((roles, triangles, held)) = held_before {
+            for n in 0..n_nodes {
+                if roles[n] != f.roles[n] || triangles[n] != f.on_triangle[n] || held[n] != tethers[n] {
+                    settled.touch(n);
+                }
+            }
+        }
         // With nothing more to let go of, a later phase would only repeat the one before.
         if pass == 0 && released == Some(0) && release != Release::ReflexTurns {
             done_phase = true;
@@ -1084,6 +1183,7 @@ pub fn smooth_only(
         let surf: Vec<usize> =
             flagged.iter().copied().filter(|&n| f.is_surface(n) && !matches!(f.roles[n], Role::Corner(_))).collect();
         let per_node = AXIS_DIRECTIONS.len() * SURFACE_STEPS.len() + PATTERN_MOVES.len() + UNTANGLE_FRACTIONS.len();
+        let drawn = settled.tick();
         // Along the frame's axes, then projected by role: no dependence on which triangle a node
         // sits on (on an edge either of two does), so that equal geometry gives equal candidates.
         let cands: Vec<(Role, DVec3)> = surf
@@ -1109,7 +1209,7 @@ pub fn smooth_only(
         let proj = projector.project(&cands)?;
         let slot = crate::hex::slots(&surf, n_nodes);
         let classes = colour_classes(&surf, &f, &topo);
-        let mut moves = sweep_classes(&mut f, &classes, |f, n| {
+        let mut moves = settled.sweep(&mut f, &topo, &classes, Some(drawn), |f, n| {
             let i = slot[n] as usize;
             let here = f.mesh.nodes[n];
             let star = Star::for_pass(f, &topo, n, untangle, keep);
@@ -1156,7 +1256,7 @@ pub fn smooth_only(
         // Free nodes: pattern search in space.
         let free: Vec<usize> = flagged.iter().copied().filter(|&n| !f.is_surface(n)).collect();
         let classes = colour_classes(&free, &f, &topo);
-        moves += sweep_classes(&mut f, &classes, |f, n| {
+        moves += settled.sweep(&mut f, &topo, &classes, None, |f, n| {
             optimise_free(f, &topo, n, untangle, objective, keep, tethers[n], last_move[n])
         });
         free.iter().for_each(|&n| optimised[n] = true);
