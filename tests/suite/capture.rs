@@ -189,21 +189,33 @@ fn regions_take_the_patch_their_chains_name_where_every_curve_is_chained() {
 ///   off the surface, by up to 0.11 h (0.162 %); such a place is no longer taken;
 /// - 57,000 cells: the freeform wall's tip, a tight fold whose nodes the offset left on the
 ///   surface, the quads beside it turning 57 degrees (0.110 %); they are set off with them.
-#[test]
-fn featuretype_near_50k_hexes_is_within_a_thousandth_of_its_diagonal() {
-    for cells in [42_000, 54_000, 57_000] {
-        let p = Params { size: Size::Cells(cells), ..Params::default() };
-        let r = run(&soup("featuretype.stl"), &p, &|_| {}).unwrap().report;
-        assert!(r.fidelity.hausdorff_rel <= 1e-3, "{cells}: Hausdorff {}", r.fidelity.hausdorff_rel);
-        assert!(r.sag.on_smooth_curves > 0, "{cells}: {:?}", r.sag);
-        if cells == 42_000 {
-            assert!(r.smoothing.again.toward_role > 0, "{cells}: {:?}", r.smoothing.again);
-        }
-        assert_eq!(r.quality.inverted, 0, "{cells}");
-        assert!(r.quality.min_scaled_jacobian >= 0.3, "{cells}: {}", r.quality.min_scaled_jacobian);
-        assert_eq!(r.features_captured.corner_capture, 1.0, "{cells}");
-        assert_eq!(r.features_captured.straddling_quads, 0, "{cells}");
+fn featuretype_near_50k_hexes_is_within_a_thousandth_of_its_diagonal(cells: usize) {
+    let p = Params { size: Size::Cells(cells), ..Params::default() };
+    let r = run(&soup("featuretype.stl"), &p, &|_| {}).unwrap().report;
+    assert!(r.fidelity.hausdorff_rel <= 1e-3, "{cells}: Hausdorff {}", r.fidelity.hausdorff_rel);
+    assert!(r.sag.on_smooth_curves > 0, "{cells}: {:?}", r.sag);
+    if cells == 42_000 {
+        assert!(r.smoothing.again.toward_role > 0, "{cells}: {:?}", r.smoothing.again);
     }
+    assert_eq!(r.quality.inverted, 0, "{cells}");
+    assert!(r.quality.min_scaled_jacobian >= 0.3, "{cells}: {}", r.quality.min_scaled_jacobian);
+    assert_eq!(r.features_captured.corner_capture, 1.0, "{cells}");
+    assert_eq!(r.features_captured.straddling_quads, 0, "{cells}");
+}
+
+#[test]
+fn featuretype_at_42k_cells_is_within_a_thousandth_of_its_diagonal() {
+    featuretype_near_50k_hexes_is_within_a_thousandth_of_its_diagonal(42_000);
+}
+
+#[test]
+fn featuretype_at_54k_cells_is_within_a_thousandth_of_its_diagonal() {
+    featuretype_near_50k_hexes_is_within_a_thousandth_of_its_diagonal(54_000);
+}
+
+#[test]
+fn featuretype_at_57k_cells_is_within_a_thousandth_of_its_diagonal() {
+    featuretype_near_50k_hexes_is_within_a_thousandth_of_its_diagonal(57_000);
 }
 
 #[test]

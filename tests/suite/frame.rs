@@ -194,31 +194,43 @@ fn sub_blocks_save_half_the_containment_queries_on_a_ring() {
 /// a quad; 0.137-0.140 against 0.134 before corners between two convex chains and a re-entrant
 /// one were split; 0.079-0.121 against 0.123 while near-straight chain turns over poor hexes
 /// held their curve).
-#[test]
-fn featuretype_in_single_precision_meshes_the_same_at_any_rotation() {
+fn featuretype_in_single_precision_meshes_the_same_at_any_rotation(angles: (f64, f64, f64)) {
     let part = soup("featuretype.stl").triangles;
     let p = Params::default();
     let base = default_mesh("featuretype.stl");
-    for angles in [(0.3, 0.5, 0.7), (1.1, -0.4, 2.3), (-0.9, 0.2, 0.35)] {
-        let r = shapes::rotation(angles.0, angles.1, angles.2);
-        let moved = run(&as_stored(shapes::transform(&part, r, DVec3::new(0.1, 0.2, 0.3))), &p, &|_| {}).unwrap();
-        let (a, b) = (&moved.report, &base.report);
-        assert_eq!(a.grid.sculpted_hexes, b.grid.sculpted_hexes, "{angles:?}");
-        let chained = |r: &hexsculpt::pipeline::RunReport| r.assignment.as_ref().map(|s| s.curves_chained);
-        assert_eq!(chained(a), chained(b), "{angles:?}");
-        assert_eq!(a.quality.hexes, b.quality.hexes, "{angles:?}");
-        let (qa, qb) = (&a.quality, &b.quality);
-        assert!(
-            (qa.min_scaled_jacobian - qb.min_scaled_jacobian).abs() < 0.015,
-            "{angles:?}: min SJ {} against {}",
-            qa.min_scaled_jacobian,
-            qb.min_scaled_jacobian
-        );
-        assert!(
-            (qa.mean_scaled_jacobian - qb.mean_scaled_jacobian).abs() < 0.002,
-            "{angles:?}: mean SJ {} against {}",
-            qa.mean_scaled_jacobian,
-            qb.mean_scaled_jacobian
-        );
-    }
+    let r = shapes::rotation(angles.0, angles.1, angles.2);
+    let moved = run(&as_stored(shapes::transform(&part, r, DVec3::new(0.1, 0.2, 0.3))), &p, &|_| {}).unwrap();
+    let (a, b) = (&moved.report, &base.report);
+    assert_eq!(a.grid.sculpted_hexes, b.grid.sculpted_hexes, "{angles:?}");
+    let chained = |r: &hexsculpt::pipeline::RunReport| r.assignment.as_ref().map(|s| s.curves_chained);
+    assert_eq!(chained(a), chained(b), "{angles:?}");
+    assert_eq!(a.quality.hexes, b.quality.hexes, "{angles:?}");
+    let (qa, qb) = (&a.quality, &b.quality);
+    assert!(
+        (qa.min_scaled_jacobian - qb.min_scaled_jacobian).abs() < 0.015,
+        "{angles:?}: min SJ {} against {}",
+        qa.min_scaled_jacobian,
+        qb.min_scaled_jacobian
+    );
+    assert!(
+        (qa.mean_scaled_jacobian - qb.mean_scaled_jacobian).abs() < 0.002,
+        "{angles:?}: mean SJ {} against {}",
+        qa.mean_scaled_jacobian,
+        qb.mean_scaled_jacobian
+    );
+}
+
+#[test]
+fn featuretype_in_single_precision_meshes_the_same_at_a_first_rotation() {
+    featuretype_in_single_precision_meshes_the_same_at_any_rotation((0.3, 0.5, 0.7));
+}
+
+#[test]
+fn featuretype_in_single_precision_meshes_the_same_at_a_second_rotation() {
+    featuretype_in_single_precision_meshes_the_same_at_any_rotation((1.1, -0.4, 2.3));
+}
+
+#[test]
+fn featuretype_in_single_precision_meshes_the_same_at_a_third_rotation() {
+    featuretype_in_single_precision_meshes_the_same_at_any_rotation((-0.9, 0.2, 0.35));
 }

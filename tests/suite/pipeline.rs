@@ -1,6 +1,7 @@
 //! End to end: fixtures in, valid all-hex meshes out.
 
 use crate::common::*;
+use hexsculpt::grid::orient::FrameChoice;
 use hexsculpt::hex::HexMesh;
 use hexsculpt::pipeline::{run, Boundary, Params, RunOutput, Size};
 use hexsculpt::quality::scaled_jacobians;
@@ -51,61 +52,79 @@ fn smooth_parts_mesh_without_inverted_hexes() {
 /// features are one or two cells across and `none` can come out higher by leaving its edges (at
 /// the default size the default mode's floors in tests/suite/quality_floors.rs sit above `none`'s
 /// minima there).
-#[test]
-fn every_boundary_mode_is_valid_and_the_default_removes_flattened_hexes() {
-    use hexsculpt::grid::orient::FrameChoice;
-    let parts = [
-        ("featuretype.stl", FrameChoice::Auto, false),
-        ("l_block_rotated.stl", FrameChoice::Aabb, false),
-        ("plate_holes.stl", FrameChoice::Auto, true),
-        ("cylinder.stl", FrameChoice::Auto, true),
-        ("sphere.stl", FrameChoice::Auto, true),
-    ];
-    for (name, frame, min_no_worse) in parts {
-        let run_mode = |boundary| {
-            let out = mesh(name, &Params { boundary, frame, ..params(6000) });
-            assert_valid(name, &out.fitted.mesh);
-            let q = &out.report.quality;
-            assert_eq!(q.inverted, out.scaled_jacobian.iter().filter(|&&s| s <= 0.0).count());
-            assert_eq!(q.coincident_node_pairs, 0, "{name} {boundary:?}");
-            out.report
-        };
-        let none = run_mode(Boundary::None);
-        let collapse = run_mode(Boundary::Collapse);
-        let both = run_mode(Boundary::Both);
-        let default = run_mode(Params::default().boundary);
-        let flat = |r: &hexsculpt::pipeline::RunReport| r.boundary_classes.flattened();
-        assert!(flat(&none) > 0, "{name}: nothing to remove");
-        for (mode, r) in [("default", &default), ("both", &both)] {
-            assert!(
-                10 * flat(r) <= flat(&none),
-                "{name}: {mode} leaves {} flattened hexes, none {}",
-                flat(r),
-                flat(&none)
-            );
-        }
-        if min_no_worse {
-            assert!(
-                default.quality.min_scaled_jacobian >= none.quality.min_scaled_jacobian,
-                "{name}: default min SJ {} below none's {}",
-                default.quality.min_scaled_jacobian,
-                none.quality.min_scaled_jacobian
-            );
-        }
-        // The zip removes flattened hexes, or at least turns three-face hexes into two-face ones:
-        // on plate_holes.stl at this size, with its filleted bottom and sides on grid planes, 24
-        // three-face hexes become 8 while the flattened ones stay (189 and 192).
-        let zipped = collapse.collapse.as_ref().unwrap().zipped_chains;
-        let (c, n) = (&collapse.boundary_classes, &none.boundary_classes);
-        assert!(
-            zipped > 0 && (flat(&collapse) < flat(&none) || c.three_faces < n.three_faces),
-            "{name}: {zipped} chains zipped, {} flattened hexes against {}",
-            flat(&collapse),
-            flat(&none)
-        );
-        // The sculpted mesh is the same whatever comes after it.
-        assert_eq!(none.sculpted_classes, collapse.sculpted_classes);
+fn every_boundary_mode_is_valid_and_the_default_removes_flattened_hexes(
+    name: &str,
+    frame: FrameChoice,
+    min_no_worse: bool,
+) {
+    let run_mode = |boundary| {
+        let out = mesh(name, &Params { boundary, frame, ..params(6000) });
+        assert_valid(name, &out.fitted.mesh);
+        let q = &out.report.quality;
+        assert_eq!(q.inverted, out.scaled_jacobian.iter().filter(|&&s| s <= 0.0).count());
+        assert_eq!(q.coincident_node_pairs, 0, "{name} {boundary:?}");
+        out.report
+    };
+    let none = run_mode(Boundary::None);
+    let collapse = run_mode(Boundary::Collapse);
+    let both = run_mode(Boundary::Both);
+    let default = run_mode(Params::default().boundary);
+    let flat = |r: &hexsculpt::pipeline::RunReport| r.boundary_classes.flattened();
+    assert!(flat(&none) > 0, "{name}: nothing to remove");
+    for (mode, r) in [("default", &default), ("both", &both)] {
+        assert!(10 * flat(r) <= flat(&none), "{name}: {mode} leaves {} flattened hexes, none {}", flat(r), flat(&none));
     }
+    if min_no_worse {
+        assert!(
+            default.quality.min_scaled_jacobian >= none.quality.min_scaled_jacobian,
+            "{name}: default min SJ {} below none's {}",
+            default.quality.min_scaled_jacobian,
+            none.quality.min_scaled_jacobian
+        );
+    }
+    // The zip removes flattened hexes, or at least turns three-face hexes into two-face ones:
+    // on plate_holes.stl at this size, with its filleted bottom and sides on grid planes, 24
+    // three-face hexes become 8 while the flattened ones stay (189 and 192).
+    let zipped = collapse.collapse.as_ref().unwrap().zipped_chains;
+    let (c, n) = (&collapse.boundary_classes, &none.boundary_classes);
+    assert!(
+        zipped > 0 && (flat(&collapse) < flat(&none) || c.three_faces < n.three_faces),
+        "{name}: {zipped} chains zipped, {} flattened hexes against {}",
+        flat(&collapse),
+        flat(&none)
+    );
+    // The sculpted mesh is the same whatever comes after it.
+    assert_eq!(none.sculpted_classes, collapse.sculpted_classes);
+}
+
+// One test a part, so that the harness spreads them over the cores.
+#[test]
+fn every_boundary_mode_on_featuretype() {
+    every_boundary_mode_is_valid_and_the_default_removes_flattened_hexes("featuretype.stl", FrameChoice::Auto, false);
+}
+
+#[test]
+fn every_boundary_mode_on_an_l_block_in_the_inputs_axes() {
+    every_boundary_mode_is_valid_and_the_default_removes_flattened_hexes(
+        "l_block_rotated.stl",
+        FrameChoice::Aabb,
+        false,
+    );
+}
+
+#[test]
+fn every_boundary_mode_on_plate_holes() {
+    every_boundary_mode_is_valid_and_the_default_removes_flattened_hexes("plate_holes.stl", FrameChoice::Auto, true);
+}
+
+#[test]
+fn every_boundary_mode_on_the_cylinder() {
+    every_boundary_mode_is_valid_and_the_default_removes_flattened_hexes("cylinder.stl", FrameChoice::Auto, true);
+}
+
+#[test]
+fn every_boundary_mode_on_the_sphere() {
+    every_boundary_mode_is_valid_and_the_default_removes_flattened_hexes("sphere.stl", FrameChoice::Auto, true);
 }
 
 #[test]
