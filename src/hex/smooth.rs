@@ -523,10 +523,8 @@ where
 /// the same candidates or fewer (its last pass's step again is no candidate once it has not
 /// moved) and refuses them again. Its try is skipped: no decision changes, so neither does the
 /// mesh. Time is counted in colour classes: nodes of one class share no hex. It pays where
-/// hexes stay inverted pass after pass, as in the rounds of smoothing again at such places:
-/// featuretype at 15,000 cells meshed in 78 s instead of 105 s, to the same file. At the default
-/// size the optimisation passes' `dirty` list leaves it little (20 of 113,309 surface nodes' tries
-/// on featuretype, 6,383 of 191,033 free nodes').
+/// hexes stay inverted pass after pass (the rounds of smoothing again at such places, mostly at
+/// coarse sizes); where they do not, the optimisation passes' `dirty` list leaves it little.
 struct Settled {
     clock: u64,
     /// When the phase began.
@@ -543,13 +541,11 @@ impl Settled {
     }
 
     fn new_phase(&mut self) {
-        self.clock += 1;
-        self.phase = self.clock;
+        self.phase = self.tick();
     }
 
     fn touch(&mut self, n: usize) {
-        self.clock += 1;
-        self.changed[n] = self.clock;
+        self.changed[n] = self.tick();
     }
 
     fn holds(&self, f: &Fitted, topo: &Topology, n: usize) -> bool {
@@ -558,8 +554,8 @@ impl Settled {
             && topo.hexes(n).iter().all(|&h| f.mesh.hexes[h as usize].iter().all(|&m| self.changed[m as usize] < t))
     }
 
-    /// A tick of the clock: the time the nodes' candidates are drawn up at, for a sweep whose
-    /// candidates are drawn up before it starts.
+    /// The next time on the clock (also the time a sweep's candidates are drawn up at, when they
+    /// are drawn up before it starts).
     fn tick(&mut self) -> u64 {
         self.clock += 1;
         self.clock
@@ -581,8 +577,7 @@ impl Settled {
     {
         let mut moved = 0;
         for class in classes {
-            self.clock += 1;
-            let now = self.clock;
+            let now = self.tick();
             let this = &*self;
             let tries: Vec<(usize, Option<(DVec3, u32)>)> =
                 class.par_iter().filter(|&&n| !this.holds(f, topo, n)).map(|&n| (n, propose(f, n))).collect();
@@ -703,7 +698,7 @@ fn takes_untangling(free: bool, untangle: bool, best: Local, v: Local) -> bool {
 }
 
 /// Where a node let go of its curve, patch or the surface was, and how far from there it may go.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy)]
 struct Tether {
     at: DVec3,
     reach: f64,
@@ -806,7 +801,7 @@ fn optimise_free(
 /// hex sound. `b` leaves the curve for the patch on the other side, where its other quads lie: the
 /// quad then folds along its diagonal `a`-`c`, which follows the curve. With `below` and
 /// `max_sine` above those (hexes still poor after optimisation), the same for angles at `b` whose
-/// sine is at most `max_sine`. Returns how many nodes left their curve.
+/// sine is at most `max_sine`. Returns the nodes that left their curve.
 fn release_reflex_turns(
     f: &mut Fitted,
     movable: &[bool],
@@ -814,10 +809,10 @@ fn release_reflex_turns(
     below: f64,
     max_sine: f64,
     tethers: &mut [Option<Tether>],
-) -> usize {
+) -> Vec<u32> {
     let flat = |s: f64| s <= below;
     if !sj.iter().any(|&s| flat(s)) {
-        return 0;
+        return Vec::new();
     }
     let mut released = Vec::new();
     for (h, fc) in f.mesh.boundary_faces() {
@@ -867,13 +862,19 @@ fn release_reflex_turns(
         let reach = tolerance::RELEASE_CURVE_REACH_REL_H * f.h;
         tethers[b as usize] = Some(Tether { at: f.mesh.nodes[b as usize], reach });
     }
-    released.len()
+    released.into_iter().map(|(b, _)| b).collect()
 }
 
 /// Lets the non-corner surface nodes of inverted hexes go to `to` (anywhere on the surface, or
-/// free, tethered where they leave it) when they are more bound than that. Returns how many
-/// were let go.
-fn release_inverted(f: &mut Fitted, movable: &[bool], sj: &[f64], to: Role, tethers: &mut [Option<Tether>]) -> usize {
+/// free, tethered where they leave it) when they are more bound than that. Returns the nodes
+/// let go.
+fn release_inverted(
+    f: &mut Fitted,
+    movable: &[bool],
+    sj: &[f64],
+    to: Role,
+    tethers: &mut [Option<Tether>],
+) -> Vec<u32> {
     let mut nodes: Vec<u32> = sj
         .iter()
         .enumerate()
@@ -905,7 +906,7 @@ fn release_inverted(f: &mut Fitted, movable: &[bool], sj: &[f64], to: Role, teth
         t.reach = t.reach.max(reach);
         f.roles[n as usize] = to;
     }
-    nodes.len()
+    nodes
 }
 
 /// `sj` (the scaled Jacobian of every hex with the nodes at `before`) with the hexes of the nodes
@@ -1114,8 +1115,6 @@ pub fn smooth_only(
             continue;
         }
         let before = f.mesh.nodes.clone();
-        let held_before =
-            (release != Release::Nothing).then(|| (f.roles.clone(), f.on_triangle.clone(), tethers.clone()));
         // Reflex turns are let go of once; the nodes of inverted hexes before every pass, since
         // untangling may trade one inverted hex for another. Letting go moves no node: `sj` holds.
         let released = match release {
@@ -1127,31 +1126,26 @@ pub fn smooth_only(
                 } else {
                     (tolerance::RELEASE_POOR_BELOW_SJ, tolerance::RELEASE_POOR_MAX_SINE)
                 };
-                let k = release_reflex_turns(&mut f, &topo.movable, &sj, below, max_sine, &mut tethers);
-                stats.released_turn_nodes += k;
-                Some(k)
+                let let_go = release_reflex_turns(&mut f, &topo.movable, &sj, below, max_sine, &mut tethers);
+                stats.released_turn_nodes += let_go.len();
+                Some(let_go)
             }
             Release::ReflexTurns | Release::PoorTurns => None,
             Release::ToSurface => {
-                let k = release_inverted(&mut f, &topo.movable, &sj, Role::Surface, &mut tethers);
-                stats.released_to_surface += k;
-                Some(k)
+                let let_go = release_inverted(&mut f, &topo.movable, &sj, Role::Surface, &mut tethers);
+                stats.released_to_surface += let_go.len();
+                Some(let_go)
             }
             Release::ToFree => {
-                let k = release_inverted(&mut f, &topo.movable, &sj, Role::Free, &mut tethers);
-                stats.released_to_free += k;
-                Some(k)
+                let let_go = release_inverted(&mut f, &topo.movable, &sj, Role::Free, &mut tethers);
+                stats.released_to_free += let_go.len();
+                Some(let_go)
             }
         };
-        if let Some((roles, triangles, held)) = held_before {
-            for n in 0..n_nodes {
-                if roles[n] != f.roles[n] || triangles[n] != f.on_triangle[n] || held[n] != tethers[n] {
-                    settled.touch(n);
-                }
-            }
-        }
+        // A node let go has another role and tether (and, free, no triangle).
+        released.iter().flatten().for_each(|&n| settled.touch(n as usize));
         // With nothing more to let go of, a later phase would only repeat the one before.
-        if pass == 0 && released == Some(0) && release != Release::ReflexTurns {
+        if pass == 0 && released.as_ref().is_some_and(|r| r.is_empty()) && release != Release::ReflexTurns {
             done_phase = true;
             continue;
         }
