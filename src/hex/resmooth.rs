@@ -36,8 +36,9 @@ pub const HOPS: usize = 4;
 /// Hops more in each later round.
 pub const GROW_HOPS: usize = 3;
 /// A round whose places hold more than this share of the mesh's nodes is not run (nor are the
-/// later rounds of its bar, nor putting nodes back on their roles, see [`back_on_roles`]): smoothing most of a coarse mesh again costs as much as the first
-/// smoothing and rarely comes out better (featuretype at 8,000 cells, 11,542 hexes: places of
+/// later rounds of its bar, nor putting nodes back on their roles, see [`back_on_roles`]):
+/// smoothing most of a coarse mesh again costs as much as the first smoothing and rarely comes
+/// out better (featuretype at 8,000 cells, 11,542 hexes: places of
 /// 38 % of its nodes round inverted hexes, then 36 %, 64 % and 88 % at the bar of 0.3, together
 /// one place better and 70 s instead of 26 s; both left with inverted hexes, 4 and 5).
 pub const MAX_SHARE: f64 = 0.25;
@@ -414,10 +415,10 @@ fn back_on_roles(
     seeds.dedup();
     let mut open = places_round(best, &seeds, HOPS);
     // Places that hold most of a coarse mesh are smoothed again no more than [`again_by_places`]
-    // smooths them (see [`MAX_SHARE`]): featuretype at 6,000 cells has 102 nodes off their roles
-    // in one place of 58 % of its nodes, which two orders (10.7 s, twice its first smoothing)
-    // put none of back. On every fourth part of the corpus's tune half at the default size the
-    // largest share was 21 %.
+    // smooths them (see [`MAX_SHARE`]). On every fourth part of each corpus half at the default
+    // size (42 tune, 39 test), the places of the seven parts that put nodes back held at most
+    // 6 % of their nodes; one part went over the share (25.7 %, 426 nodes off their roles), and
+    // there two orders of about 7 s each put none back.
     let held: usize = open.iter().map(|p| p.nodes.len()).sum();
     if held as f64 > MAX_SHARE * best.mesh.nodes.len() as f64 {
         return Ok(0);
