@@ -65,6 +65,17 @@ pub const BARS: [f64; 2] = [tolerance::FLAT_SJ, tolerance::FOCUS_BELOW_SJ];
 /// 0 and 1, and 2, 1, 4, 1 and 1. A round after one that took nothing still took a place 11 times
 /// in 69 on the tune half (one of them a fifth round at 0.3 on a turned part whose minimum is
 /// 0.301), so the rounds do not stop at the first that takes nothing.
+///
+/// Nor do they stop when they have cost a lot. The rounds take 46 % of a corpus run's time at the
+/// default size on the tune half and 43 % on the test half (every fourth part of each half, one
+/// core a part: 356 s of 777 on the tune half's 40 parts with a report, 292 of 680 on the test
+/// half's 34; `scripts/corpus/seconds.py`), and on most of the slowest parts four to seven times
+/// as long as the first smoothing. Stopping them once they had tried twice as many nodes as the
+/// first smoothing saved 6 % of the time of the parts meshed both ways (782 -> 732 s tune,
+/// 684 -> 647 s test) but left a combined part of the tune half with 19 inverted hexes instead
+/// of none and a prismatic one at 0.251 instead of 0.324 (the rounds cut are those that mended
+/// them), so the rounds have no such limit: time on such parts has to come from cheaper rounds,
+/// not fewer.
 pub const ORDERS: [SweepOrder; 5] = [
     SweepOrder::Reverse,
     SweepOrder::Shuffled(1),
