@@ -4,7 +4,7 @@ use clap::{Parser, Subcommand, ValueEnum};
 use hexsculpt::grid::orient::FrameChoice;
 use hexsculpt::inspect::InspectError;
 use hexsculpt::pipeline::{self, Boundary, Capture, Params, PipelineError, Size};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 /// Exit codes: 0 a valid mesh; 1 hexsculpt failed; 2 bad input or an impossible request (no
@@ -92,7 +92,8 @@ struct MeshArgs {
     /// Output mesh, by extension: `.vtu` (VTK XML, for ParaView and meshio), `.msh` (Gmsh 4.1,
     /// a physical group per body and per CAD face), `.inp` (Abaqus/CalculiX C3D8, an element
     /// surface and a node set per CAD face), `.exo` / `.e` (Exodus II: a block per body, a side
-    /// set per CAD face, a node set per CAD curve and corner).
+    /// set per CAD face, a node set per CAD curve and corner). Another extension, or a folder
+    /// that does not exist, is refused before meshing.
     #[arg(short, long)]
     output: PathBuf,
     /// Cell edge length, in the input's length unit. Default: the size that gives about 50,000 hexes.
@@ -198,6 +199,7 @@ fn main() -> ExitCode {
                 Some(p) => p.is_input_error(),
                 None => {
                     e.downcast_ref::<hexsculpt::io::stl::StlError>().is_some()
+                        || e.downcast_ref::<RequestError>().is_some()
                         || matches!(e.downcast_ref::<InspectError>(), Some(InspectError::Surface(_)))
                 }
             };
@@ -218,7 +220,52 @@ fn inspect(args: &InspectArgs) -> anyhow::Result<u8> {
     Ok(0)
 }
 
+/// A request that cannot be carried out, found before any work is done (exit code 2).
+#[derive(Debug, thiserror::Error)]
+enum RequestError {
+    #[error("cannot write {0}: unknown extension (the formats are .vtu, .msh, .inp, .exo and .e)")]
+    UnknownFormat(PathBuf),
+    #[error("cannot write {0}: the folder {1} does not exist")]
+    NoFolder(PathBuf, PathBuf),
+}
+
+/// The mesh formats, by the output's extension.
+#[derive(Debug, Clone, Copy)]
+enum Format {
+    Vtu,
+    Msh,
+    Inp,
+    Exodus,
+}
+
+impl Format {
+    fn of(path: &Path) -> Result<Format, RequestError> {
+        match path.extension().and_then(|e| e.to_str()).map(|e| e.to_ascii_lowercase()).as_deref() {
+            Some("vtu") => Ok(Format::Vtu),
+            Some("msh") => Ok(Format::Msh),
+            Some("inp") => Ok(Format::Inp),
+            Some("exo") | Some("e") => Ok(Format::Exodus),
+            _ => Err(RequestError::UnknownFormat(path.to_path_buf())),
+        }
+    }
+}
+
+/// The folder `path` is to be written in exists (found before meshing, not after).
+fn check_folder(path: &Path) -> Result<(), RequestError> {
+    match path.parent() {
+        Some(folder) if !folder.as_os_str().is_empty() && !folder.is_dir() => {
+            Err(RequestError::NoFolder(path.to_path_buf(), folder.to_path_buf()))
+        }
+        _ => Ok(()),
+    }
+}
+
 fn mesh(args: &MeshArgs) -> anyhow::Result<u8> {
+    let format = Format::of(&args.output)?;
+    check_folder(&args.output)?;
+    if let Some(r) = &args.report {
+        check_folder(r)?;
+    }
     if let Some(n) = args.threads {
         rayon::ThreadPoolBuilder::new()
             .num_threads(n.max(1))
@@ -268,11 +315,10 @@ fn mesh(args: &MeshArgs) -> anyhow::Result<u8> {
         None => pipeline::run(&soup, &params, &progress)?,
     };
     let groups = hexsculpt::io::solver::Groups { region: &out.region, side_sets: &out.side_sets, patches: out.patches };
-    let ext = args.output.extension().and_then(|e| e.to_str()).map(|e| e.to_ascii_lowercase());
-    let written = match ext.as_deref() {
-        Some("msh") => hexsculpt::io::solver::write_msh(&args.output, &out.fitted.mesh, &groups, args.binary),
-        Some("inp") => hexsculpt::io::solver::write_inp(&args.output, &out.fitted.mesh, &groups),
-        Some("exo") | Some("e") => {
+    let written = match format {
+        Format::Msh => hexsculpt::io::solver::write_msh(&args.output, &out.fitted.mesh, &groups, args.binary),
+        Format::Inp => hexsculpt::io::solver::write_inp(&args.output, &out.fitted.mesh, &groups),
+        Format::Exodus => {
             let command_line: Vec<String> = std::env::args().collect();
             let info = hexsculpt::io::exodus::ExodusInfo {
                 title: &format!("hexsculpt mesh of {}", args.input.display()),
@@ -282,7 +328,7 @@ fn mesh(args: &MeshArgs) -> anyhow::Result<u8> {
             hexsculpt::io::exodus::write_exo(&args.output, &out.fitted.mesh, &groups, &info)
                 .map_err(std::io::Error::other)
         }
-        _ => {
+        Format::Vtu => {
             let fields = hexsculpt::io::vtu::VtuFields {
                 scaled_jacobian: &out.scaled_jacobian,
                 region: &out.region,

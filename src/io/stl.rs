@@ -23,7 +23,8 @@ pub struct TriangleSoup {
 
 #[derive(Debug, thiserror::Error)]
 pub enum StlError {
-    #[error("cannot read: {0}")]
+    /// The cause follows in the error's chain (`{:#}`), not in this message as well.
+    #[error("cannot read")]
     Io(#[from] std::io::Error),
     #[error("the file is empty")]
     Empty,

@@ -61,7 +61,45 @@ fn bad_inputs_exit_2_with_one_line_and_no_output() {
     refused(&fixture("soup_not_a_solid.stl"), "triangle soup");
     refused(&fixture("nonmanifold_shared_edge.stl"), "non-manifold");
     refused(&fixture("overlapping_bodies.stl"), "bodies overlap: shells 0 and 3 (of 10)");
-    refused(&tmp("does-not-exist.stl"), "cannot read");
+    refused(&tmp("does-not-exist.stl"), "cannot read: No such file or directory");
+    let (_, _, err) =
+        hexsculpt(&["mesh", tmp("does-not-exist.stl").to_str().unwrap(), "-o", tmp("x.vtu").to_str().unwrap()]);
+    assert_eq!(err.matches("No such file or directory").count(), 1, "the cause once: {err}");
+}
+
+/// Exit code 2 and one line naming the output and what is wrong with it, found before any
+/// meshing (no progress line), and nothing written.
+fn output_refused(output: &Path, report: Option<&Path>, what: &str) {
+    let input = fixture("unit_cube.stl");
+    let mut args = vec!["mesh", input.to_str().unwrap(), "-o", output.to_str().unwrap()];
+    if let Some(r) = report {
+        args.extend(["--report", r.to_str().unwrap()]);
+    }
+    let (code, stdout, err) = hexsculpt(&args);
+    assert_eq!(code, 2, "{err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "one line and no progress expected: {err}");
+    assert!(err.contains(what), "{err}");
+    assert!(stdout.is_empty(), "{stdout}");
+    assert!(!output.exists());
+}
+
+#[test]
+fn an_output_that_cannot_be_written_is_refused_before_meshing() {
+    let dir = tmp_in("outputs", "");
+    let xyz = dir.join("part.xyz");
+    output_refused(&xyz, None, &format!("cannot write {}: unknown extension (the formats are .vtu", xyz.display()));
+    output_refused(&dir.join("part"), None, "unknown extension");
+    let missing = dir.join("no-such-folder");
+    let vtu = missing.join("part.vtu");
+    output_refused(&vtu, None, &format!("the folder {} does not exist", missing.display()));
+    let report = missing.join("part.json");
+    output_refused(&dir.join("part.vtu"), Some(&report), &format!("cannot write {}", report.display()));
+    // Upper case is the same format.
+    let upper = dir.join("PART.VTU");
+    let (code, _, err) =
+        hexsculpt(&["mesh", fixture("unit_cube.stl").to_str().unwrap(), "-o", upper.to_str().unwrap(), "--quiet"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(hexsculpt::io::vtu::read_vtu(&upper).is_ok());
 }
 
 #[test]
