@@ -118,6 +118,77 @@ fn closest_point_is_on_the_surface() {
     }
 }
 
+/// The closest point of triangle `abc` to `p` (Ericson, Real-Time Collision Detection, 5.1.5).
+fn closest_on_triangle(p: DVec3, a: DVec3, b: DVec3, c: DVec3) -> DVec3 {
+    let (ab, ac, ap) = (b - a, c - a, p - a);
+    let (d1, d2) = (ab.dot(ap), ac.dot(ap));
+    if d1 <= 0.0 && d2 <= 0.0 {
+        return a;
+    }
+    let bp = p - b;
+    let (d3, d4) = (ab.dot(bp), ac.dot(bp));
+    if d3 >= 0.0 && d4 <= d3 {
+        return b;
+    }
+    let vc = d1 * d4 - d3 * d2;
+    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
+        return a + ab * (d1 / (d1 - d3));
+    }
+    let cp = p - c;
+    let (d5, d6) = (ab.dot(cp), ac.dot(cp));
+    if d6 >= 0.0 && d5 <= d6 {
+        return c;
+    }
+    let vb = d5 * d2 - d1 * d6;
+    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
+        return a + ac * (d2 / (d2 - d6));
+    }
+    let va = d3 * d6 - d5 * d4;
+    if va <= 0.0 && d4 - d3 >= 0.0 && d5 - d6 >= 0.0 {
+        return b + (c - b) * ((d4 - d3) / ((d4 - d3) + (d5 - d6)));
+    }
+    let denom = 1.0 / (va + vb + vc);
+    a + ab * (vb * denom) + ac * (vc * denom)
+}
+
+/// On a surface with long thin triangles (the cylinder fixture: its side triangles run its whole
+/// length, 30 times the median triangle's longest side), every closest point is as near as the
+/// nearest of all the triangles by brute force and lies on the triangle the query names, for
+/// points near the surface and far from it: what any faster search must keep.
+#[test]
+fn closest_points_are_the_nearest_of_all_triangles_on_long_thin_ones() {
+    let s = build_surface(&soup("cylinder.stl")).unwrap();
+    let q = SurfaceQuery::new(&s.vertices, &s.triangles, false).unwrap();
+    let (lo, hi) =
+        s.vertices.iter().fold((DVec3::splat(f64::MAX), DVec3::splat(f64::MIN)), |(l, h), v| (l.min(*v), h.max(*v)));
+    let mut rng = 12345u64;
+    let mut next = || {
+        rng = rng.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (rng >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let pad = (hi - lo) * 0.2;
+    let mut pts: Vec<DVec3> =
+        (0..4000).map(|_| lo - pad + DVec3::new(next(), next(), next()) * (hi - lo + pad * 2.0)).collect();
+    for v in s.vertices.iter().take(200) {
+        pts.push(*v + DVec3::new(next(), next(), next()) * 1e-3);
+    }
+    for (p, (hit, t)) in pts.iter().zip(q.closest_points(&pts).unwrap()) {
+        let brute = s
+            .triangles
+            .iter()
+            .map(|&[a, b, c]| {
+                (closest_on_triangle(*p, s.vertices[a as usize], s.vertices[b as usize], s.vertices[c as usize]) - *p)
+                    .length()
+            })
+            .fold(f64::INFINITY, f64::min);
+        let d = (hit - *p).length();
+        assert!(d <= brute + 1e-12, "{p}: {d} against {brute}");
+        let [a, b, c] = s.triangles[t as usize].map(|i| s.vertices[i as usize]);
+        // Within the round-off of projecting onto a triangle 8 long (the two constructions differ).
+        assert!((closest_on_triangle(*p, a, b, c) - hit).length() <= 1e-9, "{p}: not on triangle {t}");
+    }
+}
+
 #[test]
 fn bridge_errors_are_results_not_aborts() {
     let v = vec![DVec3::ZERO, DVec3::X, DVec3::Y];
