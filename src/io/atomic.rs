@@ -22,10 +22,6 @@ fn unfinished() -> MutexGuard<'static, Unfinished> {
     UNFINISHED.lock().unwrap_or_else(|e| e.into_inner())
 }
 
-fn register(p: &Path) {
-    unfinished().files.push(p.to_path_buf());
-}
-
 fn unregister(p: &Path) {
     unfinished().files.retain(|q| q != p);
 }
@@ -41,14 +37,20 @@ pub fn remove_unfinished() -> Vec<PathBuf> {
     list.published.clone()
 }
 
-/// A temporary file beside `path`, registered as unfinished.
+/// A temporary file beside `path`, registered as unfinished. It is made and registered under the
+/// handler's lock: an interrupt between the two would leave a file the handler does not know of
+/// (the interrupt test caught one left after SIGTERM). None is made once the handler has run.
 pub fn temp_beside(path: &Path) -> std::io::Result<tempfile::NamedTempFile> {
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => Path::new("."),
     };
+    let mut list = unfinished();
+    if list.interrupted {
+        return Err(std::io::Error::new(std::io::ErrorKind::Interrupted, "interrupted: not written"));
+    }
     let tmp = tempfile::Builder::new().prefix(".hexsculpt-").suffix(".part").tempfile_in(dir)?;
-    register(tmp.path());
+    list.files.push(tmp.path().to_path_buf());
     Ok(tmp)
 }
 
