@@ -5,6 +5,7 @@ use crate::common::*;
 use glam::DVec3;
 use hexsculpt::cgal::{oriented_bounding_box, Side, SurfaceQuery};
 use hexsculpt::grid::{classify, GridFrame, NodeClass};
+use hexsculpt::hex::follow::closest_on_triangle;
 use hexsculpt::shapes;
 use hexsculpt::surface::{build_surface, Surface};
 
@@ -116,39 +117,6 @@ fn closest_point_is_on_the_surface() {
         assert!((p.length() - 1.0).abs() < 2e-3, "{p}");
         assert!((t as usize) < s.triangles.len());
     }
-}
-
-/// The closest point of triangle `abc` to `p` (Ericson, Real-Time Collision Detection, 5.1.5).
-fn closest_on_triangle(p: DVec3, a: DVec3, b: DVec3, c: DVec3) -> DVec3 {
-    let (ab, ac, ap) = (b - a, c - a, p - a);
-    let (d1, d2) = (ab.dot(ap), ac.dot(ap));
-    if d1 <= 0.0 && d2 <= 0.0 {
-        return a;
-    }
-    let bp = p - b;
-    let (d3, d4) = (ab.dot(bp), ac.dot(bp));
-    if d3 >= 0.0 && d4 <= d3 {
-        return b;
-    }
-    let vc = d1 * d4 - d3 * d2;
-    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
-        return a + ab * (d1 / (d1 - d3));
-    }
-    let cp = p - c;
-    let (d5, d6) = (ab.dot(cp), ac.dot(cp));
-    if d6 >= 0.0 && d5 <= d6 {
-        return c;
-    }
-    let vb = d5 * d2 - d1 * d6;
-    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
-        return a + ac * (d2 / (d2 - d6));
-    }
-    let va = d3 * d6 - d5 * d4;
-    if va <= 0.0 && d4 - d3 >= 0.0 && d5 - d6 >= 0.0 {
-        return b + (c - b) * ((d4 - d3) / ((d4 - d3) + (d5 - d6)));
-    }
-    let denom = 1.0 / (va + vb + vc);
-    a + ab * (vb * denom) + ac * (vc * denom)
 }
 
 /// On a surface with long thin triangles (the cylinder fixture: its side triangles run its whole
