@@ -58,6 +58,6 @@ fn main() {
     println!("peak memory: {:.1} MB = {:.0} bytes per hex", peak as f64 / 1e6, peak as f64 / q.hexes as f64);
     println!(
         "quality: min SJ {:.3}, mean {:.3}, inverted {}; smoothing optimised {} nodes",
-        q.min_scaled_jacobian, q.mean_scaled_jacobian, q.inverted, out.report.smoothing.optimised_nodes
+        q.min_scaled_jacobian, q.mean_scaled_jacobian, q.inverted, out.report.smoothing.optimiser.optimised_nodes
     );
 }

@@ -16,7 +16,7 @@
 //!
 //! Slots: [`open_slots`] then drops the kept cells that lie in a gap of the solid narrower than the
 //! cells along one axis, with their centre off the solid, which the rule above would fill.
-use super::frame::GridFrame;
+use super::frame::{Circle, GridFrame};
 use crate::cgal::{CgalError, Side, SurfaceQuery};
 use crate::predicates::{self, across};
 use crate::surface::Surface;
@@ -415,14 +415,6 @@ pub fn classify(
     Ok(CellClasses { nodes, keep, stats })
 }
 
-/// A round CAD loop in the grid's frame: the axis it lies across, its centre and radius.
-#[derive(Debug, Clone, Copy)]
-pub struct Circle {
-    pub axis: usize,
-    pub centre: DVec3,
-    pub radius: f64,
-}
-
 /// Drop the kept cells that fill a slot narrower than the cells: a cell whose centre CGAL finds
 /// outside the solid, and across which, along exactly one axis, a grid line through one of its
 /// edges runs from the solid (inside or on it) to a node off it and back within
@@ -471,7 +463,7 @@ pub fn open_slots(
             }
             let ijk = frame.cell_ijk(c);
             let p = frame.cell_centre(ijk);
-            if circles.iter().any(|k| super::orient::across(p - k.centre, k.axis) <= k.radius + margin) {
+            if circles.iter().any(|k| k.off_axis(p) <= k.radius + margin) {
                 return None;
             }
             ((0..3).filter(|&a| thin(ijk, a)).count() == 1).then_some((c, p))

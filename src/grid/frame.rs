@@ -202,3 +202,25 @@ pub fn available_memory() -> u64 {
         .map(|kb| kb * 1024)
         .unwrap_or(4 << 30)
 }
+
+/// A round CAD loop in the grid's frame: the axis it lies across, its centre and radius. Found
+/// when the frame is placed (`orient`), used when cells are classified (`classify::open_slots`).
+#[derive(Debug, Clone, Copy)]
+pub struct Circle {
+    pub axis: usize,
+    pub centre: DVec3,
+    pub radius: f64,
+}
+
+impl Circle {
+    /// How far `p` lies from the circle's axis.
+    pub fn off_axis(&self, p: DVec3) -> f64 {
+        off_axis(p - self.centre, self.axis)
+    }
+}
+
+/// The length of `d` across axis `a` (its component along `a` dropped).
+pub(crate) fn off_axis(mut d: DVec3, a: usize) -> f64 {
+    d[a] = 0.0;
+    d.length()
+}

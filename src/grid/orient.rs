@@ -16,7 +16,7 @@
 //! exact classification sees the nodes there as on the boundary.
 use crate::cgal::{box_edges, oriented_bounding_box, CgalError};
 use crate::features::FeatureModel;
-use crate::grid::classify::Circle;
+use crate::grid::frame::{off_axis, Circle};
 use crate::surface::{Aabb, Surface};
 use crate::tolerance;
 use glam::{DMat3, DVec3};
@@ -293,9 +293,9 @@ fn circle_columns(
         let e = b.max - b.min;
         // The axis the circle lies across: its thinnest extent.
         let a = (0..3).min_by(|&i, &j| e[i].total_cmp(&e[j])).unwrap();
-        let r = pts.iter().map(|&q| across(q - centre, a)).sum::<f64>() / pts.len() as f64;
+        let r = pts.iter().map(|&q| off_axis(q - centre, a)).sum::<f64>() / pts.len() as f64;
         let tol = tolerance::CIRCLE_ROUND_REL_R * r;
-        if pts.iter().all(|&q| (across(q - centre, a) - r).abs() <= tol && (q[a] - centre[a]).abs() <= tol) {
+        if pts.iter().all(|&q| (off_axis(q - centre, a) - r).abs() <= tol && (q[a] - centre[a]).abs() <= tol) {
             circles.push((a, centre, r, pts, false));
             loops[i] = true;
         }
@@ -317,8 +317,9 @@ fn circle_columns(
     for (a, centre, r, pts, arc) in &circles {
         let (a, centre, r, arc) = (*a, *centre, *r, *arc);
         let half = tolerance::CIRCLE_COLUMN_HALF_REL_R * r;
-        let around =
-            placed.iter().find(|&&(pa, pc, _)| pa == a && across(pc - centre, a) <= tolerance::CIRCLE_ROUND_REL_R * r);
+        let around = placed
+            .iter()
+            .find(|&&(pa, pc, _)| pa == a && off_axis(pc - centre, a) <= tolerance::CIRCLE_ROUND_REL_R * r);
         if arc && (around.is_some() || r > tolerance::CIRCLE_COLUMN_MAX_REL_H * h) {
             continue;
         }
@@ -526,12 +527,6 @@ fn loop_off(pts: &[DVec3], a: usize, centre: DVec3, n: usize) -> f64 {
 /// The mean distance of the points from the origin.
 fn p_len(pts: &[glam::DVec2]) -> f64 {
     pts.iter().map(|p| p.length()).sum::<f64>() / pts.len().max(1) as f64
-}
-
-/// The length of `d` across axis `a` (its component along `a` dropped).
-pub(crate) fn across(mut d: DVec3, a: usize) -> f64 {
-    d[a] = 0.0;
-    d.length()
 }
 
 /// The surface in frame coordinates with aligned planar faces snapped onto their grid planes,

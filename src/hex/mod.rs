@@ -6,6 +6,7 @@ pub mod follow;
 pub mod mesh;
 pub mod pillow;
 pub mod project;
+pub mod reentrant;
 pub mod refine;
 pub mod regularise;
 pub mod resmooth;

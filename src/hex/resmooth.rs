@@ -25,6 +25,7 @@ use crate::cgal::CgalError;
 use crate::hex::fit::Fitted;
 use crate::hex::project::Projector;
 use crate::hex::project::Role;
+use crate::hex::regularise::{regularise, RegulariseStats};
 use crate::hex::smooth::{smooth, smooth_only, SmoothStats, SweepOrder};
 use crate::quality::{hex_points, scaled_jacobian, scaled_jacobians_of};
 use crate::tolerance;
@@ -229,6 +230,38 @@ struct Start {
     later_on_curve: Vec<(u32, [u32; 2])>,
 }
 
+/// What the smoothing stage did: the first smoothing's optimiser, the rounds again, the
+/// regularising passes, and where the time went. In a report its optimiser's fields stand
+/// beside the others.
+#[derive(Debug, Clone, Default, serde::Serialize)]
+pub struct SmoothingStats {
+    #[serde(flatten)]
+    pub optimiser: SmoothStats,
+    /// Smoothing again where hexes were left poor.
+    pub again: ResmoothStats,
+    /// Nodes moved towards their hexes' best-fitting boxes (see [`crate::hex::regularise`]).
+    pub regularised: RegulariseStats,
+    /// Wall time of each of the stage's steps (see [`smooth_by_places`]).
+    pub seconds: SmoothSeconds,
+    /// Each round of smoothing again at the places below a bar, in order.
+    pub rounds: Vec<Round>,
+}
+
+/// Where the smoothing stage's time goes, in seconds of wall time: the first smoothing of the
+/// whole mesh, the rounds again at the places left inverted, flat or below
+/// [`tolerance::FOCUS_BELOW_SJ`], putting nodes back on their roles, the rounds at the places
+/// below [`tolerance::RESMOOTH_POOR_BELOW_SJ`], the regularising passes and the last moves
+/// towards the roles. Not part of the mesh: two runs differ here and nowhere else.
+#[derive(Debug, Clone, Copy, Default, serde::Serialize)]
+pub struct SmoothSeconds {
+    pub first: f64,
+    pub again: f64,
+    pub back_on_role: f64,
+    pub poor: f64,
+    pub regularise: f64,
+    pub toward_role: f64,
+}
+
 /// What the rounds did.
 #[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
 pub struct ResmoothStats {
@@ -261,7 +294,7 @@ pub fn smooth_by_places(
     f: Fitted,
     projector: &Projector,
     progress: &dyn Fn(&str),
-) -> Result<(Fitted, SmoothStats), CgalError> {
+) -> Result<(Fitted, SmoothingStats), CgalError> {
     let start = Start {
         nodes: f.mesh.nodes.clone(),
         roles: f.roles.clone(),
@@ -269,7 +302,8 @@ pub fn smooth_by_places(
         later_on_curve: f.later_on_curve.clone(),
     };
     let mut laps = Laps::start();
-    let (mut best, mut stats) = smooth(f, projector, progress)?;
+    let (mut best, optimiser) = smooth(f, projector, progress)?;
+    let mut stats = SmoothingStats { optimiser, ..Default::default() };
     stats.seconds.first = laps.lap();
     let mut rs = ResmoothStats::default();
     for below in BARS {
@@ -313,7 +347,7 @@ pub fn smooth_by_places(
     stats.seconds.poor = laps.lap();
     drop(start);
     stats.again = rs;
-    let (mut best, regularised) = crate::hex::regularise::regularise(best, &held, projector, progress)?;
+    let (mut best, regularised) = regularise(best, &held, projector, progress)?;
     stats.regularised = regularised;
     stats.seconds.regularise = laps.lap();
     // Last, the nodes still off their roles go towards them as far as their hexes let them.

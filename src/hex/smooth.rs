@@ -89,29 +89,6 @@ pub struct SmoothStats {
     pub put_on_curve: usize,
     /// Moves by the corner deficit at hexes still inverted or flat after optimisation.
     pub deficit_moves: usize,
-    /// Smoothing again where hexes were left poor (see [`crate::hex::resmooth`]).
-    pub again: crate::hex::resmooth::ResmoothStats,
-    /// Nodes moved towards their hexes' best-fitting boxes (see [`crate::hex::regularise`]).
-    pub regularised: crate::hex::regularise::RegulariseStats,
-    /// Wall time of each of the stage's steps (see [`crate::hex::resmooth::smooth_by_places`]).
-    pub seconds: SmoothSeconds,
-    /// Each round of smoothing again at the places below a bar, in order.
-    pub rounds: Vec<crate::hex::resmooth::Round>,
-}
-
-/// Where the smoothing stage's time goes, in seconds of wall time: the first smoothing of the
-/// whole mesh, the rounds again at the places left inverted, flat or below
-/// [`tolerance::FOCUS_BELOW_SJ`], putting nodes back on their roles, the rounds at the places
-/// below [`tolerance::RESMOOTH_POOR_BELOW_SJ`], the regularising passes and the last moves
-/// towards the roles. Not part of the mesh: two runs differ here and nowhere else.
-#[derive(Debug, Clone, Copy, Default, serde::Serialize)]
-pub struct SmoothSeconds {
-    pub first: f64,
-    pub again: f64,
-    pub back_on_role: f64,
-    pub poor: f64,
-    pub regularise: f64,
-    pub toward_role: f64,
 }
 
 /// The order in which the greedy colouring takes the nodes, and so the classes the sweeps visit

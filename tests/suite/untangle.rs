@@ -81,7 +81,7 @@ fn gear_at(cells: usize) -> hexsculpt::pipeline::RunReport {
 #[test]
 fn a_flat_fold_the_smallest_corner_cannot_undo_is_undone_by_the_deficit() {
     let r = &gear_at(22_000);
-    assert!(r.smoothing.deficit_moves > 0, "the fold is no longer there to undo: {:?}", r.smoothing);
+    assert!(r.smoothing.optimiser.deficit_moves > 0, "the fold is no longer there to undo: {:?}", r.smoothing);
     assert_eq!(r.quality.inverted, 0, "{:?}", r.quality.worst.first());
     assert!(r.quality.min_scaled_jacobian >= 0.25, "min SJ {}", r.quality.min_scaled_jacobian);
 }
