@@ -323,6 +323,14 @@ impl RunReport {
                 r.failed.as_ref().map_or(String::new(), |f| format!(": {f}"))
             );
         }
+        s + &self.warning_text()
+    }
+
+    /// The summary's warnings, each on a line of its own after a line break: what may make the
+    /// mesh unfit for analysis or stray from the part, and what to do about it.
+    fn warning_text(&self) -> String {
+        let q = &self.quality;
+        let mut s = String::new();
         if self.mesh_regions != self.bodies {
             s += &format!(
                 "\nWARNING: the solid has {} bodies but the mesh {} regions: bodies closer than the cell size were fused; use a smaller --size.",
