@@ -157,7 +157,11 @@ fn mesh_writes_vtu_report_and_summary() {
 
 #[test]
 fn inverted_hexes_exit_3_with_the_mesh_written() {
-    // The baseline fit leaves inverted hexes on this part's sharp edges at a coarse size.
+    // At 4,000 cells featuretype's features are smaller than the cells (28 CAD corners closer
+    // than a cell to another, the boundary 1.7 cells off the surface at a slot) and smoothing
+    // leaves 11 hexes inverted: the mesh is written, the summary says where, and the exit code
+    // says the mesh is not fit for analysis. Should a better mesher leave none here, this test
+    // fails and wants another such input; it never passes on exit 0.
     let out = tmp("featuretype.vtu");
     let (code, stdout, _) = hexsculpt(&[
         "mesh",
@@ -165,14 +169,11 @@ fn inverted_hexes_exit_3_with_the_mesh_written() {
         "-o",
         out.to_str().unwrap(),
         "--cells",
-        "3000",
+        "4000",
     ]);
-    if code == 3 {
-        assert!(stdout.contains("WARNING") && stdout.contains("inverted"), "{stdout}");
-    } else {
-        assert_eq!(code, 0);
-        assert!(stdout.contains("inverted: 0"));
-    }
+    assert_eq!(code, 3, "{stdout}");
+    assert!(stdout.contains("WARNING") && stdout.contains("inverted hexes"), "{stdout}");
+    assert!(!stdout.contains("inverted: 0"), "{stdout}");
     assert!(out.exists());
 }
 

@@ -89,33 +89,33 @@ fn vtu_bytes(out: &RunOutput, path: &std::path::Path) -> Vec<u8> {
     std::fs::read(path).unwrap()
 }
 
-/// featuretype at 35,000 cells on one thread, as written: the file the thread, order and winding
-/// cases must give (at a few thousand cells featuretype's features are not resolved and its
-/// smoothing takes longer).
-fn reference() -> &'static (Vec<Tri>, usize, std::path::PathBuf, Vec<u8>) {
-    static REFERENCE: std::sync::OnceLock<(Vec<Tri>, usize, std::path::PathBuf, Vec<u8>)> = std::sync::OnceLock::new();
-    REFERENCE.get_or_init(|| {
-        let (part, cells) = (soup("featuretype.stl").triangles, 35_000);
-        let dir = std::env::temp_dir().join(format!("hexsculpt-prop-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let bytes = vtu_bytes(&with_threads(1, || mesh(part.clone(), cells)), &dir.join("ref.vtu"));
-        (part, cells, dir, bytes)
-    })
+/// A part meshed at `cells` on one thread, as written: the file the thread, order and winding
+/// cases must give. featuretype at 35,000 cells (at a few thousand its features are not resolved
+/// and its smoothing takes longer) for threads; the bracket at 10,000 cells, where every step of
+/// smoothing moves nodes, for the many cases of order and winding.
+fn reference(name: &'static str, cells: usize) -> (Vec<Tri>, std::path::PathBuf, Vec<u8>) {
+    let part = soup(name).triangles;
+    let dir = std::env::temp_dir().join(format!("hexsculpt-prop-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let bytes = vtu_bytes(&with_threads(1, || mesh(part.clone(), cells)), &dir.join("ref.vtu"));
+    (part, dir, bytes)
 }
 
 /// Two threads: the same file as on one.
 #[test]
 fn two_threads_give_a_byte_identical_file() {
-    let (part, cells, dir, reference) = reference();
-    let two = vtu_bytes(&with_threads(2, || mesh(part.clone(), *cells)), &dir.join("two.vtu"));
-    assert!(&two == reference, "two threads: different file");
+    let cells = 35_000;
+    let (part, dir, reference) = reference("featuretype.stl", cells);
+    let two = vtu_bytes(&with_threads(2, || mesh(part.clone(), cells)), &dir.join("two.vtu"));
+    assert!(two == reference, "two threads: different file");
 }
 
 /// 5 cases of any order of the triangles, any whole-shell winding, 1 or 2 threads: the same file
 /// as on one thread.
 #[test]
 fn order_winding_and_threads_give_byte_identical_files() {
-    let (part, cells, dir, reference) = reference();
+    let cells = 10_000;
+    let (part, dir, reference) = reference("bracket_holes_fillet.stl", cells);
     runner(5)
         .run(&(any::<u64>(), any::<bool>(), 1usize..=2), |(seed, flip, threads)| {
             let mut tris = part.clone();
@@ -129,9 +129,9 @@ fn order_winding_and_threads_give_byte_identical_files() {
             if flip {
                 tris.iter_mut().for_each(|t| t.swap(1, 2));
             }
-            let out = with_threads(threads, || mesh(tris, *cells));
+            let out = with_threads(threads, || mesh(tris, cells));
             let bytes = vtu_bytes(&out, &dir.join(format!("case{seed}.vtu")));
-            prop_assert!(&bytes == reference, "seed {}, flip {}, {} threads: different file", seed, flip, threads);
+            prop_assert!(bytes == reference, "seed {}, flip {}, {} threads: different file", seed, flip, threads);
             Ok(())
         })
         .unwrap();

@@ -7,13 +7,15 @@ use hexsculpt::shapes;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-/// Start meshing a large part into a fresh folder; once its temporary output appears, stop the
+/// Start meshing a large mesh into a fresh folder (the unit cube at 400,000 cells: its faces lie
+/// on grid planes, so the mesh is made in seconds and written as 58 MB of VTU, which takes long
+/// enough to be caught in the middle); once its temporary output appears, stop the
 /// run (SIGSTOP) and, if it is still early in writing it (the temporary file under 4 MB and the
 /// target absent; else the run is let finish and tried again), send `signal` and let it go on.
 /// Returns the exit code, the target path and the folder.
 fn interrupt_mid_write(signal: &str) -> (Option<i32>, std::path::PathBuf, std::path::PathBuf) {
     let dir = std::env::temp_dir().join(format!("hexsculpt-kill-{}-{signal}", std::process::id()));
-    let out = dir.join("torus.vtu");
+    let out = dir.join("cube.vtu");
     let kill = |sig: &str, pid: u32| Command::new("kill").args([sig, &pid.to_string()]).status().unwrap();
     for _ in 0..5 {
         let _ = std::fs::remove_dir_all(&dir);
@@ -21,7 +23,7 @@ fn interrupt_mid_write(signal: &str) -> (Option<i32>, std::path::PathBuf, std::p
         let mut child = Command::new(env!("CARGO_BIN_EXE_hexsculpt"))
             .args([
                 "mesh",
-                fixture("torus.stl").to_str().unwrap(),
+                fixture("unit_cube.stl").to_str().unwrap(),
                 "-o",
                 out.to_str().unwrap(),
                 "--cells",
@@ -132,20 +134,19 @@ fn bodies_touching_at_a_face_are_refused_and_huge_coordinates_with_tiny_features
 }
 
 #[test]
-fn a_sliver_wedge_meshes_and_says_how_good_it_is() {
-    // A wedge 4 long with a 3-degree edge: the mesh is written and its report is honest.
+fn a_sliver_wedge_meshes_validly_and_says_how_good_it_is() {
+    // A wedge 4 long with a 3-degree edge, at 4,000 cells: meshed with no inverted hex (3,244
+    // hexes, min SJ 0.042 where the cells meet the sliver's edge, mean 0.918); the floor sits a
+    // quarter below the minimum. The report counts what the mesh holds and warns of the poor hexes.
     let h = 4.0 * 3f64.to_radians().tan();
     let wedge = shapes::extrude(&[(0.0, 0.0), (4.0, 0.0), (4.0, h)], 1.0);
-    match run(&soup_of(wedge), &params(Size::Cells(4000)), &|_| {}) {
-        Ok(out) => {
-            out.fitted.mesh.validate().unwrap();
-            let q = &out.report.quality;
-            assert_eq!(q.inverted, out.scaled_jacobian.iter().filter(|&&s| s <= 0.0).count());
-            assert_eq!(out.report.valid(), q.inverted == 0 && q.coincident_node_pairs == 0);
-            if !out.report.valid() {
-                assert!(out.report.summary().contains("WARNING"));
-            }
-        }
-        Err(e) => assert!(e.is_input_error() && e.to_string().contains("thick"), "{e}"),
-    }
+    let out = run(&soup_of(wedge), &params(Size::Cells(4000)), &|_| {}).expect("a 3-degree wedge meshes");
+    out.fitted.mesh.validate().unwrap();
+    let q = &out.report.quality;
+    assert!(out.report.valid(), "{}", out.report.summary());
+    assert_eq!(q.inverted, 0);
+    assert!(q.min_scaled_jacobian >= 0.03, "min SJ {}", q.min_scaled_jacobian);
+    assert!(q.mean_scaled_jacobian >= 0.88, "mean SJ {}", q.mean_scaled_jacobian);
+    assert_eq!(q.below_0_2, out.scaled_jacobian.iter().filter(|&&s| s < 0.2).count());
+    assert!(q.below_0_2 > 0 && out.report.summary().contains("WARNING"), "{}", out.report.summary());
 }

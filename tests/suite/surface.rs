@@ -172,7 +172,10 @@ fn shuffle<T>(v: &mut [T], mut seed: u64) {
 
 #[test]
 fn unwelded_shuffled_flipped_ascii_copy_meshes_exactly_like_the_clean_file() {
-    let clean = soup("featuretype.stl");
+    // The bracket (fillets, holes, 14 patches) at 10,000 cells, where untangling, optimisation,
+    // smoothing again by places, regularising, following and the offset all move nodes: any
+    // dependence on the triangles' order, winding or welding would show in the mesh.
+    let clean = soup("bracket_holes_fillet.stl");
     let mut tris = clean.triangles.clone();
     shuffle(&mut tris, 7);
     for (i, t) in tris.iter_mut().enumerate() {
@@ -181,7 +184,7 @@ fn unwelded_shuffled_flipped_ascii_copy_meshes_exactly_like_the_clean_file() {
         }
     }
     let copy = parse_stl(to_ascii_stl(&tris).as_bytes()).unwrap();
-    let p = Params { size: Size::Cells(4000), validate: true, ..Params::default() };
+    let p = Params { size: Size::Cells(10_000), validate: true, ..Params::default() };
     let a = run(&clean, &p, &|_| {}).unwrap();
     let b = run(&copy, &p, &|_| {}).unwrap();
     assert!(a.fitted.mesh == b.fitted.mesh, "the meshes differ");
