@@ -32,20 +32,29 @@ def long_functions(path, lines):
         m = FN.match(line)
         if not m:
             continue
-        depth, opened = 0, False
+        # The signature runs to a `{` (the body) or a `;` (no body) outside its brackets.
+        brackets, depth, opened, end = 0, 0, False, None
         for j in range(i, len(lines)):
-            text = strip(lines[j])
-            if not opened and ";" in text and "{" not in text:
-                break  # a declaration without a body
-            for ch in text:
-                if ch == "{":
+            for ch in strip(lines[j]):
+                if not opened:
+                    if ch in "([<":
+                        brackets += 1
+                    elif ch in ")]>":
+                        brackets -= 1
+                    elif ch == ";" and brackets <= 0:
+                        end = j
+                        break
+                if ch == "{" and (opened or brackets <= 0):
                     depth, opened = depth + 1, True
-                elif ch == "}":
+                elif ch == "}" and opened:
                     depth -= 1
-            if opened and depth == 0:
-                if j - i + 1 > MAX_FN_LINES:
-                    out.append(f"{path}:{i + 1}: fn {m.group(5)} is {j - i + 1} lines (at most {MAX_FN_LINES})")
+                    if depth == 0:
+                        end = j
+                        break
+            if end is not None:
                 break
+        if opened and end is not None and end - i + 1 > MAX_FN_LINES:
+            out.append(f"{path}:{i + 1}: fn {m.group(5)} is {end - i + 1} lines (at most {MAX_FN_LINES})")
     return out
 
 

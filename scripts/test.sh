@@ -36,4 +36,6 @@ export HEXSCULPT_CORPUS_CI="$PWD/target/corpus-ci"
 if cargo fmt --version >/dev/null 2>&1; then
   cargo fmt --all -- --check
 fi
+# Files under 800 lines, functions under 150, no import circle between modules.
+python3 scripts/structure.py
 cargo test --release --locked

@@ -409,70 +409,7 @@ fn features_with(s: &Surface, feature_angle_deg: f64, extra: &[u32], folds: &[[u
         })
         .collect();
 
-    // Patches: union-find across smooth edges; numbered by their smallest triangle.
-    let mut parent: Vec<u32> = (0..s.triangles.len() as u32).collect();
-    fn find(p: &mut [u32], mut x: u32) -> u32 {
-        while p[x as usize] != x {
-            p[x as usize] = p[p[x as usize] as usize];
-            x = p[x as usize];
-        }
-        x
-    }
-    for (e, &sh) in edges.iter().zip(&sharp) {
-        if !sh {
-            let (a, b) = (find(&mut parent, e.t[0]), find(&mut parent, e.t[1]));
-            if a != b {
-                parent[a.max(b) as usize] = a.min(b);
-            }
-        }
-    }
-    let mut patch_of_root = vec![u32::MAX; s.triangles.len()];
-    let mut triangle_patch = vec![0u32; s.triangles.len()];
-    let mut n_patches = 0u32;
-    for t in 0..s.triangles.len() {
-        let r = find(&mut parent, t as u32) as usize;
-        if patch_of_root[r] == u32::MAX {
-            patch_of_root[r] = n_patches;
-            n_patches += 1;
-        }
-        triangle_patch[t] = patch_of_root[r];
-    }
-    let mut area = vec![0.0; n_patches as usize];
-    let mut nsum = vec![DVec3::ZERO; n_patches as usize];
-    let mut count = vec![0usize; n_patches as usize];
-    let mut centroid = vec![DVec3::ZERO; n_patches as usize];
-    for t in 0..s.triangles.len() {
-        let [a, b, c] = s.triangle(t);
-        let cr = (b - a).cross(c - a);
-        let p = triangle_patch[t] as usize;
-        area[p] += cr.length() * 0.5;
-        nsum[p] += cr * 0.5;
-        centroid[p] += (a + b + c) / 3.0 * cr.length() * 0.5;
-        count[p] += 1;
-    }
-    let plane_tol = tolerance::PLANAR_REL_DIAG * s.bbox.diagonal();
-    let mut max_dev = vec![0.0f64; n_patches as usize];
-    let unit: Vec<DVec3> = nsum.iter().map(|n| n.normalize_or_zero()).collect();
-    let centre: Vec<DVec3> = centroid.iter().zip(&area).map(|(c, a)| *c / a.max(f64::MIN_POSITIVE)).collect();
-    for (t, tri) in s.triangles.iter().enumerate() {
-        let p = triangle_patch[t] as usize;
-        for &v in tri {
-            max_dev[p] = max_dev[p].max((s.vertices[v as usize] - centre[p]).dot(unit[p]).abs());
-        }
-    }
-    let patches: Vec<Patch> = (0..n_patches as usize)
-        .map(|p| {
-            // Flat means: all normals agree (the area vectors add up to the area, which fails for
-            // curved patches even when they are symmetric) and no vertex is off the plane.
-            let aligned = nsum[p].length() >= area[p] * tolerance::PLANAR_NORMAL_COS;
-            Patch {
-                triangles: count[p],
-                area: area[p],
-                planar: aligned && max_dev[p] <= plane_tol,
-                normal: unit[p].to_array(),
-            }
-        })
-        .collect();
+    let (triangle_patch, patches) = patches_of(s, &edges, &sharp);
 
     // Sharp edges around each vertex.
     let mut at_vertex: Vec<Vec<u32>> = vec![Vec::new(); s.vertices.len()];
@@ -594,4 +531,75 @@ fn features_with(s: &Surface, feature_angle_deg: f64, extra: &[u32], folds: &[[u
         extra_corners: extra.to_vec(),
         folds: folds.to_vec(),
     }
+}
+
+/// The patches: triangles joined across smooth edges (union-find), numbered by their smallest
+/// triangle; each patch's area, normal and whether it is planar. Returns each triangle's patch
+/// and the patches.
+fn patches_of(s: &Surface, edges: &[Edge], sharp: &[bool]) -> (Vec<u32>, Vec<Patch>) {
+    let mut parent: Vec<u32> = (0..s.triangles.len() as u32).collect();
+    fn find(p: &mut [u32], mut x: u32) -> u32 {
+        while p[x as usize] != x {
+            p[x as usize] = p[p[x as usize] as usize];
+            x = p[x as usize];
+        }
+        x
+    }
+    for (e, &sh) in edges.iter().zip(sharp) {
+        if !sh {
+            let (a, b) = (find(&mut parent, e.t[0]), find(&mut parent, e.t[1]));
+            if a != b {
+                parent[a.max(b) as usize] = a.min(b);
+            }
+        }
+    }
+    let mut patch_of_root = vec![u32::MAX; s.triangles.len()];
+    let mut triangle_patch = vec![0u32; s.triangles.len()];
+    let mut n_patches = 0u32;
+    for t in 0..s.triangles.len() {
+        let r = find(&mut parent, t as u32) as usize;
+        if patch_of_root[r] == u32::MAX {
+            patch_of_root[r] = n_patches;
+            n_patches += 1;
+        }
+        triangle_patch[t] = patch_of_root[r];
+    }
+    let mut area = vec![0.0; n_patches as usize];
+    let mut nsum = vec![DVec3::ZERO; n_patches as usize];
+    let mut count = vec![0usize; n_patches as usize];
+    let mut centroid = vec![DVec3::ZERO; n_patches as usize];
+    for t in 0..s.triangles.len() {
+        let [a, b, c] = s.triangle(t);
+        let cr = (b - a).cross(c - a);
+        let p = triangle_patch[t] as usize;
+        area[p] += cr.length() * 0.5;
+        nsum[p] += cr * 0.5;
+        centroid[p] += (a + b + c) / 3.0 * cr.length() * 0.5;
+        count[p] += 1;
+    }
+    let plane_tol = tolerance::PLANAR_REL_DIAG * s.bbox.diagonal();
+    let mut max_dev = vec![0.0f64; n_patches as usize];
+    let unit: Vec<DVec3> = nsum.iter().map(|n| n.normalize_or_zero()).collect();
+    let centre: Vec<DVec3> = centroid.iter().zip(&area).map(|(c, a)| *c / a.max(f64::MIN_POSITIVE)).collect();
+    for (t, tri) in s.triangles.iter().enumerate() {
+        let p = triangle_patch[t] as usize;
+        for &v in tri {
+            max_dev[p] = max_dev[p].max((s.vertices[v as usize] - centre[p]).dot(unit[p]).abs());
+        }
+    }
+    let patches: Vec<Patch> = (0..n_patches as usize)
+        .map(|p| {
+            // Flat means: all normals agree (the area vectors add up to the area, which fails for
+            // curved patches even when they are symmetric) and no vertex is off the plane.
+            let aligned = nsum[p].length() >= area[p] * tolerance::PLANAR_NORMAL_COS;
+            Patch {
+                triangles: count[p],
+                area: area[p],
+                planar: aligned && max_dev[p] <= plane_tol,
+                normal: unit[p].to_array(),
+            }
+        })
+        .collect();
+
+    (triangle_patch, patches)
 }

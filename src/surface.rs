@@ -397,6 +397,39 @@ pub fn build_surface(soup: &TriangleSoup) -> Result<Surface, SurfaceError> {
 /// T-junctions split where a vertex is within `tol` of an edge.
 fn build_welded(soup: &TriangleSoup, weld_tol: f64, tol: f64) -> Result<Surface, SurfaceError> {
     let mut report = RepairReport::default();
+    let (vertices, triangles, source) = welded_triangles(soup, weld_tol, tol, &mut report);
+    let (vertices, mut triangles, source) = canonical(vertices, triangles, source);
+    let edges = closed_edges(&vertices, &triangles, &source)?;
+    let walk = orient_shells(&mut triangles, &edges, &source)?;
+    check_crossings(&vertices, &triangles, &source, &walk)?;
+    let shells = nest_shells(&vertices, &mut triangles, &walk, &mut report);
+    let n = triangles.len();
+    let all: Vec<u32> = (0..n as u32).collect();
+    let volume = signed_volume(&vertices, &triangles, &all);
+    if volume <= 0.0 || !volume.is_finite() {
+        return Err(SurfaceError::NoVolume);
+    }
+
+    let area = triangles
+        .iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|i| vertices[i as usize]);
+            (b - a).cross(c - a).length() * 0.5
+        })
+        .sum();
+    let bbox = Aabb::of(vertices.iter().copied());
+    Ok(Surface { vertices, triangles, source, shells, bbox, volume, area, report })
+}
+
+/// The input's triangles with vertices welded, collapsed, sliver and duplicate triangles dropped
+/// and T-junctions split (each counted in `report`): vertices, triangles and each one's input
+/// triangle.
+fn welded_triangles(
+    soup: &TriangleSoup,
+    weld_tol: f64,
+    tol: f64,
+    report: &mut RepairReport,
+) -> (Vec<DVec3>, Vec<[u32; 3]>, Vec<u32>) {
     let bbox_in = Aabb::of(soup.triangles.iter().flatten().copied());
     let (vertices, welded, moved) = weld(soup, weld_tol, bbox_in.min);
     report.vertices_welded = moved;
@@ -426,7 +459,17 @@ fn build_welded(soup: &TriangleSoup, weld_tol: f64, tol: f64) -> Result<Surface,
         report.duplicate_triangles_dropped += drop_duplicates(&mut triangles, &mut source);
     }
 
-    // Canonical order: vertices by coordinates, triangles by their smallest vertex first.
+    (vertices, triangles, source)
+}
+
+/// Canonical order: vertices by coordinates (unused ones dropped), triangles by their vertex set
+/// and each from its smallest vertex, so that neither the input's order nor its orientation
+/// changes the order.
+fn canonical(
+    vertices: Vec<DVec3>,
+    triangles: Vec<[u32; 3]>,
+    source: Vec<u32>,
+) -> (Vec<DVec3>, Vec<[u32; 3]>, Vec<u32>) {
     let used: Vec<bool> = {
         let mut u = vec![false; vertices.len()];
         triangles.iter().flatten().for_each(|&v| u[v as usize] = true);
@@ -454,11 +497,21 @@ fn build_welded(soup: &TriangleSoup, weld_tol: f64, tol: f64) -> Result<Surface,
         })
         .collect();
     keyed.sort_unstable();
-    let mut triangles: Vec<[u32; 3]> = keyed.iter().map(|k| k.1).collect();
+    let triangles: Vec<[u32; 3]> = keyed.iter().map(|k| k.1).collect();
     let source: Vec<u32> = keyed.iter().map(|k| k.2).collect();
 
+    (vertices, triangles, source)
+}
+
+/// The directed edges (see [`directed_edges`]) when every edge lies in exactly two triangles; the
+/// error naming the first that does not otherwise.
+fn closed_edges(
+    vertices: &[DVec3],
+    triangles: &[[u32; 3]],
+    source: &[u32],
+) -> Result<Vec<((u32, u32), bool, u32)>, SurfaceError> {
     // Edge structure: every edge in exactly two triangles.
-    let edges = directed_edges(&triangles);
+    let edges = directed_edges(triangles);
     let mut open = Vec::new();
     let mut nonmanifold = Vec::new();
     for w in edges.chunk_by(|x, y| x.0 == y.0) {
@@ -478,14 +531,30 @@ fn build_welded(soup: &TriangleSoup, weld_tol: f64, tol: f64) -> Result<Surface,
         open.iter().for_each(|o| open_sides[o.2 as usize] += 1);
         let isolated = open_sides.iter().filter(|&&k| k == 3).count();
         if triangles.is_empty() || 2 * isolated >= triangles.len() {
-            let pieces = components(&triangles).1;
+            let pieces = components(triangles).1;
             return Err(SurfaceError::Soup { triangles: triangles.len(), pieces, open_edges: open.len() });
         }
         return Err(SurfaceError::Open { count: open.len(), near: mid(e), triangle: source[t as usize] });
     }
 
-    // Neighbour across each edge, then a breadth-first walk that flips disagreeing neighbours
-    // and collects the shells (connected components).
+    Ok(edges)
+}
+
+/// The shells as the walk over neighbours found them.
+struct Walk {
+    shell_of: Vec<u32>,
+    shells_tris: Vec<Vec<u32>>,
+    flipped_in_shell: Vec<usize>,
+}
+
+/// The neighbour across each edge, then a breadth-first walk that flips triangles disagreeing
+/// with their neighbours and collects the shells (connected components); an error where a shell
+/// cannot be oriented.
+fn orient_shells(
+    triangles: &mut [[u32; 3]],
+    edges: &[((u32, u32), bool, u32)],
+    source: &[u32],
+) -> Result<Walk, SurfaceError> {
     let n = triangles.len();
     let mut nbr = vec![[u32::MAX; 3]; n];
     let slot = |tri: &[u32; 3], e: (u32, u32)| {
@@ -538,8 +607,18 @@ fn build_welded(soup: &TriangleSoup, weld_tol: f64, tol: f64) -> Result<Surface,
         shells_tris[sid as usize].sort_unstable();
     }
 
-    // Crossing triangles (CGAL), before nesting: overlapping bodies would look nested.
-    match crate::cgal::self_intersections(&vertices, &triangles, 1_000_000) {
+    Ok(Walk { shell_of, shells_tris, flipped_in_shell })
+}
+
+/// Crossing triangles (CGAL), before nesting: overlapping bodies would look nested.
+fn check_crossings(
+    vertices: &[DVec3],
+    triangles: &[[u32; 3]],
+    source: &[u32],
+    walk: &Walk,
+) -> Result<(), SurfaceError> {
+    let (shell_of, shells_tris) = (&walk.shell_of, &walk.shells_tris);
+    match crate::cgal::self_intersections(vertices, triangles, 1_000_000) {
         Ok(pairs) if !pairs.is_empty() => {
             let (a, b) = pairs[0];
             let [p, q, r] = triangles[a as usize].map(|v| vertices[v as usize]);
@@ -566,7 +645,13 @@ fn build_welded(soup: &TriangleSoup, weld_tol: f64, tol: f64) -> Result<Surface,
         Err(e) => return Err(e.into()),
     }
 
-    // Nesting by exact parity, then orientation: outer shells positive, cavities negative.
+    Ok(())
+}
+
+/// Nesting by exact parity, then orientation: outer shells positive, cavities negative (each
+/// repair counted in `report`).
+fn nest_shells(vertices: &[DVec3], triangles: &mut [[u32; 3]], walk: &Walk, report: &mut RepairReport) -> Vec<Shell> {
+    let (shells_tris, flipped_in_shell) = (&walk.shells_tris, &walk.flipped_in_shell);
     let pts: Vec<Vec<[DVec3; 3]>> = shells_tris
         .iter()
         .map(|s| s.iter().map(|&t| triangles[t as usize].map(|i| vertices[i as usize])).collect())
@@ -577,7 +662,7 @@ fn build_welded(soup: &TriangleSoup, weld_tol: f64, tol: f64) -> Result<Surface,
         let depth =
             (0..shells_tris.len()).filter(|&j| j != i && predicates::inside_by_parity(probe, pts[j].iter())).count();
         let kind = if depth % 2 == 0 { ShellKind::Outer } else { ShellKind::Cavity };
-        let v = signed_volume(&vertices, &triangles, tris);
+        let v = signed_volume(vertices, triangles, tris);
         // The input's own orientation of this shell: that of the majority of its triangles.
         let flipped = flipped_in_shell[i];
         let input_outward = (v > 0.0) == (2 * flipped < tris.len());
@@ -601,21 +686,7 @@ fn build_welded(soup: &TriangleSoup, weld_tol: f64, tol: f64) -> Result<Surface,
         let genus = (2 - chi) / 2;
         shells.push(Shell { kind, triangles: tris.clone(), triangle_count: tris.len(), volume: v.abs(), depth, genus });
     }
-    let all: Vec<u32> = (0..n as u32).collect();
-    let volume = signed_volume(&vertices, &triangles, &all);
-    if volume <= 0.0 || !volume.is_finite() {
-        return Err(SurfaceError::NoVolume);
-    }
-
-    let area = triangles
-        .iter()
-        .map(|t| {
-            let [a, b, c] = t.map(|i| vertices[i as usize]);
-            (b - a).cross(c - a).length() * 0.5
-        })
-        .sum();
-    let bbox = Aabb::of(vertices.iter().copied());
-    Ok(Surface { vertices, triangles, source, shells, bbox, volume, area, report })
+    shells
 }
 
 /// Connected components of triangles across shared edges: (component of each triangle, count).

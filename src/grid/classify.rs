@@ -136,6 +136,78 @@ enum Block {
     Surface,
 }
 
+/// The grid cut into blocks of `size` cells a side (see [`classify`]), each classified as a whole
+/// or marked as near the surface.
+struct Blocks {
+    block: Vec<Block>,
+    /// Blocks along each axis.
+    dims: [usize; 3],
+    size: usize,
+    /// Blocks decided by one containment query for their centre.
+    queried: usize,
+}
+
+impl Blocks {
+    fn id(&self, i: usize, j: usize, k: usize) -> usize {
+        i + self.dims[0] * (j + self.dims[1] * k)
+    }
+
+    /// Which blocks a node belongs to along axis `a`: its block and, on a block face, the one
+    /// before.
+    fn owners(&self, n: usize, a: usize) -> (usize, usize) {
+        let (bs, count) = (self.size, self.dims[a]);
+        let b = (n / bs).min(count - 1);
+        if n % bs == 0 && n > 0 && b > 0 {
+            (b - 1, b)
+        } else {
+            (b, b)
+        }
+    }
+
+    /// Blocks of `size` cells a side: those a triangle's bounding box meets are near the surface;
+    /// the others are inside or outside as their centre is.
+    fn of(tris: &[[DVec3; 3]], frame: &GridFrame, query: &SurfaceQuery, size: usize) -> Result<Blocks, CgalError> {
+        let bs = size;
+        let [cx, cy, cz] = frame.cell_dims();
+        let [bx, by, bz] = [cx.div_ceil(bs), cy.div_ceil(bs), cz.div_ceil(bs)];
+        let block_id = |i: usize, j: usize, k: usize| i + bx * (j + by * k);
+        let mut block = vec![Block::Outside; bx * by * bz];
+        for t in tris {
+            let (lo, hi) = tri_bbox(t);
+            let r: [(usize, usize); 3] = std::array::from_fn(|a| cell_range(&frame.coords[a], lo[a], hi[a]));
+            // A triangle at the grid's far side starts at its last cell, not past it.
+            let span = |a: usize, n: usize| {
+                let first = (r[a].0 / bs).min(n - 1);
+                first..=((r[a].1.max(r[a].0 + 1) - 1) / bs).clamp(first, n - 1)
+            };
+            for k in span(2, bz) {
+                for j in span(1, by) {
+                    for i in span(0, bx) {
+                        block[block_id(i, j, k)] = Block::Surface;
+                    }
+                }
+            }
+        }
+        let away: Vec<usize> = (0..block.len()).filter(|&b| block[b] != Block::Surface).collect();
+        let centre = |b: usize| {
+            let (i, j, k) = (b % bx, (b / bx) % by, b / (bx * by));
+            let c = |a: usize, m: usize, n: usize| {
+                let lo = frame.coords[a][(m * bs).min(n)];
+                let hi = frame.coords[a][((m + 1) * bs).min(n)];
+                0.5 * (lo + hi)
+            };
+            DVec3::new(c(0, i, cx), c(1, j, cy), c(2, k, cz))
+        };
+        let centres: Vec<DVec3> = away.iter().map(|&b| centre(b)).collect();
+        for (&b, side) in away.iter().zip(query.side_of(&centres)?) {
+            if side == Side::Inside {
+                block[b] = Block::Inside;
+            }
+        }
+        Ok(Blocks { block, dims: [bx, by, bz], size: bs, queried: centres.len() })
+    }
+}
+
 /// Classify the grid's nodes and cells. With `blocks`, the grid is cut into blocks of
 /// [`tolerance::BLOCK_CELLS`] cells a side that fuse into the one lattice: blocks away from the
 /// surface are decided as a whole (one CGAL query for their centre), and only the nodes of blocks
@@ -150,76 +222,34 @@ pub fn classify(
     let [nx, ny, nz] = frame.node_dims();
     let [cx, cy, cz] = frame.cell_dims();
     let bs = if blocks { tolerance::BLOCK_CELLS } else { cx.max(cy).max(cz) };
-    let [bx, by, bz] = [cx.div_ceil(bs), cy.div_ceil(bs), cz.div_ceil(bs)];
-    let block_id = |i: usize, j: usize, k: usize| i + bx * (j + by * k);
-    let mut block = vec![Block::Outside; bx * by * bz];
-    for t in &tris {
-        let (lo, hi) = tri_bbox(t);
-        let r: [(usize, usize); 3] = std::array::from_fn(|a| cell_range(&frame.coords[a], lo[a], hi[a]));
-        // A triangle at the grid's far side starts at its last cell, not past it.
-        let span = |a: usize, n: usize| {
-            let first = (r[a].0 / bs).min(n - 1);
-            first..=((r[a].1.max(r[a].0 + 1) - 1) / bs).clamp(first, n - 1)
-        };
-        for k in span(2, bz) {
-            for j in span(1, by) {
-                for i in span(0, bx) {
-                    block[block_id(i, j, k)] = Block::Surface;
-                }
-            }
-        }
+    let blocks = Blocks::of(&tris, frame, query, bs)?;
+    let (crossings, row_start) = row_crossings(&tris, frame);
+    let (mut nodes, queried) = nodes_by_parity(frame, &blocks, &crossings, &row_start);
+    // Pass 2: nodes exactly on a triangle.
+    let on_surface = nodes_on_triangles(&tris, frame);
+    for &n in &on_surface {
+        nodes[n as usize] = NodeClass::Boundary;
     }
-    let away: Vec<usize> = (0..block.len()).filter(|&b| block[b] != Block::Surface).collect();
-    let centre = |b: usize| {
-        let (i, j, k) = (b % bx, (b / bx) % by, b / (bx * by));
-        let c = |a: usize, m: usize, n: usize| {
-            let lo = frame.coords[a][(m * bs).min(n)];
-            let hi = frame.coords[a][((m + 1) * bs).min(n)];
-            0.5 * (lo + hi)
-        };
-        DVec3::new(c(0, i, cx), c(1, j, cy), c(2, k, cz))
-    };
-    let centres: Vec<DVec3> = away.iter().map(|&b| centre(b)).collect();
-    for (&b, side) in away.iter().zip(query.side_of(&centres)?) {
-        if side == Side::Inside {
-            block[b] = Block::Inside;
-        }
-    }
-    // Which blocks a node belongs to, along one axis: its block and, on a block face, the one before.
-    let owners = |n: usize, count: usize| {
-        let b = (n / bs).min(count - 1);
-        if n % bs == 0 && n > 0 && b > 0 {
-            (b - 1, b)
-        } else {
-            (b, b)
-        }
-    };
-    // Per node row (j, k): does any Surface block reach it, and is it in an Inside block?
-    let row_blocks: Vec<(Vec<bool>, Vec<bool>)> = (0..ny * nz)
-        .into_par_iter()
-        .map(|r| {
-            let (j, k) = (r % ny, r / ny);
-            let (j0, j1) = owners(j, by);
-            let (k0, k1) = owners(k, bz);
-            let mut surf = vec![false; bx];
-            let mut inside = vec![false; bx];
-            for kb in k0..=k1 {
-                for jb in j0..=j1 {
-                    for ib in 0..bx {
-                        match block[block_id(ib, jb, kb)] {
-                            Block::Surface => surf[ib] = true,
-                            Block::Inside => inside[ib] = true,
-                            Block::Outside => {}
-                        }
-                    }
-                }
-            }
-            (surf, inside)
-        })
-        .collect();
-    let xs = &frame.coords[0];
+    let mut stats = ClassifyStats::default();
+    let keep = kept_cells(&tris, frame, query, &nodes, &mut stats)?;
+    stats.blocks = blocks.block.len() as u64;
+    stats.blocks_skipped = blocks.block.iter().filter(|&&b| b != Block::Surface).count() as u64;
+    stats.containment_queries = queried + blocks.queried as u64 + stats.centre_queries;
+    stats.containment_queries_one_box = (nx * ny * nz) as u64 + stats.centre_queries;
+    stats.nodes = nodes.len() as u64;
+    stats.nodes_inside = nodes.iter().filter(|&&n| n == NodeClass::Inside).count() as u64;
+    stats.nodes_on_boundary = on_surface.len() as u64;
+    stats.cells = keep.len() as u64;
+    stats.cells_kept = keep.iter().filter(|&&k| k).count() as u64;
+    stats.row_crossings = crossings.len() as u64;
+    Ok(CellClasses { nodes, keep, stats })
+}
 
-    // Pass 1: crossings of the x rows, as (row, first node past the crossing).
+/// Pass 1: the crossings of the grid's x rows by the triangles, as (row, first node past the
+/// crossing), sorted, and where each row's crossings start.
+fn row_crossings(tris: &[[DVec3; 3]], frame: &GridFrame) -> (Vec<(u32, u32)>, Vec<usize>) {
+    let [nx, ny, nz] = frame.node_dims();
+    let xs = &frame.coords[0];
     let mut crossings: Vec<(u32, u32)> = tris
         .par_iter()
         .flat_map_iter(|t| {
@@ -259,7 +289,42 @@ pub fn classify(
     for r in 0..n_rows {
         row_start[r + 1] += row_start[r];
     }
+    (crossings, row_start)
+}
 
+/// Each node by the parity of the crossings before it on its row where a block near the surface
+/// holds it, by its block otherwise; and how many nodes parity decided.
+fn nodes_by_parity(
+    frame: &GridFrame,
+    blocks: &Blocks,
+    crossings: &[(u32, u32)],
+    row_start: &[usize],
+) -> (Vec<NodeClass>, u64) {
+    let [nx, ny, nz] = frame.node_dims();
+    let bx = blocks.dims[0];
+    // Per node row (j, k): does any Surface block reach it, and is it in an Inside block?
+    let row_blocks: Vec<(Vec<bool>, Vec<bool>)> = (0..ny * nz)
+        .into_par_iter()
+        .map(|r| {
+            let (j, k) = (r % ny, r / ny);
+            let (j0, j1) = blocks.owners(j, 1);
+            let (k0, k1) = blocks.owners(k, 2);
+            let mut surf = vec![false; bx];
+            let mut inside = vec![false; bx];
+            for kb in k0..=k1 {
+                for jb in j0..=j1 {
+                    for ib in 0..bx {
+                        match blocks.block[blocks.id(ib, jb, kb)] {
+                            Block::Surface => surf[ib] = true,
+                            Block::Inside => inside[ib] = true,
+                            Block::Outside => {}
+                        }
+                    }
+                }
+            }
+            (surf, inside)
+        })
+        .collect();
     let mut nodes = vec![NodeClass::Outside; nx * ny * nz];
     let queried: u64 = nodes
         .par_chunks_mut(nx)
@@ -274,7 +339,7 @@ pub fn classify(
                     inside = !inside;
                     next += 1;
                 }
-                let (b0, b1) = owners(i, bx);
+                let (b0, b1) = blocks.owners(i, 0);
                 if surf[b0] || surf[b1] {
                     queried += 1;
                     if inside {
@@ -287,8 +352,12 @@ pub fn classify(
             queried
         })
         .sum();
+    (nodes, queried)
+}
 
-    // Pass 2: nodes exactly on a triangle.
+/// Pass 2: the nodes exactly on a triangle (exact orientation tests).
+fn nodes_on_triangles(tris: &[[DVec3; 3]], frame: &GridFrame) -> Vec<u32> {
+    let [nx, ny, _] = frame.node_dims();
     let on_surface: Vec<u32> = tris
         .par_iter()
         .flat_map_iter(|t| {
@@ -339,10 +408,20 @@ pub fn classify(
             out
         })
         .collect();
-    for &n in &on_surface {
-        nodes[n as usize] = NodeClass::Boundary;
-    }
+    on_surface
+}
 
+/// The cells kept: a corner inside, a triangle through the open cell, or (corners only on the
+/// boundary or outside) the centre inside.
+fn kept_cells(
+    tris: &[[DVec3; 3]],
+    frame: &GridFrame,
+    query: &SurfaceQuery,
+    nodes: &[NodeClass],
+    stats: &mut ClassifyStats,
+) -> Result<Vec<bool>, CgalError> {
+    let [nx, ny, _] = frame.node_dims();
+    let [cx, cy, cz] = frame.cell_dims();
     // Cells: a corner inside.
     let node_id = |i: usize, j: usize, k: usize| i + nx * (j + ny * k);
     let corner_ids = |c: usize| {
@@ -381,7 +460,6 @@ pub fn classify(
             out
         })
         .collect();
-    let mut stats = ClassifyStats::default();
     for &c in &by_overlap {
         if !keep[c as usize] {
             keep[c as usize] = true;
@@ -402,17 +480,7 @@ pub fn classify(
         }
     }
     stats.centre_queries = doubtful.len() as u64;
-    stats.blocks = block.len() as u64;
-    stats.blocks_skipped = block.iter().filter(|&&b| b != Block::Surface).count() as u64;
-    stats.containment_queries = queried + centres.len() as u64 + stats.centre_queries;
-    stats.containment_queries_one_box = (nx * ny * nz) as u64 + stats.centre_queries;
-    stats.nodes = nodes.len() as u64;
-    stats.nodes_inside = nodes.iter().filter(|&&n| n == NodeClass::Inside).count() as u64;
-    stats.nodes_on_boundary = on_surface.len() as u64;
-    stats.cells = keep.len() as u64;
-    stats.cells_kept = keep.iter().filter(|&&k| k).count() as u64;
-    stats.row_crossings = crossings.len() as u64;
-    Ok(CellClasses { nodes, keep, stats })
+    Ok(keep)
 }
 
 /// Drop the kept cells that fill a slot narrower than the cells: a cell whose centre CGAL finds

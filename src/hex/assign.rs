@@ -17,11 +17,12 @@
 //! Curves that cannot be chained at this cell size (shorter than a cell, corners on one node, no
 //! path inside the band) are counted and left to the nearest-point fit.
 use crate::features::FeatureModel;
+use crate::hex::chains::{chain_all, BoundaryGraph, Chaining, Curves, NO_PATH};
 use crate::surface::Surface;
 use crate::tolerance;
 use glam::DVec3;
 use std::cmp::Reverse;
-use std::collections::{BTreeMap, BTreeSet, BinaryHeap, HashMap, HashSet};
+use std::collections::{BTreeMap, BTreeSet, HashMap, HashSet};
 
 /// The assignment of the sculpted boundary to the CAD model.
 #[derive(Debug, Clone)]
@@ -56,22 +57,6 @@ pub struct AssignStats {
     pub regions: usize,
     /// Regions with disagreeing or no chain labels, assigned quad by quad.
     pub regions_by_nearest_patch: usize,
-}
-
-/// Why a curve is left out when no path joins its corners' nodes inside its band.
-const NO_PATH: &str = "no chain of boundary edges near the curve";
-
-/// The chains of one pass over the curves (see `assign`).
-#[derive(Default)]
-struct Chaining {
-    used: HashSet<u32>,
-    node_curve: HashMap<u32, u32>,
-    chain_edge: HashMap<(u32, u32), u32>,
-    /// Directed chain edges (in curve order) with the curve's left and right patches.
-    labelled: Vec<((u32, u32), [u32; 2], u32)>,
-    curves: usize,
-    chained: usize,
-    left_out: Vec<(u32, &'static str)>,
 }
 
 impl Assignment {
@@ -110,255 +95,6 @@ impl Assignment {
     }
 }
 
-/// The segments of a piece of curve, each with the outward normals of the triangles left and
-/// right of it, bucketed in cubes as wide as the chain band, for distances up to the band.
-struct Polyline {
-    cell: f64,
-    segs: Vec<(DVec3, DVec3, [DVec3; 2])>,
-    grid: HashMap<[i64; 3], Vec<u32>>,
-}
-
-impl Polyline {
-    /// `cell`: the band, in length units.
-    fn new(solid: &Surface, directed: &HashMap<(u32, u32), u32>, ids: &[u32], cell: f64) -> Self {
-        let segs: Vec<(DVec3, DVec3, [DVec3; 2])> = ids
-            .windows(2)
-            .map(|w| {
-                let n = |a, b| solid.normal(directed[&(a, b)] as usize);
-                (solid.vertices[w[0] as usize], solid.vertices[w[1] as usize], [n(w[0], w[1]), n(w[1], w[0])])
-            })
-            .collect();
-        let mut grid: HashMap<[i64; 3], Vec<u32>> = HashMap::new();
-        for (i, (a, b, _)) in segs.iter().enumerate() {
-            let steps = ((*b - *a).length() / (0.5 * cell)).ceil().max(1.0) as usize;
-            let mut cs: Vec<[i64; 3]> = (0..=steps)
-                .map(|s| (*a + (*b - *a) * (s as f64 / steps as f64)) / cell)
-                .map(|p| p.floor().to_array().map(|c| c as i64))
-                .collect();
-            cs.sort_unstable();
-            cs.dedup();
-            for c in cs {
-                grid.entry(c).or_default().push(i as u32);
-            }
-        }
-        Polyline { cell, segs, grid }
-    }
-
-    /// Distance from `p` to the polyline, or infinity when it is farther than about the band.
-    fn distance(&self, p: DVec3) -> f64 {
-        self.closest(p).0
-    }
-
-    /// Distance from `p` to the polyline, the normals left and right of the closest segment, and
-    /// its unit direction.
-    fn closest(&self, p: DVec3) -> (f64, [DVec3; 2], DVec3) {
-        let k = (p / self.cell).floor().to_array().map(|c| c as i64);
-        let mut best = (f64::INFINITY, [DVec3::ZERO; 2], DVec3::ZERO);
-        for dz in -1..=1 {
-            for dy in -1..=1 {
-                for dx in -1..=1 {
-                    let Some(list) = self.grid.get(&[k[0] + dx, k[1] + dy, k[2] + dz]) else { continue };
-                    for &s in list {
-                        let (a, b, n) = self.segs[s as usize];
-                        let d = b - a;
-                        let t = ((p - a).dot(d) / d.length_squared().max(f64::MIN_POSITIVE)).clamp(0.0, 1.0);
-                        let dist = (a + d * t - p).length();
-                        if dist < best.0 {
-                            best = (dist, n, d.normalize_or_zero());
-                        }
-                    }
-                }
-            }
-        }
-        best
-    }
-}
-
-/// The boundary as a graph: directed edge -> quad, and each node's neighbours (sorted).
-struct BoundaryGraph<'a> {
-    nodes: &'a [DVec3],
-    quads: &'a [[u32; 4]],
-    edge_quad: HashMap<(u32, u32), u32>,
-    nbrs: HashMap<u32, Vec<u32>>,
-    /// Boundary nodes bucketed by cell, for nearest-node queries.
-    buckets: HashMap<[i64; 3], Vec<u32>>,
-    h: f64,
-}
-
-impl<'a> BoundaryGraph<'a> {
-    fn new(nodes: &'a [DVec3], quads: &'a [[u32; 4]], h: f64) -> Self {
-        let mut edge_quad = HashMap::with_capacity(quads.len() * 4);
-        let mut nbrs: HashMap<u32, Vec<u32>> = HashMap::new();
-        for (qi, q) in quads.iter().enumerate() {
-            for i in 0..4 {
-                let (a, b) = (q[i], q[(i + 1) % 4]);
-                edge_quad.insert((a, b), qi as u32);
-                nbrs.entry(a).or_default().push(b);
-                nbrs.entry(b).or_default().push(a);
-            }
-        }
-        let mut buckets: HashMap<[i64; 3], Vec<u32>> = HashMap::new();
-        for (n, list) in nbrs.iter_mut() {
-            list.sort_unstable();
-            list.dedup();
-            buckets.entry(Self::key(nodes[*n as usize], h)).or_default().push(*n);
-        }
-        buckets.values_mut().for_each(|b| b.sort_unstable());
-        BoundaryGraph { nodes, quads, edge_quad, nbrs, buckets, h }
-    }
-
-    /// A length in whole units of `CHAIN_QUANTUM_REL_H h`: choices made on these are the same
-    /// for the part in any position, where round-off would break near-ties one way or the other.
-    fn units(&self, x: f64) -> u64 {
-        (x / (tolerance::CHAIN_QUANTUM_REL_H * self.h)).round() as u64
-    }
-
-    fn quad_normal(&self, q: u32) -> DVec3 {
-        let p = self.quads[q as usize].map(|n| self.nodes[n as usize]);
-        (p[2] - p[0]).cross(p[3] - p[1]).normalize_or_zero()
-    }
-
-    fn key(p: DVec3, h: f64) -> [i64; 3] {
-        (p / h).floor().to_array().map(|c| c as i64)
-    }
-
-    /// The nearest boundary node to `p` within `reach` that `ok` accepts (ties: smallest id).
-    fn nearest(&self, p: DVec3, reach: f64, ok: impl Fn(u32) -> bool) -> Option<u32> {
-        let k = Self::key(p, self.h);
-        let r = (reach / self.h).ceil() as i64;
-        let mut best: Option<(u64, u32)> = None;
-        for dz in -r..=r {
-            for dy in -r..=r {
-                for dx in -r..=r {
-                    let Some(list) = self.buckets.get(&[k[0] + dx, k[1] + dy, k[2] + dz]) else { continue };
-                    for &n in list {
-                        let d = (self.nodes[n as usize] - p).length();
-                        let units = self.units(d);
-                        if d <= reach && ok(n) && best.map_or(true, |(bd, bn)| (units, n) < (bd, bn)) {
-                            let d = units;
-                            best = Some((d, n));
-                        }
-                    }
-                }
-            }
-        }
-        best.map(|(_, n)| n)
-    }
-
-    /// Shortest path from `s` to `t` through nodes `allowed` accepts. A directed edge costs its
-    /// length times `1 + (d / (CHAIN_DIST_REL_H h))^2 + CHAIN_NORMAL_WEIGHT m`, with `d` the
-    /// distance of its midpoint to the polyline and `m` how far the quads left and right of it
-    /// face away from the patches left and right of the curve (`1 - cos` each): a chain that runs
-    /// along a fold of the sculpted boundary shaped like the CAD edge costs less than one across a
-    /// flat stretch, which would leave quads of one patch lying on the other.
-    fn chain(&self, s: u32, t: u32, line: &Polyline, allowed: impl Fn(u32) -> bool) -> Option<Vec<u32>> {
-        let scale = tolerance::CHAIN_DIST_REL_H * self.h;
-        let band = line.cell;
-        let mut dist: HashMap<u32, u64> = HashMap::new();
-        let mut prev: HashMap<u32, u32> = HashMap::new();
-        let mut heap = BinaryHeap::new();
-        dist.insert(s, 0);
-        heap.push(Reverse((0u64, s)));
-        while let Some(Reverse((d, u))) = heap.pop() {
-            if u == t {
-                break;
-            }
-            if d > dist[&u] {
-                continue;
-            }
-            let pu = self.nodes[u as usize];
-            for &v in &self.nbrs[&u] {
-                if v != t && !allowed(v) {
-                    continue;
-                }
-                let pv = self.nodes[v as usize];
-                if v != t && line.distance(pv) > band {
-                    continue;
-                }
-                let (off, [nl, nr], along) = line.closest((pu + pv) * 0.5);
-                // Against the curve's direction: the chain would fold back on itself once its
-                // nodes are on the curve.
-                let back = (-(pv - pu).normalize_or_zero().dot(along)).max(0.0);
-                // Across the curve: the edge's two nodes would land on one point of it.
-                let across = 1.0 - (pv - pu).normalize_or_zero().dot(along).abs();
-                let off = off / scale;
-                let m = (1.0 - self.quad_normal(self.edge_quad[&(u, v)]).dot(nl))
-                    + (1.0 - self.quad_normal(self.edge_quad[&(v, u)]).dot(nr));
-                let nd = d + self.units(
-                    (pv - pu).length()
-                        * (1.0
-                            + off * off
-                            + tolerance::CHAIN_NORMAL_WEIGHT * m
-                            + tolerance::CHAIN_BACKWARD_WEIGHT * back
-                            + tolerance::CHAIN_ACROSS_WEIGHT * across * across),
-                );
-                if dist.get(&v).map_or(true, |&old| nd < old) {
-                    dist.insert(v, nd);
-                    prev.insert(v, u);
-                    heap.push(Reverse((nd, v)));
-                }
-            }
-        }
-        if !dist.contains_key(&t) || s == t {
-            return None;
-        }
-        let mut path = vec![t];
-        let mut x = t;
-        while x != s {
-            x = prev[&x];
-            path.push(x);
-        }
-        path.reverse();
-        Some(path)
-    }
-}
-
-/// A chain that runs along three edges of one quad (a U-turn round it) takes the quad's fourth
-/// edge instead: with its four nodes on the curve the quad would be a sliver along it (on
-/// featuretype, the worst hexes, 0.133 and 0.142, sat under two such quads on the re-entrant rims
-/// of its counterbores). One pass, in order; a closed chain (first node repeated last) is
-/// searched round its start too; nodes `keep` accepts (corners) stay.
-fn cut_quad_turns(path: Vec<u32>, edge_quad: &HashMap<(u32, u32), u32>, keep: impl Fn(u32) -> bool) -> Vec<u32> {
-    let closed = path.len() > 4 && path[0] == path[path.len() - 1];
-    let mut seq: Vec<u32> = if closed { path[..path.len() - 1].to_vec() } else { path };
-    let one_quad = |x: (u32, u32), y: (u32, u32), z: (u32, u32)| {
-        let q = edge_quad.get(&x);
-        q.is_some() && q == edge_quad.get(&y) && q == edge_quad.get(&z)
-    };
-    let mut i = 0;
-    loop {
-        let n = seq.len();
-        if n < 5 || i >= if closed { n } else { n.saturating_sub(3) } {
-            break;
-        }
-        let at = |k: usize| seq[(i + k) % n];
-        let (a, b, c, d) = (at(0), at(1), at(2), at(3));
-        if (one_quad((a, b), (b, c), (c, d)) || one_quad((b, a), (c, b), (d, c))) && !keep(b) && !keep(c) {
-            let (j, k) = ((i + 1) % n, (i + 2) % n);
-            seq.remove(j.max(k));
-            seq.remove(j.min(k));
-            // Past the cut: a U that the cut itself makes is left (cut after cut, a loop round a
-            // strip one quad wide would shrink to one quad).
-            if k < j {
-                i -= 1;
-            }
-        }
-        i += 1;
-    }
-    if closed {
-        seq.push(seq[0]);
-    }
-    seq
-}
-
-/// The patches left and right of a curve walked in the order of its vertices, seen from outside.
-fn sides(features: &FeatureModel, directed: &HashMap<(u32, u32), u32>, v: &[u32]) -> [u32; 2] {
-    let (a, b) = (v[0], v[1]);
-    let left = directed[&(a, b)];
-    let right = directed[&(b, a)];
-    [features.triangle_patch[left as usize], features.triangle_patch[right as usize]]
-}
-
 /// Assign the boundary `quads` of `nodes` (in the solid's frame) to the CAD model of `solid`.
 /// `nearest_patch[q]` is the patch of the triangle nearest quad `q`'s centre.
 pub fn assign(
@@ -372,10 +108,59 @@ pub fn assign(
     let graph = BoundaryGraph::new(nodes, quads, h);
     let mut stats = AssignStats { corners: features.corners.len(), ..Default::default() };
     let reach = tolerance::CHAIN_BAND_REL_H * h;
+    // Everything below goes in an order fixed by the part in the grid's frame (the frame is the
+    // part's own), not by the input's numbering: a moved part gets the same chains.
+    let q = tolerance::ORDER_QUANTUM_REL_H * h;
+    let (corner_node, node_of_vertex) = place_corners(&graph, solid, features, h, &mut stats);
+    let (directed, canonical, order) = curve_order(solid, features, q);
+    let x = Curves {
+        graph: &graph,
+        solid,
+        features,
+        directed: &directed,
+        canonical: &canonical,
+        corner_node: &corner_node,
+        node_of_vertex: &node_of_vertex,
+        h,
+        reach,
+        q,
+    };
+    let best = chain_with_reorders(&x, &order, &mut stats);
+    let Chaining { used: _, node_curve, chain_edge, labelled, curves, chained, left_out } = best;
+    stats.curves = curves;
+    stats.curves_chained = chained;
+    stats.curves_left_out = left_out;
+    let mut chains = (node_curve, chain_edge, labelled);
+    let quad_patch = patches_by_region(quads, &graph, features, nearest_patch, &mut chains, &mut stats);
+    let (node_curve, chain_edge, _) = chains;
+    stats.curves_left_out.sort_unstable();
+    Assignment { quad_patch, corner_node, node_curve, chain_edge, chains_are_paths: true, stats }
+}
 
-    // 1. Corners, in the frame's order (below), each on the nearest node not taken. A corner closer than
-    // `CORNER_SPACING_REL_H` cells to another one is a feature the grid does not resolve (the end
-    // of a needle, a step lower than a cell): it gets no node, and its curves no chain.
+/// The frame's order of points: by coordinates rounded to `q`.
+fn point_key(p: DVec3, q: f64) -> [f64; 3] {
+    (p / q).round().to_array()
+}
+
+fn key_cmp(a: &[f64; 3], b: &[f64; 3]) -> std::cmp::Ordering {
+    a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])).then(a[2].total_cmp(&b[2]))
+}
+
+/// 1. Corners, in the frame's order, each on the nearest node not taken. A corner closer than
+/// `CORNER_SPACING_REL_H` cells to another one is a feature the grid does not resolve (the end
+/// of a needle, a step lower than a cell): it gets no node, and its curves no chain. Returns
+/// node -> corner position and corner vertex -> node.
+fn place_corners(
+    graph: &BoundaryGraph,
+    solid: &Surface,
+    features: &FeatureModel,
+    h: f64,
+    stats: &mut AssignStats,
+) -> (BTreeMap<u32, DVec3>, HashMap<u32, u32>) {
+    let reach = tolerance::CHAIN_BAND_REL_H * h;
+    let q = tolerance::ORDER_QUANTUM_REL_H * h;
+    let key = |p: DVec3| point_key(p, q);
+    let cmp = key_cmp;
     let mut corner_node: BTreeMap<u32, DVec3> = BTreeMap::new();
     let mut node_of_vertex: HashMap<u32, u32> = HashMap::new();
     let spacing = tolerance::CORNER_SPACING_REL_H * h;
@@ -396,12 +181,6 @@ pub fn assign(
             })
         })
     };
-    // Everything below goes in an order fixed by the part in the grid's frame (the frame is the
-    // part's own), not by the input's numbering: a moved part gets the same chains.
-    let q = tolerance::ORDER_QUANTUM_REL_H * h;
-    let key = |p: DVec3| (p / q).round().to_array();
-    let cmp =
-        |a: &[f64; 3], b: &[f64; 3]| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])).then(a[2].total_cmp(&b[2]));
     let mut corner_order: Vec<usize> = (0..features.corners.len()).collect();
     corner_order.sort_by(|&i, &j| cmp(&key(corner_pos[i]), &key(corner_pos[j])));
     for i in corner_order {
@@ -418,11 +197,22 @@ pub fn assign(
     }
     stats.corners_placed = corner_node.len();
 
-    // 2. Curves, longest first (ties in the frame's order). A long curve has the most nodes to
-    //    thread between other chains and few ways to do it; a short one between two corners finds
-    //    a path among what is left. Over 21 runs of featuretype, plate_holes, the gear and the
-    //    cylinder on a plate (34,000-68,000 hexes), open curves first then loops, each in the
-    //    frame's order, left out 146 curves and this 90.
+    (corner_node, node_of_vertex)
+}
+
+/// 2. The order the curves are chained in: longest first (ties in the frame's order). A long
+/// curve has the most nodes to thread between other chains and few ways to do it; a short one
+/// between two corners finds a path among what is left. Over 21 runs of featuretype,
+/// plate_holes, the gear and the cylinder on a plate (34,000-68,000 hexes), open curves first
+/// then loops, each in the frame's order, left out 146 curves and this 90. Returns the solid's
+/// directed edges, each curve's vertices from its first point in the frame's order, and the order.
+fn curve_order(
+    solid: &Surface,
+    features: &FeatureModel,
+    q: f64,
+) -> (HashMap<(u32, u32), u32>, Vec<Vec<u32>>, Vec<usize>) {
+    let key = |p: DVec3| point_key(p, q);
+    let cmp = key_cmp;
     let mut directed: HashMap<(u32, u32), u32> = HashMap::with_capacity(solid.triangles.len() * 3);
     for (t, tri) in solid.triangles.iter().enumerate() {
         for i in 0..3 {
@@ -456,146 +246,17 @@ pub fn assign(
         let length = |c: usize| (features.curves[c].length / q).round();
         length(b).total_cmp(&length(a)).then(cmp(&vkey(ka[0]), &vkey(kb[0]))).then(cmp(&vkey(ka[1]), &vkey(kb[1])))
     });
-    // Chain the curves in `order`, each between the chains before it.
-    let chain_all = |order: &[usize]| -> Chaining {
-        let mut ch = Chaining { used: corner_node.keys().copied().collect(), ..Default::default() };
-        for &c in order {
-            let curve = &features.curves[c];
-            if curve.patches[0] == curve.patches[1] {
-                continue;
-            }
-            ch.curves += 1;
-            let verts = &canonical[c];
-            let pts: Vec<DVec3> = verts.iter().map(|&v| solid.vertices[v as usize]).collect();
-            // Ways to cut the curve into pieces, tried in turn: (start node, end node, the curve's
-            // vertices between them).
-            let mut attempts: Vec<Vec<(u32, u32, Vec<u32>)>> = Vec::new();
-            if !curve.closed {
-                let (Some(&s), Some(&t)) = (node_of_vertex.get(&verts[0]), node_of_vertex.get(verts.last().unwrap()))
-                else {
-                    ch.left_out.push((c as u32, "a corner has no node"));
-                    continue;
-                };
-                if s == t {
-                    ch.left_out.push((c as u32, "both corners on one node"));
-                    continue;
-                }
-                attempts.push(vec![(s, t, verts.clone())]);
-            } else {
-                if curve.length < tolerance::MIN_LOOP_REL_H * h {
-                    ch.left_out.push((c as u32, "loop shorter than the cells around it"));
-                    continue;
-                }
-                // Three arcs of about equal length.
-                let mut at = vec![0.0];
-                let mut closed = pts.clone();
-                closed.push(pts[0]);
-                for w in closed.windows(2) {
-                    at.push(at.last().unwrap() + (w[1] - w[0]).length());
-                }
-                // The vertex nearest each third, in whole units: on a regular polygon whose vertex
-                // count three divides, one lies exactly there, and a first vertex at or past it
-                // would flip with round-off.
-                let cut = |f: f64| {
-                    let target = f * curve.length;
-                    (0..pts.len()).min_by_key(|&i| (((at[i] - target).abs() / q).round() as u64, i)).unwrap_or(0)
-                };
-                let mut ids = verts.clone();
-                ids.push(ids[0]);
-                let mut reason = "loop with too few vertices";
-                // Cut at the loop's first vertex, then a sixth of the way round: where the node
-                // nearest a cut lies across a wall thinner than a cell (on the other side of it), no
-                // path inside the band joins it to the next, and cuts elsewhere avoid it.
-                for shift in [0.0, 1.0 / 6.0] {
-                    let i0 = cut(shift);
-                    let i1 = cut(shift + 1.0 / 3.0).max(i0 + 1);
-                    let i2 = cut(shift + 2.0 / 3.0).max(i1 + 1).min(pts.len() - 1);
-                    if i2 <= i1 {
-                        continue;
-                    }
-                    let mut ends = Vec::new();
-                    for &i in &[i0, i1, i2] {
-                        match graph.nearest(pts[i], reach, |n| !ch.used.contains(&n) && !ends.contains(&n)) {
-                            Some(n) => ends.push(n),
-                            None => break,
-                        }
-                    }
-                    if ends.len() < 3 {
-                        reason = "no free node near the loop";
-                        continue;
-                    }
-                    let mut last = ids[i2..].to_vec();
-                    last.extend_from_slice(&ids[1..=i0]);
-                    attempts.push(vec![
-                        (ends[0], ends[1], ids[i0..=i1].to_vec()),
-                        (ends[1], ends[2], ids[i1..=i2].to_vec()),
-                        (ends[2], ends[0], last),
-                    ]);
-                }
-                if attempts.is_empty() {
-                    ch.left_out.push((c as u32, reason));
-                    continue;
-                }
-            }
-            // In a band about the curve, widened once where no chain runs inside it.
-            let bands = [tolerance::CHAIN_BAND_REL_H, tolerance::CHAIN_BAND_WIDE_REL_H];
-            let Some(path_all) =
-                bands.iter().flat_map(|&b| attempts.iter().map(move |p| (b, p))).find_map(|(band, pieces)| {
-                    // Nodes this curve may use: not on another chain or corner (its own ends excepted).
-                    let ends: HashSet<u32> = pieces.iter().flat_map(|p| [p.0, p.1]).collect();
-                    let mut mine: HashSet<u32> = ends.clone();
-                    let mut path_all: Vec<u32> = Vec::new();
-                    for (s, t, line) in pieces {
-                        let line = Polyline::new(solid, &directed, line, band * h);
-                        let path = graph.chain(*s, *t, &line, |n| {
-                            !ch.used.contains(&n) && (!mine.contains(&n) || ends.contains(&n))
-                        })?;
-                        // An end may be passed through only where it is this piece's own end.
-                        if path[1..path.len() - 1].iter().any(|n| ends.contains(n)) {
-                            return None;
-                        }
-                        mine.extend(path.iter().copied());
-                        if path_all.last() == Some(&path[0]) {
-                            path_all.extend_from_slice(&path[1..]);
-                        } else {
-                            path_all.extend_from_slice(&path);
-                        }
-                    }
-                    Some(path_all)
-                })
-            else {
-                ch.left_out.push((c as u32, NO_PATH));
-                continue;
-            };
-            // A re-entrant chain never splits the pillow, so cutting its turns leaves the hex count
-            // as it is.
-            let path_all = if curve.convex {
-                path_all
-            } else {
-                cut_quad_turns(path_all, &graph.edge_quad, |n| corner_node.contains_key(&n))
-            };
-            let lr = sides(features, &directed, verts);
-            for w in path_all.windows(2) {
-                let (a, b) = (w[0], w[1]);
-                ch.chain_edge.insert((a.min(b), a.max(b)), c as u32);
-                ch.labelled.push(((a, b), lr, c as u32));
-            }
-            for &n in &path_all {
-                if !corner_node.contains_key(&n) {
-                    ch.node_curve.insert(n, c as u32);
-                    ch.used.insert(n);
-                }
-            }
-            ch.chained += 1;
-        }
-        ch
-    };
-    // A curve that finds no path has had its nodes taken by chains before it that could have run
-    // elsewhere. Chained again with the curves left out so far first, up to
-    // `CHAIN_REORDERS` times, the pass that leaves the fewest out is kept: at featuretype's pocket
-    // corner rounded far tighter than a cell, where three curves meet and the floor's chain had
-    // climbed onto the nodes of the edge's, the fourth pass chains every curve.
-    let mut best = chain_all(&order);
+    (directed, canonical, order)
+}
+
+/// The chains of every curve. A curve that finds no path has had its nodes taken by chains
+/// before it that could have run elsewhere. Chained again with the curves left out so far
+/// first, up to `CHAIN_REORDERS` times, the pass that leaves the fewest out is kept: at
+/// featuretype's pocket corner rounded far tighter than a cell, where three curves meet and the
+/// floor's chain had climbed onto the nodes of the edge's, the fourth pass chains every curve.
+fn chain_with_reorders(x: &Curves, order: &[usize], stats: &mut AssignStats) -> Chaining {
+    let chain_all = |order: &[usize]| chain_all(x, order);
+    let mut best = chain_all(order);
     let mut first: Vec<usize> = Vec::new();
     let mut last = best.left_out.clone();
     for _ in 0..tolerance::CHAIN_REORDERS {
@@ -614,22 +275,31 @@ pub fn assign(
             best = next;
         }
     }
-    let Chaining { used: _, mut node_curve, mut chain_edge, mut labelled, curves, chained, left_out } = best;
-    stats.curves = curves;
-    stats.curves_chained = chained;
-    stats.curves_left_out = left_out;
+    best
+}
 
-    // 3. Regions of quads across edges that are not on a chain, and their patches. A patch is
-    // connected, so a patch named by two regions means the grid does not resolve it (a hole
-    // narrower than the cells it is sculpted from, filled in): its curves lose their chains and
-    // the regions are found again.
+/// 3. Regions of quads across edges that are not on a chain, and their patches. A patch is
+/// connected, so a patch named by two regions means the grid does not resolve it (a hole
+/// narrower than the cells it is sculpted from, filled in): its curves lose their chains (taken
+/// from `chains`: node -> curve, chain edge -> curve, labelled edges) and the regions are found
+/// again. Returns the patch of every quad.
+#[allow(clippy::type_complexity)]
+fn patches_by_region(
+    quads: &[[u32; 4]],
+    graph: &BoundaryGraph,
+    features: &FeatureModel,
+    nearest_patch: &[u32],
+    chains: &mut (HashMap<u32, u32>, HashMap<(u32, u32), u32>, Vec<((u32, u32), [u32; 2], u32)>),
+    stats: &mut AssignStats,
+) -> Vec<u32> {
+    let (node_curve, chain_edge, labelled) = chains;
     let quad_patch = loop {
         // The patches beside the curves left out: only a region whose quads lie near one of them
         // can hold a patch that lost its curves.
         let lost: BTreeSet<u32> =
             stats.curves_left_out.iter().flat_map(|&(c, _)| features.curves[c as usize].patches).collect();
         let (quad_patch, region_of_patch, n_regions, by_nearest) =
-            label_regions(quads, &graph.edge_quad, &chain_edge, &labelled, nearest_patch, &lost);
+            label_regions(quads, &graph.edge_quad, chain_edge, labelled, nearest_patch, &lost);
         stats.regions = n_regions;
         stats.regions_by_nearest_patch = by_nearest;
         let split: Vec<u32> = region_of_patch.iter().filter(|(_, rs)| rs.len() > 1).map(|(&p, _)| p).collect();
@@ -648,8 +318,7 @@ pub fn assign(
         chain_edge.retain(|_, c| !drop.contains(c));
         node_curve.retain(|_, c| !drop.contains(c));
     };
-    stats.curves_left_out.sort_unstable();
-    Assignment { quad_patch, corner_node, node_curve, chain_edge, chains_are_paths: true, stats }
+    quad_patch
 }
 
 /// Regions of `quads` across the edges that are not chain edges, and the patch of every quad:
@@ -968,48 +637,4 @@ pub fn paper_patches<E>(
         })
         .collect();
     Ok((quad_patch, stats))
-}
-
-#[cfg(test)]
-mod tests {
-    use super::cut_quad_turns;
-    use std::collections::HashMap;
-
-    /// Directed edge -> quad for a strip of unit quads along x, nodes `i` (bottom) and `10 + i`
-    /// (top), quad `i` = (i, i + 1, 11 + i, 10 + i).
-    fn strip(n: u32) -> HashMap<(u32, u32), u32> {
-        let mut m = HashMap::new();
-        for i in 0..n {
-            let q = [i, i + 1, 11 + i, 10 + i];
-            for k in 0..4 {
-                m.insert((q[k], q[(k + 1) % 4]), i);
-            }
-        }
-        m
-    }
-
-    #[test]
-    fn a_chain_round_three_sides_of_a_quad_takes_its_fourth() {
-        let eq = strip(4);
-        // 0 -> 1 -> 2, up round quad 2 (2, 12, 13, 3), on along the bottom: 2-12-13-3 are three
-        // sides of quad 2, whose fourth is 2-3.
-        assert_eq!(cut_quad_turns(vec![0, 1, 2, 12, 13, 3, 4], &eq, |_| false), vec![0, 1, 2, 3, 4]);
-        // The same walked the other way round the quad.
-        assert_eq!(cut_quad_turns(vec![4, 3, 13, 12, 2, 1, 0], &eq, |_| false), vec![4, 3, 2, 1, 0]);
-        // A corner on the turn stays.
-        assert_eq!(cut_quad_turns(vec![0, 1, 2, 12, 13, 3, 4], &eq, |n| n == 12), vec![0, 1, 2, 12, 13, 3, 4]);
-        // Two sides of a quad are a turn, not a U: nothing to cut.
-        assert_eq!(cut_quad_turns(vec![0, 1, 11, 12, 13], &eq, |_| false), vec![0, 1, 11, 12, 13]);
-    }
-
-    #[test]
-    fn a_closed_chain_is_cut_across_its_start_and_not_twice() {
-        let eq = strip(4);
-        // Round the strip's boundary, started at 1 so that the U round quad 0 (11, 10, 0, 1)
-        // wraps round the start. The U round quad 3 (3, 4, 14, 13) becomes 3-13 and quad 0's
-        // becomes 11-1; the U round quad 2 (2, 3, 13, 12) that the first cut makes stays, so the
-        // loop keeps the middle two quads inside and does not shrink to one.
-        let cut = cut_quad_turns(vec![1, 2, 3, 4, 14, 13, 12, 11, 10, 0, 1], &eq, |_| false);
-        assert_eq!(cut, vec![1, 2, 3, 13, 12, 11, 1]);
-    }
 }

@@ -257,22 +257,7 @@ pub fn untangle_boundary(
     let start = mesh.nodes.clone();
     let reach = tolerance::BOUNDARY_UNTANGLE_REACH_REL_H * h;
     for _ in 0..tolerance::BOUNDARY_UNTANGLE_PASSES {
-        let normals: Vec<DVec3> = quads
-            .par_iter()
-            .map(|q| {
-                let n = patch_normal(q, roles, on_triangle, projector);
-                if n != DVec3::ZERO {
-                    return n;
-                }
-                // All four on curves or corners: the triangles they lie on, whichever side.
-                let n = normal_under(q, on_triangle, projector, |_| true);
-                if n != DVec3::ZERO {
-                    return n;
-                }
-                let p = q.map(|c| mesh.nodes[c as usize]);
-                (p[2] - p[0]).cross(p[3] - p[1]).normalize_or_zero()
-            })
-            .collect();
+        let normals = quad_normals(mesh, roles, on_triangle, quads, projector);
         let quad_min = |nodes: &[DVec3], qi: usize| {
             let q = quads[qi];
             (0..4)
@@ -388,6 +373,32 @@ pub fn untangle_boundary(
         }
     }
     Ok(moved)
+}
+
+/// The surface's normal under each of `quads`: at its patch nodes; where all four are on curves or
+/// corners, at the triangles they lie on, whichever side; else the quad's own.
+fn quad_normals(
+    mesh: &HexMesh,
+    roles: &[Role],
+    on_triangle: &[u32],
+    quads: &[[u32; 4]],
+    projector: &Projector,
+) -> Vec<DVec3> {
+    quads
+        .par_iter()
+        .map(|q| {
+            let n = patch_normal(q, roles, on_triangle, projector);
+            if n != DVec3::ZERO {
+                return n;
+            }
+            let n = normal_under(q, on_triangle, projector, |_| true);
+            if n != DVec3::ZERO {
+                return n;
+            }
+            let p = q.map(|c| mesh.nodes[c as usize]);
+            (p[2] - p[0]).cross(p[3] - p[1]).normalize_or_zero()
+        })
+        .collect()
 }
 
 /// Lengths of the boundary untangling's steps, in units of the node's shortest quad edge.

@@ -1,5 +1,6 @@
 //! Hex meshes and the stages that make and shape them.
 pub mod assign;
+pub mod chains;
 pub mod collapse;
 pub mod fit;
 pub mod follow;

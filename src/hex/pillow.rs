@@ -58,19 +58,72 @@ pub struct Pillowed {
     pub later_on_curve: Vec<(u32, [u32; 2])>,
 }
 
-/// Pillow `mesh`, whose boundary `quads` are assigned to the CAD model by `a`: the chain edges of
-/// convex curves are split.
-pub fn pillow(mesh: HexMesh, quads: &[[u32; 4]], a: &Assignment, features: &FeatureModel) -> Pillowed {
-    let quad_patch = &a.quad_patch;
-    assert_eq!(quads.len(), quad_patch.len());
-    // Directed boundary edge -> quad.
-    let mut edge_quad: HashMap<(u32, u32), u32> = HashMap::with_capacity(quads.len() * 4);
-    for (qi, q) in quads.iter().enumerate() {
-        for i in 0..4 {
-            edge_quad.insert((q[i], q[(i + 1) % 4]), qi as u32);
+/// The boundary quads round each node, in cyclic order (its fan), through the directed edges.
+struct Fans<'a> {
+    quads: &'a [[u32; 4]],
+    /// Directed boundary edge -> quad.
+    edge_quad: HashMap<(u32, u32), u32>,
+    at_node: HashMap<u32, Vec<u32>>,
+}
+
+impl<'a> Fans<'a> {
+    fn of(quads: &'a [[u32; 4]]) -> Fans<'a> {
+        let mut edge_quad: HashMap<(u32, u32), u32> = HashMap::with_capacity(quads.len() * 4);
+        for (qi, q) in quads.iter().enumerate() {
+            for i in 0..4 {
+                edge_quad.insert((q[i], q[(i + 1) % 4]), qi as u32);
+            }
         }
+        let mut at_node: HashMap<u32, Vec<u32>> = HashMap::new();
+        for (qi, q) in quads.iter().enumerate() {
+            for &v in q {
+                at_node.entry(v).or_default().push(qi as u32);
+            }
+        }
+        Fans { quads, edge_quad, at_node }
     }
-    let curve_pairs: HashSet<[u32; 2]> = features.sharp.iter().map(|e| e.patches).collect();
+
+    /// The boundary nodes, sorted.
+    fn nodes(&self) -> Vec<u32> {
+        let mut nodes: Vec<u32> = self.at_node.keys().copied().collect();
+        nodes.sort_unstable();
+        nodes
+    }
+
+    /// Quad (.., p, v, n, ..): the next quad around v is the one across the edge (v, n).
+    fn next_of(&self, q: u32, v: u32) -> u32 {
+        self.edge_quad[&(self.next_nb(q, v), v)]
+    }
+
+    /// The node after `v` in quad `q`.
+    fn next_nb(&self, q: u32, v: u32) -> u32 {
+        let qq = &self.quads[q as usize];
+        qq[(qq.iter().position(|&x| x == v).unwrap() + 1) % 4]
+    }
+
+    /// The quads round `v` in cyclic order, from the lowest.
+    fn fan(&self, v: u32) -> Vec<u32> {
+        let start = *self.at_node[&v].iter().min().unwrap();
+        let mut out = vec![start];
+        let mut q = self.next_of(start, v);
+        while q != start {
+            out.push(q);
+            q = self.next_of(q, v);
+        }
+        out
+    }
+}
+
+fn is_split(split: &HashSet<(u32, u32)>, a: u32, b: u32) -> bool {
+    split.contains(&(a.min(b), a.max(b)))
+}
+
+/// The split edges: the chain edges of convex curves whose two quads lie on different patches,
+/// then, to a fix point, those of nodes with 1 or more than 3 split edges, or 3 without a
+/// corner, unsplit.
+fn split_edges(fans: &Fans, a: &Assignment, features: &FeatureModel) -> HashSet<(u32, u32)> {
+    let quad_patch = &a.quad_patch;
+    let edge_quad = &fans.edge_quad;
     let mut split: HashSet<(u32, u32)> = a
         .chain_edge
         .iter()
@@ -85,47 +138,14 @@ pub fn pillow(mesh: HexMesh, quads: &[[u32; 4]], a: &Assignment, features: &Feat
         *chain_degree.entry(x).or_default() += 1;
         *chain_degree.entry(y).or_default() += 1;
     }
-    let is_split = |split: &HashSet<(u32, u32)>, a: u32, b: u32| split.contains(&(a.min(b), a.max(b)));
-
-    // Fans: around each node, its quads in cyclic order. Quad (.., p, v, n, ..): the next quad
-    // around v is the one across the edge (v, n).
-    let mut at_node: HashMap<u32, Vec<u32>> = HashMap::new();
-    for (qi, q) in quads.iter().enumerate() {
-        for &v in q {
-            at_node.entry(v).or_default().push(qi as u32);
-        }
-    }
-    let next_of = |q: u32, v: u32| -> u32 {
-        let qq = &quads[q as usize];
-        let i = qq.iter().position(|&x| x == v).unwrap();
-        let n = qq[(i + 1) % 4];
-        edge_quad[&(n, v)]
-    };
-    let next_nb = |q: u32, v: u32| -> u32 {
-        let qq = &quads[q as usize];
-        qq[(qq.iter().position(|&x| x == v).unwrap() + 1) % 4]
-    };
-    let mut nodes_sorted: Vec<u32> = at_node.keys().copied().collect();
-    nodes_sorted.sort_unstable();
-    let fan = |v: u32| -> Vec<u32> {
-        let start = *at_node[&v].iter().min().unwrap();
-        let mut out = vec![start];
-        let mut q = next_of(start, v);
-        while q != start {
-            out.push(q);
-            q = next_of(q, v);
-        }
-        out
-    };
-    // Fix point: nodes with 1 or more than 3 split edges, or 3 without a corner, unsplit theirs.
     // In rounds, as if every node were checked every round; only the nodes at the far end of an
     // edge unsplit in the last round can have changed (a long chain unsplits one edge a round).
-    let mut candidates: Vec<u32> = nodes_sorted.clone();
+    let mut candidates: Vec<u32> = fans.nodes();
     loop {
         let mut bad = Vec::new();
         for &v in &candidates {
-            let f = fan(v);
-            let k = f.iter().filter(|&&q| is_split(&split, v, next_nb(q, v))).count();
+            let f = fans.fan(v);
+            let k = f.iter().filter(|&&q| is_split(&split, v, fans.next_nb(q, v))).count();
             let ok = match k {
                 0 => true,
                 // Through a corner, only if no other chain ends there (its copy on the other
@@ -136,7 +156,7 @@ pub fn pillow(mesh: HexMesh, quads: &[[u32; 4]], a: &Assignment, features: &Feat
                         || match chain_degree.get(&v).copied().unwrap_or(0) {
                             2 => true,
                             3 => f.iter().any(|&q| {
-                                let n = next_nb(q, v);
+                                let n = fans.next_nb(q, v);
                                 a.chain_edge
                                     .get(&(v.min(n), v.max(n)))
                                     .is_some_and(|&c| !features.curves[c as usize].convex)
@@ -152,12 +172,12 @@ pub fn pillow(mesh: HexMesh, quads: &[[u32; 4]], a: &Assignment, features: &Feat
             }
         }
         if bad.is_empty() {
-            break;
+            return split;
         }
         let mut next = Vec::new();
         for v in bad {
-            for q in fan(v) {
-                let n = next_nb(q, v);
+            for q in fans.fan(v) {
+                let n = fans.next_nb(q, v);
                 if split.remove(&(v.min(n), v.max(n))) {
                     next.push(n);
                 }
@@ -167,8 +187,147 @@ pub fn pillow(mesh: HexMesh, quads: &[[u32; 4]], a: &Assignment, features: &Feat
         next.dedup();
         candidates = next;
     }
+}
 
-    let HexMesh { mut nodes, mut hexes } = mesh;
+/// Sectors of fan `f`: its runs between the cuts; a cut after position i separates f[i] and
+/// f[i+1], and sector s starts after cut s.
+fn sectors(f: &[u32], cuts: &[usize]) -> Vec<Vec<u32>> {
+    let mut sectors: Vec<Vec<u32>> = Vec::new();
+    for (s, &c) in cuts.iter().enumerate() {
+        let end = cuts[(s + 1) % cuts.len()];
+        let mut run = Vec::new();
+        let mut i = (c + 1) % f.len();
+        loop {
+            run.push(f[i]);
+            if i == end {
+                break;
+            }
+            i = (i + 1) % f.len();
+        }
+        sectors.push(run);
+    }
+    sectors
+}
+
+/// The copies [`copy_nodes`] makes, and what the hexes are built from.
+struct Copies {
+    nodes: Vec<DVec3>,
+    roles: Vec<Role>,
+    /// (node, quad) -> the copy that quad's pillow hex uses.
+    copy_for: HashMap<(u32, u32), u32>,
+    /// (node, other end of a split edge) -> the node's curve copy.
+    curve_copy: HashMap<(u32, u32), u32>,
+    /// copy -> a direction from its node, to orient hexes by their shape.
+    pseudo: HashMap<u32, DVec3>,
+    anchors: Vec<(u32, Anchor)>,
+    corner_hexes: Vec<[u32; 8]>,
+    later_on_curve: Vec<(u32, [u32; 2])>,
+}
+
+/// Pillow `mesh`, whose boundary `quads` are assigned to the CAD model by `a`: the chain edges of
+/// convex curves are split.
+pub fn pillow(mesh: HexMesh, quads: &[[u32; 4]], a: &Assignment, features: &FeatureModel) -> Pillowed {
+    assert_eq!(quads.len(), a.quad_patch.len());
+    let fans = Fans::of(quads);
+    let split = split_edges(&fans, a, features);
+    let HexMesh { nodes, mut hexes } = mesh;
+    let c = copy_nodes(nodes, &fans, &split, a, features);
+    let start_new = hexes.len();
+    // Pillow hexes.
+    for (qi, q) in quads.iter().enumerate() {
+        let k = q.map(|v| c.copy_for[&(v, qi as u32)]);
+        hexes.push([q[0], q[1], q[2], q[3], k[0], k[1], k[2], k[3]]);
+    }
+    // Edge hexes, one per split edge (each seen from the quad that runs it a -> b).
+    let mut edge_hexes = 0;
+    let mut split_edges: Vec<(u32, u32)> = split.iter().copied().collect();
+    split_edges.sort_unstable();
+    for (a, b) in split_edges {
+        let q1 = fans.edge_quad[&(a, b)];
+        let q2 = fans.edge_quad[&(b, a)];
+        let (a1, b1) = (c.copy_for[&(a, q1)], c.copy_for[&(b, q1)]);
+        let (a2, b2) = (c.copy_for[&(a, q2)], c.copy_for[&(b, q2)]);
+        let (ae, be) = (c.curve_copy[&(a, b)], c.curve_copy[&(b, a)]);
+        hexes.push([a, b, b1, a1, a2, b2, be, ae]);
+        edge_hexes += 1;
+    }
+    hexes.extend(c.corner_hexes.iter().copied());
+    let n_corner = c.corner_hexes.len();
+    let pillow_end = start_new + quads.len();
+    orient_new_hexes(&mut hexes, start_new..pillow_end, pillow_end + edge_hexes, &c);
+    let Copies { nodes, roles, anchors, later_on_curve, .. } = c;
+    Pillowed { mesh: HexMesh { nodes, hexes }, roles, anchors, edge_hexes, corner_hexes: n_corner, later_on_curve }
+}
+
+/// Orient the new edge and corner hexes (from `pillows.end` to `corners_from`, and from there to
+/// the end) against a neighbour already oriented (the pillow hexes `pillows` are, by
+/// construction): a face two hexes share runs in opposite directions in the two. Edge hexes meet
+/// pillow hexes, corner hexes meet edge hexes. A hex with no such neighbour is oriented by its
+/// shape in the direction of the copies.
+fn orient_new_hexes(hexes: &mut [[u32; 8]], pillows: std::ops::Range<usize>, corners_from: usize, c: &Copies) {
+    let mut faces: HashMap<[u32; 4], [u32; 4]> = HashMap::new();
+    let key = |f: [u32; 4]| {
+        let mut k = f;
+        k.sort_unstable();
+        k
+    };
+    let add_faces = |faces: &mut HashMap<[u32; 4], [u32; 4]>, h: &[u32; 8]| {
+        for f in HEX_FACES {
+            let q = f.map(|c| h[c]);
+            faces.insert(key(q), q);
+        }
+    };
+    let same_direction = |a: [u32; 4], b: [u32; 4]| {
+        let k = b.iter().position(|&x| x == a[0]).unwrap();
+        b[(k + 1) % 4] == a[1]
+    };
+    let pos = |n: u32| c.nodes[n as usize] + c.pseudo.get(&n).copied().unwrap_or(DVec3::ZERO);
+    let flip = |h: &mut [u32; 8]| *h = [h[0], h[3], h[2], h[1], h[4], h[7], h[6], h[5]];
+    for h in &hexes[pillows.clone()] {
+        add_faces(&mut faces, h);
+    }
+    let (edge_range, corner_range) = (pillows.end..corners_from, corners_from..hexes.len());
+    for range in [edge_range, corner_range] {
+        for h in hexes[range.clone()].iter_mut() {
+            let shared = HEX_FACES.iter().map(|f| f.map(|c| h[c])).find_map(|q| faces.get(&key(q)).map(|o| (q, *o)));
+            match shared {
+                Some((mine, theirs)) => {
+                    if same_direction(mine, theirs) {
+                        flip(h);
+                    }
+                }
+                None => {
+                    let p = h.map(pos);
+                    let e1 = p[1] + p[2] + p[5] + p[6] - p[0] - p[3] - p[4] - p[7];
+                    let e2 = p[2] + p[3] + p[6] + p[7] - p[0] - p[1] - p[4] - p[5];
+                    let e3 = p[4] + p[5] + p[6] + p[7] - p[0] - p[1] - p[2] - p[3];
+                    if e1.dot(e2.cross(e3)) < 0.0 {
+                        flip(h);
+                    }
+                }
+            }
+        }
+        for h in &hexes[range] {
+            add_faces(&mut faces, h);
+        }
+    }
+}
+
+/// Copy each boundary node of `nodes`: one copy where none of its edges is split; on a split
+/// chain a copy per side (sector of its fan between split edges) and one on the curve; at a split
+/// corner three side copies, three curve copies, a corner copy and the corner hex.
+fn copy_nodes(
+    mut nodes: Vec<DVec3>,
+    fans: &Fans,
+    split: &HashSet<(u32, u32)>,
+    a: &Assignment,
+    features: &FeatureModel,
+) -> Copies {
+    let quad_patch = &a.quad_patch;
+    let curve_pairs: HashSet<[u32; 2]> = features.sharp.iter().map(|e| e.patches).collect();
+    let nodes_sorted = fans.nodes();
+    let next_nb = |q: u32, v: u32| fans.next_nb(q, v);
+    let quads = fans.quads;
     let mut roles = vec![Role::Free; nodes.len()];
     let add = |nodes: &mut Vec<DVec3>, roles: &mut Vec<Role>, at: DVec3, role: Role| -> u32 {
         nodes.push(at);
@@ -204,9 +363,9 @@ pub fn pillow(mesh: HexMesh, quads: &[[u32; 4]], a: &Assignment, features: &Feat
     let mut corner_hexes = Vec::new();
     let mut later_on_curve = Vec::new();
     for &v in &nodes_sorted {
-        let f = fan(v);
+        let f = fans.fan(v);
         let p = nodes[v as usize];
-        let cuts: Vec<usize> = (0..f.len()).filter(|&i| is_split(&split, v, next_nb(f[i], v))).collect();
+        let cuts: Vec<usize> = (0..f.len()).filter(|&i| is_split(split, v, next_nb(f[i], v))).collect();
         if cuts.is_empty() {
             let role = match a.corner_node.get(&v) {
                 Some(&at) => Role::Corner(at),
@@ -221,21 +380,7 @@ pub fn pillow(mesh: HexMesh, quads: &[[u32; 4]], a: &Assignment, features: &Feat
             anchors.push((v, Anchor::Single { copy: c }));
             continue;
         }
-        // Sectors: runs of the fan between cuts; a cut after position i separates f[i] and f[i+1].
-        let mut sectors: Vec<Vec<u32>> = Vec::new();
-        for (s, &c) in cuts.iter().enumerate() {
-            let end = cuts[(s + 1) % cuts.len()];
-            let mut run = Vec::new();
-            let mut i = (c + 1) % f.len();
-            loop {
-                run.push(f[i]);
-                if i == end {
-                    break;
-                }
-                i = (i + 1) % f.len();
-            }
-            sectors.push(run);
-        }
+        let sectors = sectors(&f, &cuts);
         // The split edge at cut position i runs from v to next_nb(f[i]); it lies between the
         // sector ending at f[i] and the one starting at f[i+1].
         let pair_of = |i: usize| {
@@ -309,79 +454,5 @@ pub fn pillow(mesh: HexMesh, quads: &[[u32; 4]], a: &Assignment, features: &Feat
             anchors.push((v, Anchor::Corner { corner, curves, sides: side_copies }));
         }
     }
-    let start_new = hexes.len();
-    // Pillow hexes.
-    for (qi, q) in quads.iter().enumerate() {
-        let c = q.map(|v| copy_for[&(v, qi as u32)]);
-        hexes.push([q[0], q[1], q[2], q[3], c[0], c[1], c[2], c[3]]);
-    }
-    // Edge hexes, one per split edge (each seen from the quad that runs it a -> b).
-    let mut edge_hexes = 0;
-    let mut split_edges: Vec<(u32, u32)> = split.iter().copied().collect();
-    split_edges.sort_unstable();
-    for (a, b) in split_edges {
-        let q1 = edge_quad[&(a, b)];
-        let q2 = edge_quad[&(b, a)];
-        let (a1, b1) = (copy_for[&(a, q1)], copy_for[&(b, q1)]);
-        let (a2, b2) = (copy_for[&(a, q2)], copy_for[&(b, q2)]);
-        let (ae, be) = (curve_copy[&(a, b)], curve_copy[&(b, a)]);
-        hexes.push([a, b, b1, a1, a2, b2, be, ae]);
-        edge_hexes += 1;
-    }
-    hexes.extend(corner_hexes.iter().copied());
-    let n_corner = corner_hexes.len();
-    // Orient the new edge and corner hexes against a neighbour already oriented (the pillow hexes
-    // are, by construction): a face two hexes share runs in opposite directions in the two. Edge
-    // hexes meet pillow hexes, corner hexes meet edge hexes. A hex with no such neighbour is
-    // oriented by its shape in the direction of the copies.
-    let mut faces: HashMap<[u32; 4], [u32; 4]> = HashMap::new();
-    let key = |f: [u32; 4]| {
-        let mut k = f;
-        k.sort_unstable();
-        k
-    };
-    let add_faces = |faces: &mut HashMap<[u32; 4], [u32; 4]>, h: &[u32; 8]| {
-        for f in HEX_FACES {
-            let q = f.map(|c| h[c]);
-            faces.insert(key(q), q);
-        }
-    };
-    let same_direction = |a: [u32; 4], b: [u32; 4]| {
-        let k = b.iter().position(|&x| x == a[0]).unwrap();
-        b[(k + 1) % 4] == a[1]
-    };
-    let pos = |n: u32| nodes[n as usize] + pseudo.get(&n).copied().unwrap_or(DVec3::ZERO);
-    let flip = |h: &mut [u32; 8]| *h = [h[0], h[3], h[2], h[1], h[4], h[7], h[6], h[5]];
-    for h in &hexes[start_new..start_new + quads.len()] {
-        add_faces(&mut faces, h);
-    }
-    let (edge_range, corner_range) = (
-        start_new + quads.len()..start_new + quads.len() + edge_hexes,
-        start_new + quads.len() + edge_hexes..hexes.len(),
-    );
-    for range in [edge_range, corner_range] {
-        for h in hexes[range.clone()].iter_mut() {
-            let shared = HEX_FACES.iter().map(|f| f.map(|c| h[c])).find_map(|q| faces.get(&key(q)).map(|o| (q, *o)));
-            match shared {
-                Some((mine, theirs)) => {
-                    if same_direction(mine, theirs) {
-                        flip(h);
-                    }
-                }
-                None => {
-                    let p = h.map(pos);
-                    let e1 = p[1] + p[2] + p[5] + p[6] - p[0] - p[3] - p[4] - p[7];
-                    let e2 = p[2] + p[3] + p[6] + p[7] - p[0] - p[1] - p[4] - p[5];
-                    let e3 = p[4] + p[5] + p[6] + p[7] - p[0] - p[1] - p[2] - p[3];
-                    if e1.dot(e2.cross(e3)) < 0.0 {
-                        flip(h);
-                    }
-                }
-            }
-        }
-        for h in &hexes[range] {
-            add_faces(&mut faces, h);
-        }
-    }
-    Pillowed { mesh: HexMesh { nodes, hexes }, roles, anchors, edge_hexes, corner_hexes: n_corner, later_on_curve }
+    Copies { nodes, roles, copy_for, curve_copy, pseudo, anchors, corner_hexes, later_on_curve }
 }
