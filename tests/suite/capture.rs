@@ -38,7 +38,10 @@ fn reentrant_edge_in_a_grid_it_does_not_align_with_is_chained() {
     // 0.87 % of the diagonal off).
     let out = mesh_soup(soup("l_block_rotated.stl"), Capture::Chains, FrameChoice::Aabb, 6000);
     let a = out.report.assignment.clone().unwrap();
-    assert_eq!((a.corners_placed, a.curves_chained), (12, 18), "{a:?}");
+    // The L-block's 12 corners and 18 edges, every one on a node or a chain.
+    assert_eq!((a.corners, a.curves), (12, 18), "{a:?}");
+    assert_eq!((a.corners_placed, a.curves_chained), (a.corners, a.curves), "{a:?}");
+    assert!(a.curves_left_out.is_empty(), "{a:?}");
     let c = &out.report.features_captured;
     assert_eq!(c.corner_capture, 1.0, "{c:?}");
     assert!(c.curve_capture >= 0.99, "{c:?}");
@@ -112,7 +115,10 @@ fn chains_capture_every_edge_of_a_box_in_a_grid_it_does_not_align_with() {
     // corner is captured by the assignment alone.
     let out = mesh_soup(soup("box_rotated.stl"), Capture::Chains, FrameChoice::Aabb, 6000);
     let a = out.report.assignment.clone().unwrap();
-    assert_eq!((a.corners_placed, a.curves_chained), (8, 12), "{a:?}");
+    // The box's 8 corners and 12 edges, every one on a node or a chain.
+    assert_eq!((a.corners, a.curves), (8, 12), "{a:?}");
+    assert_eq!((a.corners_placed, a.curves_chained), (a.corners, a.curves), "{a:?}");
+    assert!(a.curves_left_out.is_empty(), "{a:?}");
     let c = &out.report.features_captured;
     assert_eq!(c.corner_capture, 1.0, "{c:?}");
     assert!(c.curve_capture >= 0.99, "{c:?}");

@@ -22,19 +22,29 @@ fn assert_valid(name: &str, m: &HexMesh) {
 
 #[test]
 fn smooth_parts_mesh_without_inverted_hexes() {
-    // (fixture, volume tolerance): the coarse meshes cut a little off convex parts.
-    for (name, vol_tol) in [("unit_cube.stl", 0.01), ("sphere.stl", 0.02), ("torus.stl", 0.03), ("cylinder.stl", 0.03)]
-    {
+    // At 8,000 cells, measured (Hausdorff % of the diagonal, volume off %, min SJ, mean SJ):
+    // unit cube 0, 0, 1, 1; sphere 0.042, +0.006, 0.600, 0.900; torus 0.096, +0.185, 0.590, 0.873;
+    // cylinder 0.033, -0.028, 0.602, 0.947. The bounds sit a half above the distances and the
+    // volume (the cube's: round-off) and a tenth below the quality.
+    let floors = [
+        ("unit_cube.stl", 1e-9, 1e-9, 0.99, 0.99),
+        ("sphere.stl", 0.00065, 0.0001, 0.54, 0.81),
+        ("torus.stl", 0.0015, 0.0028, 0.53, 0.78),
+        ("cylinder.stl", 0.0005, 0.0005, 0.54, 0.85),
+    ];
+    for (name, max_hausdorff, max_volume, min_sj, mean_sj) in floors {
         let out = mesh(name, &params(8000));
         assert_valid(name, &out.fitted.mesh);
         let q = &out.report.quality;
         assert_eq!(q.inverted, 0, "{name}: {} inverted, min SJ {}", q.inverted, q.min_scaled_jacobian);
         assert_eq!(q.coincident_node_pairs, 0, "{name}");
         assert!(out.report.valid());
-        assert!(q.min_scaled_jacobian > 0.2, "{name}: min SJ {}", q.min_scaled_jacobian);
-        assert!(q.mean_scaled_jacobian > 0.8, "{name}: mean SJ {}", q.mean_scaled_jacobian);
-        assert!((out.report.volume_ratio - 1.0).abs() < vol_tol, "{name}: volume ratio {}", out.report.volume_ratio);
-        assert!(out.report.fidelity.hausdorff_rel < 0.02, "{name}: Hausdorff {}", out.report.fidelity.hausdorff_rel);
+        assert!(q.min_scaled_jacobian >= min_sj, "{name}: min SJ {}", q.min_scaled_jacobian);
+        assert!(q.mean_scaled_jacobian >= mean_sj, "{name}: mean SJ {}", q.mean_scaled_jacobian);
+        let volume = (out.report.volume_ratio - 1.0).abs();
+        assert!(volume <= max_volume, "{name}: volume ratio {}", out.report.volume_ratio);
+        let h = out.report.fidelity.hausdorff_rel;
+        assert!(h <= max_hausdorff, "{name}: Hausdorff {h}");
         // The summary's numbers are the mesh's.
         assert_eq!(q.hexes, out.fitted.mesh.hexes.len());
         assert_eq!(q.nodes, out.fitted.mesh.nodes.len());
