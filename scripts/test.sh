@@ -38,4 +38,7 @@ if cargo fmt --version >/dev/null 2>&1; then
 fi
 # Files under 800 lines, functions under 150, no import circle between modules.
 python3 scripts/structure.py
-cargo test --release --locked
+# Four tests at a time on two cores: a test's meshing is parallel in some stages and sequential in
+# others, and with two at a time the cores stood idle a third of the run (the suite took 535 s,
+# 421 s with four).
+cargo test --release --locked -- --test-threads=4

@@ -92,6 +92,8 @@ fn flat_parts_of_filleted_faces_lie_on_grid_planes_at_any_rotation() {
     // plate_holes.stl's bottom and sides are blended into their neighbours by tangent fillets:
     // one smooth patch with them, not planar faces, so only their flat parts give them planes.
     // (A flat part needs 50 cells; at coarser sizes the sides have too few.)
+    // The frame, the grid and the hexes are settled before smoothing, which is left out.
+    let params = |cells| Params { smooth: false, ..params(cells) };
     let part = soup("plate_holes.stl").triangles;
     let base = mesh(part.clone(), &params(20000));
     assert!(base.report.frame.flat_parts >= 3, "{} flat parts", base.report.frame.flat_parts);
@@ -164,9 +166,10 @@ fn slots_narrower_than_a_cell_are_opened_where_the_boundary_is_pillowed() {
 
 #[test]
 fn sub_blocks_save_half_the_containment_queries_on_a_ring() {
+    // Classification decides the mesh before smoothing (left out): the fitted meshes are compared.
     let ring = soup("thin_ring.stl").triangles;
-    let on = mesh(ring.clone(), &params(20000));
-    let off = mesh(ring, &Params { blocks: false, ..params(20000) });
+    let on = mesh(ring.clone(), &Params { smooth: false, ..params(20000) });
+    let off = mesh(ring, &Params { blocks: false, smooth: false, ..params(20000) });
     let (c_on, c_off) = (&on.report.grid.classify, &off.report.grid.classify);
     assert!(
         2 * c_on.containment_queries <= c_off.containment_queries,
