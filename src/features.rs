@@ -306,7 +306,7 @@ pub struct SharpEdge {
 }
 
 /// CAD corners closer than a spacing to another one: the grid cannot give each a node (see
-/// `hex::assign`), so the features between them go uncaptured at that cell size.
+/// `hex::capture::assign`), so the features between them go uncaptured at that cell size.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct CrowdedCorners {
     /// Corners with another within the spacing.

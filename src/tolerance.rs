@@ -127,7 +127,7 @@ pub const FOCUS_PASSES: usize = 36;
 pub const FOCUS_BELOW_SJ: f64 = 0.3;
 
 /// After the places round inverted and flat hexes and round those below [`FOCUS_BELOW_SJ`], the
-/// places round hexes below this are smoothed again in other orders too (`hex::resmooth::BARS`),
+/// places round hexes below this are smoothed again in other orders too (`hex::smooth::resmooth::BARS`),
 /// a place taken only where it comes out with a higher minimum and every node on its role:
 /// where a perturbation far away (one more plane through the grid) leaves smoothing at another of
 /// its local optima, the bracket's counterbore rim came out at 0.324 instead of 0.415.
@@ -140,7 +140,7 @@ pub const RESMOOTH_POOR_BELOW_SJ: f64 = 0.4;
 pub const FOCUS_KEEP_SJ: f64 = 0.35;
 
 /// After smoothing, the nodes of the hexes below this go towards their hexes' best-fitting boxes
-/// (see [`crate::hex::regularise`]), at most [`REGULARISE_PASSES`] times, a node's worst hex
+/// (see [`crate::hex::smooth::regularise`]), at most [`REGULARISE_PASSES`] times, a node's worst hex
 /// falling no lower than [`REGULARISE_KEEP_SJ`] (nor than it was).
 pub const REGULARISE_BELOW_SJ: f64 = 0.97;
 pub const REGULARISE_KEEP_SJ: f64 = 0.6;
@@ -345,7 +345,7 @@ pub const CHAIN_DIST_REL_H: f64 = 0.3;
 pub const CHAIN_BAND_REL_H: f64 = 2.0;
 
 /// Passes over the curves again when some found no path among the chains before them: each with
-/// the curves left out so far chained first (see `hex::assign`).
+/// the curves left out so far chained first (see `hex::capture::assign`).
 pub const CHAIN_REORDERS: usize = 4;
 
 /// The band a curve's chain is looked for in again, in cells, when none runs within
@@ -372,7 +372,7 @@ pub const REGION_MIN_SHARE: f64 = 0.5;
 pub const REGION_UNLABELLED_SHARE: f64 = 0.75;
 
 /// Curve chains: weight of the mismatch between the normals of the quads beside a chain edge and
-/// those of the patches beside the curve (see `hex::assign`).
+/// those of the patches beside the curve (see `hex::capture::assign`).
 pub const CHAIN_NORMAL_WEIGHT: f64 = 2.0;
 
 /// Jacobi sweeps that relax the pillowed boundary on the surface before the layer under it is
@@ -481,7 +481,7 @@ pub const UNTANGLE_PASSES: usize = 24;
 /// every other node of its hexes, or no nearer than it was.
 pub const UNTANGLE_MIN_GAP_REL_EDGE: f64 = 0.1;
 /// Smoothing: the corner Jacobian (of a cube of the node's mean edge: 1) below which the last
-/// untangling phase counts a corner short (see `hex::untangle::minimise_deficit`).
+/// untangling phase counts a corner short (see `hex::smooth::untangle::minimise_deficit`).
 pub const UNTANGLE_DEFICIT_TARGET: f64 = 0.2;
 /// Smoothing: a hex with a scaled Jacobian at most this is flat (a corner's edges coplanar, as
 /// where three nodes of a boundary quad lie on one straight curve: zero up to round-off, of either
@@ -506,7 +506,7 @@ pub const RELEASE_POOR_MAX_SINE: f64 = 0.5;
 /// follow the curve.
 pub const RELEASE_CURVE_REACH_REL_H: f64 = 0.08;
 
-/// `hex::resmooth`: a node still off its role once smoothing is done goes towards it by the first
+/// `hex::smooth::resmooth`: a node still off its role once smoothing is done goes towards it by the first
 /// of these shares of the way that its hexes allow (the whole way puts it on its role). At
 /// featuretype's 42,000 cells 5 of 7 such nodes go, a counterbore's rim node among them; at
 /// 60,000 cells 23 of 45, the rest held by their hexes or a short edge.
@@ -536,7 +536,7 @@ pub const PILLOW_SET_COPY_SHARE: f64 = 0.5;
 
 /// After smoothing, the patch and curve nodes of the boundary quads that stray more than
 /// `FOLLOW_ABOVE_REL_DIAG` of the diagonal from the surface, and within `FOLLOW_NEAR_FARTHEST` of
-/// the farthest, slide along their patch or curve to bring them nearer (see `hex::follow`), in up to
+/// the farthest, slide along their patch or curve to bring them nearer (see `hex::capture::follow`), in up to
 /// `FOLLOW_SWEEPS` sweeps; no hex of a node that moves may fall below `FOLLOW_KEEP_SJ` (or the
 /// mesh's minimum, if higher) unless it was already. Taking every quad over 0.06 % tried 12,000
 /// nodes on featuretype (whose farthest, the tip of its freeform wall's cusp, does not move) and
@@ -598,21 +598,21 @@ pub const FOLLOW_GROUP_ROUNDS: usize = 1;
 /// side's normal the node would leave the other side.
 pub const SAG_SMOOTH_CURVE_DEG: f64 = FEATURE_ANGLE_DEG;
 
-/// Boundary nodes set off the surface by half their quads' sag (`hex::sag`) move at most this
+/// Boundary nodes set off the surface by half their quads' sag (`hex::capture::sag`) move at most this
 /// many cells. Half the sag of a quad a cell wide on a radius of half a cell is 0.13 h; the
 /// largest offsets at the default size are 0.014 h (the cylinder), 0.033 h (featuretype) and
 /// 0.035 h (plate_holes), so the bound holds only a node whose quads read a sag that is no sag
 /// (a quad across a fold).
 pub const SAG_OFFSET_MAX_REL_H: f64 = 0.1;
 
-/// `hex::sag`: the nodes of a hex that an offset would take below where it was or the mesh's
+/// `hex::capture::sag`: the nodes of a hex that an offset would take below where it was or the mesh's
 /// minimum are set off by these shares of what they were in turn (half, a quarter), then not at
 /// all. featuretype at the default size: 4,630 nodes set off, 292 of them with the node under
 /// them and 1,231 (held or cut short before) with the nodes round them placed anew
 /// (`SAG_PLACE_PASSES`), 3 held on the surface (54 before the last try).
 pub const SAG_OFFSET_CUTS: [f64; 2] = [0.5, 0.5];
 
-/// `hex::sag`: a node held or cut short tries last, at its full offset and then by
+/// `hex::capture::sag`: a node held or cut short tries last, at its full offset and then by
 /// `SAG_OFFSET_CUTS`, with the other free nodes of its hexes and those inside a planar patch
 /// placed anew round it: this many passes of a compass search over them, at steps of
 /// `OPTIMISE_STEPS` of `SAG_PLACE_STEP_REL_H` cells. featuretype, read from the written file: the

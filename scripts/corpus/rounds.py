@@ -4,7 +4,7 @@ parts ran it, how many places it smoothed and took, and its seconds.
     python3 scripts/corpus/rounds.py RESULTS [--half tune|test|all]
 
 RESULTS is a folder that scripts/corpus/run.py wrote (PART.result.json with PART.report.json
-beside it); each report's `smoothing.rounds` lists the rounds (src/hex/resmooth.rs, `Round`).
+beside it); each report's `smoothing.rounds` lists the rounds (src/hex/smooth/resmooth.rs, `Round`).
 Parts over the time limit wrote no report and are not counted. A round that takes no place
 leaves the mesh as it was: rounds that never take one anywhere cost time for nothing.
 """

@@ -5,7 +5,7 @@ stage's steps, summed over the parts, and the slowest parts with their split.
 
 RESULTS is a folder that scripts/corpus/run.py wrote (PART.result.json with PART.report.json
 beside it). The smoothing steps are those of `smoothing.seconds` in the report
-(src/hex/resmooth.rs, `smooth_by_places`): the first smoothing, the rounds again at the inverted
+(src/hex/smooth/resmooth.rs, `smooth_by_places`): the first smoothing, the rounds again at the inverted
 and the 0.3 bars, putting nodes back on their roles, the rounds at the poor bar, regularising and
 moving the nodes still off their roles towards them. Parts over the time limit wrote no report:
 they are counted apart, at the limit they were stopped at. Run with one thread a job, the

@@ -8,7 +8,7 @@
 use crate::cgal::{CgalError, SurfaceQuery};
 use crate::features::FeatureModel;
 use crate::grid::{CellClasses, NodeClass};
-use crate::hex::pillow::{Anchor, Pillowed};
+use crate::hex::boundary::pillow::{Anchor, Pillowed};
 use crate::hex::project::{CornerPoints, Projector, Role};
 use crate::hex::{colour_classes, HexMesh, AXIS_DIRECTIONS};
 use crate::surface::Surface;

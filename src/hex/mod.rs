@@ -1,20 +1,12 @@
 //! Hex meshes and the stages that make and shape them.
-pub mod assign;
-pub mod chains;
-pub mod collapse;
+pub mod boundary;
+pub mod capture;
 pub mod fit;
-pub mod follow;
 pub mod mesh;
-pub mod pillow;
 pub mod project;
-pub mod reentrant;
 pub mod refine;
-pub mod regularise;
-pub mod resmooth;
-pub mod sag;
 pub mod sculpt;
 pub mod smooth;
-pub mod untangle;
 
 pub use mesh::{meet_properly, HexMesh, MeshDefect, CELL_CORNERS, HEX_EDGES, HEX_FACES};
 

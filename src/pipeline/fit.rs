@@ -21,9 +21,9 @@ pub(super) struct Fit<'a> {
 /// What the boundary-layer stage said of itself, for the report.
 #[derive(Default)]
 pub(super) struct FitStats {
-    pub assignment: Option<hex::assign::AssignStats>,
-    pub ambiguous_moves: Option<hex::assign::PaperStats>,
-    pub reentrant: hex::reentrant::ReentrantRows,
+    pub assignment: Option<hex::capture::assign::AssignStats>,
+    pub ambiguous_moves: Option<hex::capture::assign::PaperStats>,
+    pub reentrant: hex::boundary::reentrant::ReentrantRows,
     pub reentrant_turns: usize,
 }
 
@@ -48,7 +48,7 @@ pub(super) fn with_reentrant_turns(
     };
     let quad_patch = hex::fit::assign_quad_patches(&s.mesh, &s.quads, &p.query, feature_model)?;
     let left_out = |m: &FeatureModel| {
-        hex::assign::assign(&s.mesh.nodes, &s.quads, &quad_patch, &p.solid, m, p.h).stats.curves_left_out.len()
+        hex::capture::assign::assign(&s.mesh.nodes, &s.quads, &quad_patch, &p.solid, m, p.h).stats.curves_left_out.len()
     };
     let plain = left_out(feature_model);
     let chosen = if left_out(tight) <= plain {
@@ -99,25 +99,39 @@ pub(super) fn fit<'a>(
             };
             let nodes = &base.nodes;
             let assignment = match params.capture {
-                Capture::Nearest => {
-                    hex::assign::assign_nearest(nodes, &base_quads, &quad_patch, &on_surface(), solid, feature_model)
-                }
+                Capture::Nearest => hex::capture::assign::assign_nearest(
+                    nodes,
+                    &base_quads,
+                    &quad_patch,
+                    &on_surface(),
+                    solid,
+                    feature_model,
+                ),
                 Capture::Paper => {
                     let every: Vec<hex::project::Role> =
                         (0..feature_model.patches.len() as u32).map(hex::project::Role::Patch).collect();
                     let patches = Projector::new(solid, feature_model, query, &every)?;
                     let (paper_patch, paper) =
-                        hex::assign::paper_patches(nodes, &base_quads, &quad_patch, h, |items| {
+                        hex::capture::assign::paper_patches(nodes, &base_quads, &quad_patch, h, |items| {
                             patches.patch_distances(items)
                         })?;
                     stats.ambiguous_moves = Some(paper);
-                    hex::assign::assign_nearest(nodes, &base_quads, &paper_patch, &on_surface(), solid, feature_model)
+                    hex::capture::assign::assign_nearest(
+                        nodes,
+                        &base_quads,
+                        &paper_patch,
+                        &on_surface(),
+                        solid,
+                        feature_model,
+                    )
                 }
-                Capture::Chains => hex::assign::assign(nodes, &base_quads, &quad_patch, solid, feature_model, h),
+                Capture::Chains => {
+                    hex::capture::assign::assign(nodes, &base_quads, &quad_patch, solid, feature_model, h)
+                }
             };
             check(params.validate, "assign", || assignment.validate(&base_quads))?;
             drop(classes);
-            let pillowed = hex::pillow::pillow(base, &base_quads, &assignment, feature_model);
+            let pillowed = hex::boundary::pillow::pillow(base, &base_quads, &assignment, feature_model);
             stats.assignment = Some(assignment.stats);
             check(params.validate, "pillow", || pillowed.mesh.validate())?;
             pillow_stats = (pillowed.edge_hexes, pillowed.corner_hexes);
@@ -125,7 +139,7 @@ pub(super) fn fit<'a>(
             let relax = params.capture == Capture::Chains;
             let fitted = hex::fit::fit_pillowed(pillowed, &projector, solid, h, relax, fine.as_deref())?;
             let fitted = if relax && params.reentrant_rows {
-                let (f, rows) = hex::reentrant::split_reentrant(fitted, &projector, feature_model)?;
+                let (f, rows) = hex::boundary::reentrant::split_reentrant(fitted, &projector, feature_model)?;
                 stats.reentrant = rows;
                 f
             } else {
@@ -155,7 +169,7 @@ pub(super) fn fit<'a>(
 fn fit_line(
     fitted: &Fitted,
     (edge, corner): (usize, usize),
-    rows: &hex::reentrant::ReentrantRows,
+    rows: &hex::boundary::reentrant::ReentrantRows,
     captured: bool,
 ) -> String {
     format!(

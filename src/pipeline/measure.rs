@@ -120,7 +120,7 @@ pub(super) fn measure(
 /// Boundary nodes lying on each CAD curve and corner (within [`tolerance::MIN_EDGE_REL_H`] of
 /// `h`, which covers the snapping of faces onto grid planes and is still far below any node
 /// spacing), found through a grid of the curves' segments; `nodes` where they stood on the
-/// surface (before `hex::sag` set them off it).
+/// surface (before `hex::capture::sag` set them off it).
 fn feature_node_sets(
     nodes: &[DVec3],
     quads: &[[u32; 4]],

@@ -58,7 +58,7 @@ pub enum Boundary {
     None,
 }
 
-/// How the sculpted boundary is assigned to the CAD model before nodes move (see `hex::assign`).
+/// How the sculpted boundary is assigned to the CAD model before nodes move (see `hex::capture::assign`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Capture {
@@ -66,7 +66,7 @@ pub enum Capture {
     Nearest,
     /// Global assignment: corners on nodes, curves on chains of edges, patches by region.
     Chains,
-    /// The sculpting paper's rule for ambiguous moves, node by node (`hex::assign::paper_patches`);
+    /// The sculpting paper's rule for ambiguous moves, node by node (`hex::capture::assign::paper_patches`);
     /// CAD edges captured where the grid folds along them, as with `Nearest`.
     Paper,
 }
@@ -88,13 +88,13 @@ pub struct Params {
     /// Smooth and optimise after fitting (off only to look at the fitted mesh itself).
     pub smooth: bool,
     /// Pillow the hexes along each side of long re-entrant curves whose chains turn once more
-    /// (see [`crate::hex::reentrant::split_reentrant`]).
+    /// (see [`crate::hex::boundary::reentrant::split_reentrant`]).
     pub reentrant_rows: bool,
     /// Where the mesh strays farther than [`tolerance::REFINE_ABOVE_REL_DIAG`] of the diagonal,
     /// mesh again with the sculpted grid refined there (see [`run`]). Off by default: so far the
     /// refined meshes stray farther (see `tolerance::REFINE_REACH_REL_H`).
     pub refine: bool,
-    /// Keep every boundary node on the surface: no offset by half the quads' sag (see `hex::sag`).
+    /// Keep every boundary node on the surface: no offset by half the quads' sag (see `hex::capture::sag`).
     pub on_surface: bool,
     /// Run every stage's `validate()` (always on in debug builds).
     pub validate: bool,

@@ -107,11 +107,11 @@ pub struct RunReport {
     pub frame: orient::FrameReport,
     pub grid: GridSummary,
     /// How the sculpted boundary was assigned to CAD corners, curves and patches (pillowed runs).
-    pub assignment: Option<hex::assign::AssignStats>,
+    pub assignment: Option<hex::capture::assign::AssignStats>,
     /// What the paper's rule for ambiguous moves decided (`--capture paper`).
-    pub ambiguous_moves: Option<hex::assign::PaperStats>,
+    pub ambiguous_moves: Option<hex::capture::assign::PaperStats>,
     /// What the collapse found and zipped (collapsing runs).
-    pub collapse: Option<hex::collapse::CollapseStats>,
+    pub collapse: Option<hex::boundary::collapse::CollapseStats>,
     /// Hexes added along re-entrant curves (`--reentrant-rows`; 0 without).
     pub reentrant_row_hexes: usize,
     /// Rows along re-entrant curves left out because their layer would not have been conformal.
@@ -127,11 +127,11 @@ pub struct RunReport {
     /// How the hexes meet the boundary in the sculpted mesh, and in the final mesh.
     pub sculpted_classes: fidelity::BoundaryClasses,
     pub boundary_classes: fidelity::BoundaryClasses,
-    pub smoothing: hex::resmooth::SmoothingStats,
-    /// Boundary nodes slid nearer the surface after smoothing (see `hex::follow`).
-    pub follow: hex::follow::FollowStats,
-    /// Boundary nodes set off the surface by half their quads' sag (see `hex::sag`).
-    pub sag: hex::sag::SagStats,
+    pub smoothing: hex::smooth::resmooth::SmoothingStats,
+    /// Boundary nodes slid nearer the surface after smoothing (see `hex::capture::follow`).
+    pub follow: hex::capture::follow::FollowStats,
+    /// Boundary nodes set off the surface by half their quads' sag (see `hex::capture::sag`).
+    pub sag: hex::capture::sag::SagStats,
     pub quality: QualityReport,
     pub fidelity: fidelity::Fidelity,
     /// Capture of the CAD curves and corners by the mesh boundary.

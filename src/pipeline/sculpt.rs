@@ -28,7 +28,7 @@ pub(super) struct Sculpted {
 pub(super) struct SculptStats {
     pub grid: GridSummary,
     pub classes: BoundaryClasses,
-    pub collapse: Option<hex::collapse::CollapseStats>,
+    pub collapse: Option<hex::boundary::collapse::CollapseStats>,
     pub refined: Option<hex::refine::RefineStats>,
 }
 
@@ -85,7 +85,7 @@ pub(super) fn sculpt(
     let (base, grid_node, collapse_stats) = if matches!(params.boundary, Boundary::Collapse | Boundary::Both)
         && !captured
     {
-        let c = hex::collapse::collapse(sculpted.mesh, sculpted.grid_node, &solid_curves, h);
+        let c = hex::boundary::collapse::collapse(sculpted.mesh, sculpted.grid_node, &solid_curves, h);
         check(v, "collapse", || c.mesh.validate())?;
         let s = &c.stats;
         clock.done(

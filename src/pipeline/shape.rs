@@ -13,13 +13,13 @@ use glam::DVec3;
 /// The mesh with its nodes in their last places, in the input's coordinates.
 pub(super) struct Shaped {
     pub fitted: Fitted,
-    /// Every node where it stood before `hex::sag` set boundary nodes off the surface (the node
+    /// Every node where it stood before `hex::capture::sag` set boundary nodes off the surface (the node
     /// sets of the CAD curves and corners are read there).
     pub on_surface: Vec<DVec3>,
     pub fit: FitStats,
-    pub smoothing: hex::resmooth::SmoothingStats,
-    pub follow: hex::follow::FollowStats,
-    pub sag: hex::sag::SagStats,
+    pub smoothing: hex::smooth::resmooth::SmoothingStats,
+    pub follow: hex::capture::follow::FollowStats,
+    pub sag: hex::capture::sag::SagStats,
 }
 
 /// Smooth, follow and offset the fitted mesh of `fit` (none of them where its boundary already
@@ -37,9 +37,9 @@ pub(super) fn shape(
     let moves = !captured && params.smooth;
     // A captured boundary leaves a grid of bricks: nothing to smooth.
     let (fitted, smoothing) = if moves {
-        hex::resmooth::smooth_by_places(fitted, &projector, clock.progress)?
+        hex::smooth::resmooth::smooth_by_places(fitted, &projector, clock.progress)?
     } else {
-        (fitted, hex::resmooth::SmoothingStats::default())
+        (fitted, hex::smooth::resmooth::SmoothingStats::default())
     };
     check(v, "smooth", || fitted.mesh.validate())?;
     clock.done("smooth", smooth_line(&smoothing));
@@ -48,9 +48,9 @@ pub(super) fn shape(
     let (fitted, follow) = if moves {
         let turns: Vec<(DVec3, [u32; 2])> =
             feature_model.turn_corners().into_iter().map(|(v, pair)| (p.solid.vertices[v as usize], pair)).collect();
-        hex::follow::follow(fitted, &projector, &p.solid, &planar, &turns, world.bbox.diagonal())?
+        hex::capture::follow::follow(fitted, &projector, &p.solid, &planar, &turns, world.bbox.diagonal())?
     } else {
-        (fitted, hex::follow::FollowStats::default())
+        (fitted, hex::capture::follow::FollowStats::default())
     };
     check(v, "follow", || fitted.mesh.validate())?;
     clock.done("follow", follow_line(&follow));
@@ -59,9 +59,9 @@ pub(super) fn shape(
     let on_surface = fitted.mesh.nodes.clone();
     let (mut fitted, sag) = if moves && !params.on_surface {
         let normals: Vec<DVec3> = feature_model.patches.iter().map(|q| p.rotation * DVec3::from(q.normal)).collect();
-        hex::sag::offset(fitted, &projector, &planar, &normals)?
+        hex::capture::sag::offset(fitted, &projector, &planar, &normals)?
     } else {
-        (fitted, hex::sag::SagStats::default())
+        (fitted, hex::capture::sag::SagStats::default())
     };
     check(v, "offset", || fitted.mesh.validate())?;
     // Back to the input's coordinates.
@@ -86,7 +86,7 @@ pub(super) fn shape(
 
 /// The smoothing stage's line: the nodes optimised, and what was let go of, smoothed again and
 /// regularised where any was.
-fn smooth_line(smoothing: &hex::resmooth::SmoothingStats) -> String {
+fn smooth_line(smoothing: &hex::smooth::resmooth::SmoothingStats) -> String {
     let o = &smoothing.optimiser;
     let a = &smoothing.again;
     let r = &smoothing.regularised;
@@ -140,7 +140,7 @@ fn smooth_line(smoothing: &hex::resmooth::SmoothingStats) -> String {
 }
 
 /// The follow stage's line.
-fn follow_line(follow: &hex::follow::FollowStats) -> String {
+fn follow_line(follow: &hex::capture::follow::FollowStats) -> String {
     if follow.farthest_before > tolerance::FOLLOW_WITHIN_REL_DIAG {
         format!(
             "not run: the boundary is {:.3} % of the diagonal from the surface at its farthest, more than {} %",

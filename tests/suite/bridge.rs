@@ -5,7 +5,7 @@ use crate::common::*;
 use glam::DVec3;
 use hexsculpt::cgal::{oriented_bounding_box, Side, SurfaceQuery};
 use hexsculpt::grid::{classify, GridFrame, NodeClass};
-use hexsculpt::hex::follow::closest_on_triangle;
+use hexsculpt::hex::capture::follow::closest_on_triangle;
 use hexsculpt::shapes;
 use hexsculpt::surface::{build_surface, Surface};
 

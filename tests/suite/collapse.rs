@@ -5,7 +5,7 @@
 //! distinct nodes and a positive scaled Jacobian where the template puts its nodes, and no hex may
 //! gain boundary faces. Then one test per kind of chain end point.
 use glam::DVec3;
-use hexsculpt::hex::collapse::{chain_ends, collapse, EndPoint};
+use hexsculpt::hex::boundary::collapse::{chain_ends, collapse, EndPoint};
 use hexsculpt::hex::{HexMesh, CELL_CORNERS};
 use hexsculpt::quality::{hex_points, scaled_jacobian};
 
@@ -52,7 +52,7 @@ fn faces_per_hex(mesh: &HexMesh) -> Vec<usize> {
 }
 
 /// What broke in the collapse of configuration `cells`, if anything.
-fn check(cells: u32) -> Result<Option<hexsculpt::hex::collapse::CollapseStats>, String> {
+fn check(cells: u32) -> Result<Option<hexsculpt::hex::boundary::collapse::CollapseStats>, String> {
     let (mesh, grid) = block(cells);
     if mesh.hexes.is_empty() || mesh.validate().is_err() {
         return Ok(None);

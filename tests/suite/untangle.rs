@@ -120,7 +120,7 @@ fn either_sweep_order_untangles_and_they_differ() {
 /// the other mesh only where that mesh is better there.
 #[test]
 fn places_share_no_hex_and_each_is_taken_on_its_own() {
-    use hexsculpt::hex::resmooth::{places, take_better, Score};
+    use hexsculpt::hex::smooth::resmooth::{places, take_better, Score};
     let k = 12;
     let id = |i: usize, j: usize, l: usize| i + (k + 1) * (j + (k + 1) * l);
     let (one, two) = (id(3, 3, 3), id(9, 9, 9));

@@ -47,9 +47,12 @@
 //! what is left and the run reports where), nor any particular minimum.
 
 mod passes;
+pub mod regularise;
+pub mod resmooth;
 mod star;
 mod steps;
 mod topology;
+pub mod untangle;
 
 pub use steps::{smooth, smooth_in, smooth_only, SmoothStats};
 pub use topology::SweepOrder;

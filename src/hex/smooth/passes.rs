@@ -5,7 +5,7 @@ use super::topology::{colour_classes, shortest_edge, Skin, Topology};
 use crate::cgal::CgalError;
 use crate::hex::fit::Fitted;
 use crate::hex::project::{CornerPoints, Projector, Role};
-use crate::hex::untangle::{deficit, maximise_min, minimise_deficit, Affine};
+use crate::hex::smooth::untangle::{deficit, maximise_min, minimise_deficit, Affine};
 use crate::hex::AXIS_DIRECTIONS;
 use crate::quality::HEX_CORNER_FRAMES;
 use crate::tolerance;
@@ -550,7 +550,7 @@ impl Tether {
 }
 
 /// Best position for free node `n`, if better than where it is: the untangling position (the
-/// maximum of the smallest corner Jacobian, see `hex::untangle`) or a point towards it; outside
+/// maximum of the smallest corner Jacobian, see `hex::smooth::untangle`) or a point towards it; outside
 /// the untangling passes, then a pattern search on the scaled Jacobians.
 fn optimise_free(
     f: &Fitted,

@@ -25,7 +25,7 @@ use crate::cgal::CgalError;
 use crate::hex::fit::Fitted;
 use crate::hex::project::Projector;
 use crate::hex::project::Role;
-use crate::hex::regularise::{regularise, RegulariseStats};
+use crate::hex::smooth::regularise::{regularise, RegulariseStats};
 use crate::hex::smooth::{smooth, smooth_only, SmoothStats, SweepOrder};
 use crate::quality::{hex_points, scaled_jacobian, scaled_jacobians_of};
 use crate::tolerance;
@@ -239,7 +239,7 @@ pub struct SmoothingStats {
     pub optimiser: SmoothStats,
     /// Smoothing again where hexes were left poor.
     pub again: ResmoothStats,
-    /// Nodes moved towards their hexes' best-fitting boxes (see [`crate::hex::regularise`]).
+    /// Nodes moved towards their hexes' best-fitting boxes (see [`crate::hex::smooth::regularise`]).
     pub regularised: RegulariseStats,
     /// Wall time of each of the stage's steps (see [`smooth_by_places`]).
     pub seconds: SmoothSeconds,
@@ -533,7 +533,7 @@ fn strays(f: &Fitted, places: &[Place], targets: &[Role], projector: &Projector)
 }
 
 /// Move each of the nodes `off` (left off their roles) towards where its role would have it, as
-/// far as its hexes keep to [`crate::hex::follow::keeps_hex`] and no edge of it comes shorter than
+/// far as its hexes keep to [`crate::hex::capture::follow::keeps_hex`] and no edge of it comes shorter than
 /// [`tolerance::THIN_EDGE_REL_H`] (or than it was, if shorter): by the first of
 /// [`tolerance::TOWARD_ROLE_SHARES`] of the way that serves, all of it putting the node on its
 /// role. They are mostly curve nodes let go of at turns of their chains, tethered within
@@ -581,7 +581,7 @@ fn toward_roles(f: &mut Fitted, off: &[(u32, Role)], projector: &Projector) -> R
             f.mesh.nodes[n] = p;
             let after = scaled_jacobians_of(&f.mesh, topo.hexes(n));
             if shortest(f) >= thin
-                && before.iter().zip(&after).all(|(&b, &a)| crate::hex::follow::keeps_hex(b, a, floor))
+                && before.iter().zip(&after).all(|(&b, &a)| crate::hex::capture::follow::keeps_hex(b, a, floor))
             {
                 f.roles[n] = r;
                 f.on_triangle[n] = tri;

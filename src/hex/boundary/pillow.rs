@@ -5,7 +5,7 @@
 //! (outward) a hex `(a, b, c, d, a', b', c', d')`; the copies form the new boundary, and every new
 //! hex meets it with one face. At a convex sharp edge that wraps one layer around the edge, and
 //! the hexes there get a 45-degree face (scaled Jacobian 0.7 at best, 0.58 at a box corner).
-//! So the boundary quads are first assigned to CAD patches and curves (`hex::assign`); a chain
+//! So the boundary quads are first assigned to CAD patches and curves (`hex::capture::assign`); a chain
 //! edge of a convex curve whose two quads lie on different patches is a *split edge*. A node on a
 //! chain of split edges gets one copy per side (*sector*) and one more on the curve, and each
 //! split edge gets an *edge hex* between the two sides' pillow hexes:
@@ -28,7 +28,7 @@
 //! unsplit its two chains, and the corners at their far ends theirs in turn: a rotated L-block
 //! meshed in its input's axes had no edge hex left at all.
 use crate::features::FeatureModel;
-use crate::hex::assign::Assignment;
+use crate::hex::capture::assign::Assignment;
 use crate::hex::project::Role;
 use crate::hex::{HexMesh, HEX_FACES};
 use glam::DVec3;

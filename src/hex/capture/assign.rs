@@ -17,7 +17,7 @@
 //! Curves that cannot be chained at this cell size (shorter than a cell, corners on one node, no
 //! path inside the band) are counted and left to the nearest-point fit.
 use crate::features::FeatureModel;
-use crate::hex::chains::{chain_all, BoundaryGraph, Chaining, Curves, NO_PATH};
+use crate::hex::capture::chains::{chain_all, BoundaryGraph, Chaining, Curves, NO_PATH};
 use crate::surface::Surface;
 use crate::tolerance;
 use glam::DVec3;

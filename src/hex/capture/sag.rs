@@ -38,8 +38,8 @@
 //! half-sag of its quads, 0.1 h at most; with [`crate::pipeline::Params::on_surface`] the stage
 //! does not run), nor that the farthest place comes in: where hexes hold its nodes it stays.
 use crate::cgal::CgalError;
+use crate::hex::capture::follow::{keeps_hex, samples, SAMPLES};
 use crate::hex::fit::Fitted;
-use crate::hex::follow::{keeps_hex, samples, SAMPLES};
 use crate::hex::project::{Projector, Role};
 use crate::hex::smooth::{shortest_edge, SweepOrder, Topology};
 use crate::quality::{hex_points, scaled_jacobian, scaled_jacobians_of};

@@ -1,4 +1,4 @@
-//! Chains of boundary edges along CAD curves (step 2 of [`crate::hex::assign`]): the boundary
+//! Chains of boundary edges along CAD curves (step 2 of [`crate::hex::capture::assign`]): the boundary
 //! edge graph, its shortest paths weighted by the distance to a curve, and the chaining of every
 //! curve between its corners' nodes, each between the chains before it.
 use crate::features::{Curve, FeatureModel};
