@@ -175,9 +175,9 @@ impl FeatureModel {
     /// that each turn a little, so that no edge of it is sharp. Each end of such a fold is a tight
     /// turn (see `tight_turns`) of a curve that crosses it, and the two curves turn about the
     /// fold's direction. A fold joins two tight turns of different curves, closer than
-    /// [`tolerance::FOLD_MAX_REL_H`] cells, by the shortest path of smooth surface edges between
-    /// them, if that path is no longer than [`tolerance::FOLD_STRAIGHT`] times their distance,
-    /// touches no other curve and both turns' axes lie within [`tolerance::FOLD_AXIS_DEG`] of
+    /// [`tolerance::Input::fold_max_rel_h`] cells, by the shortest path of smooth surface edges between
+    /// them, if that path is no longer than [`tolerance::Input::fold_straight`] times their distance,
+    /// touches no other curve and both turns' axes lie within [`tolerance::Input::fold_axis_deg`] of
     /// it; shortest folds first, a turn in one fold at most. At the scale of the cells the fold is
     /// a sharp edge between two corners: without its curve, the mesh cuts across it. Returns the
     /// model and how many folds it found.
@@ -209,8 +209,8 @@ impl FeatureModel {
         }
         let turn_at: std::collections::HashMap<u32, usize> =
             turns.iter().enumerate().map(|(i, t)| (t.vertex, i)).collect();
-        let reach = tolerance::FOLD_MAX_REL_H * h * tolerance::FOLD_STRAIGHT;
-        let axis_cos = tolerance::FOLD_AXIS_DEG.to_radians().cos();
+        let reach = tolerance::INPUT.fold_max_rel_h * h * tolerance::INPUT.fold_straight;
+        let axis_cos = tolerance::INPUT.fold_axis_deg.to_radians().cos();
         // Candidate folds: (length, first turn, second turn, path of vertices).
         let mut cand: Vec<(f64, usize, usize, Vec<u32>)> = Vec::new();
         for (i, t) in turns.iter().enumerate() {
@@ -244,8 +244,8 @@ impl FeatureModel {
                 }
                 let chord = s.vertices[v as usize] - a;
                 let dir = chord.normalize_or_zero();
-                if chord.length() > tolerance::FOLD_MAX_REL_H * h
-                    || d > tolerance::FOLD_STRAIGHT * chord.length()
+                if chord.length() > tolerance::INPUT.fold_max_rel_h * h
+                    || d > tolerance::INPUT.fold_straight * chord.length()
                     || t.axis.dot(dir).abs() < axis_cos
                     || turns[j].axis.dot(dir).abs() < axis_cos
                 {
@@ -479,7 +479,7 @@ fn features_with(s: &Surface, feature_angle_deg: f64, extra: &[u32], folds: &[[u
         let straight = !closed
             && verts.iter().all(|&w| {
                 let d = s.vertices[w as usize] - a;
-                (d - dir * d.dot(dir)).length() <= tolerance::STRAIGHT_REL_DIAG * s.bbox.diagonal()
+                (d - dir * d.dot(dir)).length() <= tolerance::INPUT.straight_rel_diag * s.bbox.diagonal()
             });
         Curve { vertices: verts, closed, patches, straight, convex: false, length }
     };
@@ -577,7 +577,7 @@ fn patches_of(s: &Surface, edges: &[Edge], sharp: &[bool]) -> (Vec<u32>, Vec<Pat
         centroid[p] += (a + b + c) / 3.0 * cr.length() * 0.5;
         count[p] += 1;
     }
-    let plane_tol = tolerance::PLANAR_REL_DIAG * s.bbox.diagonal();
+    let plane_tol = tolerance::INPUT.planar_rel_diag * s.bbox.diagonal();
     let mut max_dev = vec![0.0f64; n_patches as usize];
     let unit: Vec<DVec3> = nsum.iter().map(|n| n.normalize_or_zero()).collect();
     let centre: Vec<DVec3> = centroid.iter().zip(&area).map(|(c, a)| *c / a.max(f64::MIN_POSITIVE)).collect();
@@ -591,7 +591,7 @@ fn patches_of(s: &Surface, edges: &[Edge], sharp: &[bool]) -> (Vec<u32>, Vec<Pat
         .map(|p| {
             // Flat means: all normals agree (the area vectors add up to the area, which fails for
             // curved patches even when they are symmetric) and no vertex is off the plane.
-            let aligned = nsum[p].length() >= area[p] * tolerance::PLANAR_NORMAL_COS;
+            let aligned = nsum[p].length() >= area[p] * tolerance::INPUT.planar_normal_cos;
             Patch {
                 triangles: count[p],
                 area: area[p],

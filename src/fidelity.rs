@@ -140,7 +140,7 @@ impl BoundaryClasses {
 
 /// Count the [`BoundaryClasses`] of `mesh`, whose boundary faces are `faces`, with the CAD
 /// curves as `curves` (from [`curve_segments`]) and the CAD corners at `corners`; a node is on a
-/// curve or corner when within [`tolerance::CAPTURE_REL_H`] of `h` of it.
+/// curve or corner when within [`tolerance::Measure::capture_rel_h`] of `h` of it.
 pub fn boundary_classes(
     mesh: &HexMesh,
     faces: &[(u32, u8)],
@@ -149,7 +149,7 @@ pub fn boundary_classes(
     h: f64,
 ) -> BoundaryClasses {
     use crate::hex::{HEX_EDGES, HEX_FACES};
-    let tol = tolerance::CAPTURE_REL_H * h;
+    let tol = tolerance::MEASURE.capture_rel_h * h;
     let curves = segment_grid(curves, 4.0 * tol);
     let mut face_mask = vec![0u8; mesh.hexes.len()];
     let mut edges: Vec<[u32; 2]> = Vec::with_capacity(4 * faces.len());
@@ -252,7 +252,7 @@ pub fn feature_capture(
             }
         }
     }
-    let tol = tolerance::CAPTURE_REL_H * h;
+    let tol = tolerance::MEASURE.capture_rel_h * h;
     // Quad centres, for the quad an uncaptured sample lies in (within a cell of its centre).
     let mut centres = SegmentGrid::new(4.0 * h);
     for (i, q) in quads.iter().enumerate() {
@@ -263,7 +263,7 @@ pub fn feature_capture(
     let mut straddling = Vec::new();
     for e in &features.sharp {
         let (a, b) = (surface.vertices[e.v[0] as usize], surface.vertices[e.v[1] as usize]);
-        let n = ((b - a).length() / (tolerance::CAPTURE_REL_H * h)).ceil().max(5.0) as usize;
+        let n = ((b - a).length() / (tolerance::MEASURE.capture_rel_h * h)).ceil().max(5.0) as usize;
         for s in 0..=n {
             let p = a + (b - a) * (s as f64 / n as f64);
             samples += 1;
@@ -421,7 +421,7 @@ pub fn fidelity(
         }
     }
     let (mesh_to_surface, far_mesh) = farthest(&mesh_pts, &distances(query, &mesh_pts)?, far, &mut far_samples);
-    let surf_pts = surface_samples(surface, features, tolerance::SURFACE_SAMPLE_STEP_REL_H * h);
+    let surf_pts = surface_samples(surface, features, tolerance::MEASURE.surface_sample_step_rel_h * h);
     // The distance to the boundary split either way, the farther.
     let mut to_mesh = vec![0.0f64; surf_pts.len()];
     for first in 0..2 {

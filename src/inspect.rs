@@ -24,7 +24,7 @@ pub struct Inspection {
     pub features: FeatureSummary,
     pub feature_model: FeatureModel,
     pub oriented_box: OrientedBox,
-    /// Cell size for about [`tolerance::DEFAULT_TARGET_HEXES`] hexes.
+    /// Cell size for about [`tolerance::Frame::default_target_hexes`] hexes.
     pub suggested_cell_size: f64,
 }
 
@@ -107,7 +107,7 @@ impl Inspection {
         out += &format!(
             "suggested cell size {:.6} (about {} hexes)",
             self.suggested_cell_size,
-            tolerance::DEFAULT_TARGET_HEXES
+            tolerance::FRAME.default_target_hexes
         );
         out
     }

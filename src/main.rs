@@ -45,7 +45,7 @@ struct InspectArgs {
     #[arg(long)]
     json: bool,
     /// Feature angle in degrees: edges whose faces turn by more are sharp CAD edges.
-    #[arg(long, default_value_t = hexsculpt::tolerance::FEATURE_ANGLE_DEG)]
+    #[arg(long, default_value_t = hexsculpt::tolerance::INPUT.feature_angle_deg)]
     feature_angle: f64,
 }
 
@@ -123,8 +123,8 @@ struct MeshArgs {
     boundary: BoundaryArg,
     /// Pillow the hexes along each side of long re-entrant CAD edges once more, where the grid runs
     /// across them (a counterbore's rim, a boss's foot): each gets a row of quads on either side, so
-    /// that no quad there has three nodes on the edge. On the bracket the minimum scaled Jacobian
-    /// goes from 0.30 to 0.38, on a cylinder standing on a plate from 0.35 to 0.46 (`off`: none).
+    /// that no quad there has three nodes on the edge. It raised the minimum scaled Jacobian by about
+    /// 0.1 on parts with counterbores and bosses (`off`: none).
     #[arg(long, value_parser = ["on", "off"], default_value = "on")]
     reentrant_rows: String,
     /// How the boundary is assigned to CAD corners, curves and faces before nodes move.
@@ -138,7 +138,7 @@ struct MeshArgs {
     #[arg(long)]
     report: Option<PathBuf>,
     /// Feature angle in degrees: edges whose faces turn by more are sharp CAD edges.
-    #[arg(long, default_value_t = hexsculpt::tolerance::FEATURE_ANGLE_DEG)]
+    #[arg(long, default_value_t = hexsculpt::tolerance::INPUT.feature_angle_deg)]
     feature_angle: f64,
     /// Write `.msh` output in Gmsh's binary variant (smaller, faster to read).
     #[arg(long)]
@@ -146,8 +146,8 @@ struct MeshArgs {
     /// Keep every boundary node exactly on the input surface. By default the nodes of curved
     /// faces are set off it by half the sag of their quads, outwards where the face is convex and
     /// inwards where it is concave, so that each quad crosses the surface instead of cutting its
-    /// chord: where the sag sets the distance to the input, that distance halves (a cylinder
-    /// meshed with 46,000 hexes: 0.033 % of the diagonal on the surface, 0.019 % set off), and
+    /// chord: where the sag sets the distance to the input, that distance halves (a round
+    /// part meshed with 46,000 hexes: 0.033 % of the diagonal on the surface, 0.019 % set off), and
     /// the volume comes nearer the solid's. Corners and the nodes of flat faces never move off;
     /// the node sets of CAD curves and corners are the same either way.
     #[arg(long)]

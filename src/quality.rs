@@ -7,7 +7,7 @@
 //! `e3 = (P4+P5+P6+P7) - (P0+P1+P2+P3)`. The scaled Jacobian is the smallest normalised triple
 //! product `a · (b × c) / (|a| |b| |c|)` over the nine frames: 1 for a cube, 0 for a flat
 //! corner, negative for an inverted one. As in Verdict, a frame with a squared length at or below
-//! [`tolerance::DEGENERATE_LENGTH_SQ`] makes the hex degenerate; hexsculpt then reports 0 (it
+//! [`tolerance::Measure::degenerate_length_sq`] makes the hex degenerate; hexsculpt then reports 0 (it
 //! counts as inverted), never the 1e30 that Verdict returns, which would read as perfect.
 use crate::hex::{HexMesh, HEX_EDGES};
 use crate::tolerance;
@@ -73,9 +73,9 @@ pub fn frame_min(best: f64, v: f64) -> f64 {
 #[inline]
 fn frame_value(a: DVec3, b: DVec3, c: DVec3) -> f64 {
     let (la, lb, lc) = (a.length_squared(), b.length_squared(), c.length_squared());
-    if la <= tolerance::DEGENERATE_LENGTH_SQ
-        || lb <= tolerance::DEGENERATE_LENGTH_SQ
-        || lc <= tolerance::DEGENERATE_LENGTH_SQ
+    if la <= tolerance::MEASURE.degenerate_length_sq
+        || lb <= tolerance::MEASURE.degenerate_length_sq
+        || lc <= tolerance::MEASURE.degenerate_length_sq
     {
         return f64::NAN;
     }
@@ -115,7 +115,7 @@ pub struct QualityReport {
     pub nodes: usize,
     pub min_scaled_jacobian: f64,
     pub mean_scaled_jacobian: f64,
-    /// Hexes with scaled Jacobian below [`tolerance::POOR_SJ`] (0.2).
+    /// Hexes with scaled Jacobian below [`tolerance::Measure::poor_sj`] (0.2).
     pub below_0_2: usize,
     pub below_0_3: usize,
     /// Hexes with scaled Jacobian at or below 0 (degenerate hexes included).
@@ -127,7 +127,7 @@ pub struct QualityReport {
     pub mesh_volume: f64,
     /// The mesh's shortest edge, over the cell size `h`.
     pub shortest_edge_rel_h: f64,
-    /// Hexes with an edge shorter than [`tolerance::SLIVER_EDGE_REL_H`] (0.01) of `h`.
+    /// Hexes with an edge shorter than [`tolerance::Measure::sliver_edge_rel_h`] (0.01) of `h`.
     pub slivers: usize,
     /// Pairs of distinct nodes at the same place (within 1e-9 of the mesh's diagonal): a mesh
     /// with any is not conformal for a solver, even where no hex is inverted.
@@ -141,7 +141,7 @@ pub struct QualityReport {
 /// the nodes sorted by x.
 pub fn coincident_node_pairs(mesh: &HexMesh) -> usize {
     let b = crate::surface::Aabb::of(mesh.nodes.iter().copied());
-    let tol = tolerance::COINCIDENT_REL_DIAG * b.diagonal().max(f64::MIN_POSITIVE);
+    let tol = tolerance::MEASURE.coincident_rel_diag * b.diagonal().max(f64::MIN_POSITIVE);
     let mut order: Vec<u32> = (0..mesh.nodes.len() as u32).collect();
     order.par_sort_unstable_by(|&i, &j| mesh.nodes[i as usize].x.total_cmp(&mesh.nodes[j as usize].x).then(i.cmp(&j)));
     (0..order.len())
@@ -178,7 +178,7 @@ pub fn euler_characteristic(quads: &[[u32; 4]]) -> i64 {
 }
 
 /// Nodes of `mesh` that lie inside one of the boundary edges of `quads` (within
-/// [`tolerance::HANGING_REL_EDGE`] of its length, strictly between its ends) without being one of
+/// [`tolerance::Measure::hanging_rel_edge`] of its length, strictly between its ends) without being one of
 /// its ends: the boundary folds onto itself there, as with a node hanging on an edge.
 pub fn hanging_nodes(mesh: &HexMesh, quads: &[[u32; 4]]) -> usize {
     let edges = quad_edges(quads);
@@ -200,7 +200,7 @@ pub fn hanging_nodes(mesh: &HexMesh, quads: &[[u32; 4]]) -> usize {
             let (lo, hi) = (key(pa.min(pb)), key(pa.max(pb)));
             let d = pb - pa;
             let l2 = d.length_squared().max(f64::MIN_POSITIVE);
-            let tol = tolerance::HANGING_REL_EDGE * l2.sqrt();
+            let tol = tolerance::MEASURE.hanging_rel_edge * l2.sqrt();
             let mut out = Vec::new();
             for x in lo[0]..=hi[0] {
                 for y in lo[1]..=hi[1] {
@@ -211,8 +211,8 @@ pub fn hanging_nodes(mesh: &HexMesh, quads: &[[u32; 4]]) -> usize {
                             }
                             let p = mesh.nodes[n as usize];
                             let t = (p - pa).dot(d) / l2;
-                            if t > tolerance::HANGING_REL_EDGE
-                                && t < 1.0 - tolerance::HANGING_REL_EDGE
+                            if t > tolerance::MEASURE.hanging_rel_edge
+                                && t < 1.0 - tolerance::MEASURE.hanging_rel_edge
                                 && (pa + d * t - p).length() <= tol
                             {
                                 out.push(n);
@@ -257,14 +257,14 @@ pub fn quality(mesh: &HexMesh, sj: &[f64], h: f64) -> QualityReport {
         nodes: mesh.nodes.len(),
         min_scaled_jacobian: sj.iter().copied().fold(f64::INFINITY, f64::min),
         mean_scaled_jacobian: sj.iter().sum::<f64>() / n,
-        below_0_2: sj.iter().filter(|&&s| s < tolerance::POOR_SJ).count(),
-        below_0_3: sj.iter().filter(|&&s| s < tolerance::BAR_SJ).count(),
+        below_0_2: sj.iter().filter(|&&s| s < tolerance::MEASURE.poor_sj).count(),
+        below_0_3: sj.iter().filter(|&&s| s < tolerance::MEASURE.bar_sj).count(),
         inverted: sj.iter().filter(|&&s| s <= 0.0).count(),
         histogram,
         worst,
         mesh_volume: mesh.volume(),
         shortest_edge_rel_h: shortest.iter().copied().fold(f64::INFINITY, f64::min) / h,
-        slivers: shortest.iter().filter(|&&l| l < tolerance::SLIVER_EDGE_REL_H * h).count(),
+        slivers: shortest.iter().filter(|&&l| l < tolerance::MEASURE.sliver_edge_rel_h * h).count(),
         coincident_node_pairs: coincident_node_pairs(mesh),
         hanging_nodes: 0,
     }

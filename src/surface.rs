@@ -378,7 +378,7 @@ fn drop_duplicates(triangles: &mut Vec<[u32; 3]>, source: &mut Vec<u32>) -> usiz
 /// report says so.
 pub fn build_surface(soup: &TriangleSoup) -> Result<Surface, SurfaceError> {
     let bbox_in = Aabb::of(soup.triangles.iter().flatten().copied());
-    let tol = tolerance::WELD_REL_DIAG * bbox_in.diagonal();
+    let tol = tolerance::INPUT.weld_rel_diag * bbox_in.diagonal();
     match build_welded(soup, tol, tol) {
         Err(e @ (SurfaceError::NonManifold { .. } | SurfaceError::Open { .. })) if tol > 0.0 => {
             let broken = match &e {

@@ -10,7 +10,7 @@ fuzz_target!(|data: &[u8]| {
     }
     if let Ok(surface) = hexsculpt::surface::build_surface(&soup) {
         surface.validate().expect("a built surface is valid");
-        let f = hexsculpt::features::features(&surface, hexsculpt::tolerance::FEATURE_ANGLE_DEG);
+        let f = hexsculpt::features::features(&surface, hexsculpt::tolerance::INPUT.feature_angle_deg);
         f.validate().expect("a feature graph is valid");
     }
 });

@@ -106,7 +106,7 @@ pub fn oriented_bounding_box(points: &[DVec3]) -> Result<[DVec3; 8], CgalError> 
 /// orthogonal vectors from corner 0 to three other corners, longest first.
 pub fn box_edges(c: &[DVec3; 8]) -> Option<[DVec3; 3]> {
     let v: Vec<DVec3> = c[1..].iter().map(|p| *p - c[0]).collect();
-    let ortho = |x: DVec3, y: DVec3| x.dot(y).abs() <= crate::tolerance::ORTHOGONAL_COS * x.length() * y.length();
+    let ortho = |x: DVec3, y: DVec3| x.dot(y).abs() <= crate::tolerance::FRAME.orthogonal_cos * x.length() * y.length();
     for a in 0..7 {
         for b in a + 1..7 {
             for d in b + 1..7 {

@@ -10,7 +10,7 @@
 //! every node (tested).
 //!
 //! Cells: kept when a corner is inside, when a triangle passes through the open cell (a
-//! separating-axis test on a cell shrunk by [`tolerance::TOUCH_MARGIN_REL_H`]), or, for the
+//! separating-axis test on a cell shrunk by [`tolerance::Classify::touch_margin_rel_h`]), or, for the
 //! rare cells with corners only on the boundary or outside and no triangle through them, when
 //! CGAL finds the cell centre inside. A cell that meets the solid only on its faces is dropped.
 //!
@@ -209,7 +209,7 @@ impl Blocks {
 }
 
 /// Classify the grid's nodes and cells. With `blocks`, the grid is cut into blocks of
-/// [`tolerance::BLOCK_CELLS`] cells a side that fuse into the one lattice: blocks away from the
+/// [`tolerance::Classify::block_cells`] cells a side that fuse into the one lattice: blocks away from the
 /// surface are decided as a whole (one CGAL query for their centre), and only the nodes of blocks
 /// near the surface are classified one by one.
 pub fn classify(
@@ -221,7 +221,7 @@ pub fn classify(
     let tris: Vec<[DVec3; 3]> = surface.triangle_points();
     let [nx, ny, nz] = frame.node_dims();
     let [cx, cy, cz] = frame.cell_dims();
-    let bs = if blocks { tolerance::BLOCK_CELLS } else { cx.max(cy).max(cz) };
+    let bs = if blocks { tolerance::CLASSIFY.block_cells } else { cx.max(cy).max(cz) };
     let blocks = Blocks::of(&tris, frame, query, bs)?;
     let (crossings, row_start) = row_crossings(&tris, frame);
     let (mut nodes, queried) = nodes_by_parity(frame, &blocks, &crossings, &row_start);
@@ -435,7 +435,7 @@ fn kept_cells(
         .collect();
 
     // Cells: a triangle through the open cell.
-    let margin = tolerance::TOUCH_MARGIN_REL_H * frame.h;
+    let margin = tolerance::CLASSIFY.touch_margin_rel_h * frame.h;
     let by_overlap: Vec<u32> = tris
         .par_iter()
         .flat_map_iter(|t| {
@@ -486,10 +486,10 @@ fn kept_cells(
 /// Drop the kept cells that fill a slot narrower than the cells: a cell whose centre CGAL finds
 /// outside the solid, and across which, along exactly one axis, a grid line through one of its
 /// edges runs from the solid (inside or on it) to a node off it and back within
-/// [`tolerance::SLOT_REACH_NODES`] nodes beyond the cell on either side. Such a cell is kept by
+/// [`tolerance::Classify::slot_reach_nodes`] nodes beyond the cell on either side. Such a cell is kept by
 /// "touches the solid" only because both walls of the slot pass through it or its neighbours; once
 /// dropped, the nodes round it move out onto the walls. Gaps narrow along two axes (a small hole)
-/// are left, and so are cells near a round hole ([`tolerance::SLOT_CIRCLE_MARGIN_REL_H`]), where
+/// are left, and so are cells near a round hole ([`tolerance::Classify::slot_circle_margin_rel_h`]), where
 /// a line near the wall crosses the hole along a short chord, and which a column of cells keeps
 /// open its own way when it is small. Cells are dropped from the kept set as it was, so the
 /// result does not depend on their order.
@@ -503,8 +503,8 @@ pub fn open_slots(
     let dims = [nx, ny, nz];
     let nodes = &classes.nodes;
     let solid = |n: [usize; 3]| nodes[n[0] + nx * (n[1] + ny * n[2])] != NodeClass::Outside;
-    let margin = tolerance::SLOT_CIRCLE_MARGIN_REL_H * frame.h;
-    let reach = tolerance::SLOT_REACH_NODES;
+    let margin = tolerance::CLASSIFY.slot_circle_margin_rel_h * frame.h;
+    let reach = tolerance::CLASSIFY.slot_reach_nodes;
     // Along axis `a`: does a line through an edge of the cell leave the solid and come back?
     let thin = |ijk: [usize; 3], a: usize| {
         let (u, v) = ((a + 1) % 3, (a + 2) % 3);

@@ -142,8 +142,8 @@ pub fn size_for_target(surface: &Surface, target: usize) -> f64 {
     let d = surface.volume.cbrt();
     let (v, a) = (1.0, surface.area / (d * d));
     let estimate = |x: f64| v / x.powi(3) + 2.0 * a / (x * x);
-    let (mut lo, mut hi) = tolerance::SIZE_SEARCH_BOUNDS;
-    while (hi - lo) > tolerance::SIZE_SEARCH_REL * hi {
+    let (mut lo, mut hi) = tolerance::FRAME.size_search_bounds;
+    while (hi - lo) > tolerance::FRAME.size_search_rel * hi {
         let mid = 0.5 * (lo + hi);
         if estimate(mid) > target {
             lo = mid;
@@ -154,11 +154,11 @@ pub fn size_for_target(surface: &Surface, target: usize) -> f64 {
     hi * d
 }
 
-/// Refuse a cell size that does not fit [`tolerance::MIN_CELLS_ACROSS`] cells across the part's
+/// Refuse a cell size that does not fit [`tolerance::Frame::min_cells_across`] cells across the part's
 /// thinnest extent in the grid's frame (a plate, a needle): its grid could not represent it.
 pub fn check_thickness(frame_bbox: &Aabb, h: f64) -> Result<(), GridError> {
     let thickness = frame_bbox.extent().min_element();
-    let cells = tolerance::MIN_CELLS_ACROSS;
+    let cells = tolerance::FRAME.min_cells_across;
     if thickness < cells * h {
         // Slightly under the limit, so that the suggestion passes this check itself.
         return Err(GridError::TooThin { thickness, cells, h, suggest: thickness / cells * 0.999 });
@@ -169,14 +169,15 @@ pub fn check_thickness(frame_bbox: &Aabb, h: f64) -> Result<(), GridError> {
 /// Refuse a grid that could not be meshed in `avail_bytes` of memory (or that would overflow
 /// the u32 node ids), before anything large is allocated.
 pub fn check_fits(surface: &Surface, frame: &GridFrame, avail_bytes: u64) -> Result<(), GridError> {
-    let per_hex = tolerance::BYTES_PER_HEX_ESTIMATE;
+    let per_hex = tolerance::FRAME.bytes_per_hex_estimate;
     // Node classes + cell flags, plus the mesh itself.
     let need = frame.node_count() as f64 * 2.0 + frame.cell_count() as f64 + estimate_hexes(surface, frame.h) * per_hex;
-    let too_many = frame.node_count() > tolerance::MAX_NODES;
+    let too_many = frame.node_count() > tolerance::FRAME.max_nodes;
     if need > avail_bytes as f64 || too_many {
         // Memory scales with h^-3 at worst; suggest a size with 20 % headroom.
         let ratio = (need / (0.8 * avail_bytes as f64)).max(1.0);
-        let ratio = if too_many { ratio.max(frame.node_count() as f64 / tolerance::MAX_NODES as f64) } else { ratio };
+        let ratio =
+            if too_many { ratio.max(frame.node_count() as f64 / tolerance::FRAME.max_nodes as f64) } else { ratio };
         return Err(GridError::TooLarge {
             cells: frame.cell_count(),
             nodes: frame.node_count(),

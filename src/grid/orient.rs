@@ -5,15 +5,14 @@
 //! planar-patch normals among the largest patches; the one that aligns the most planar area with
 //! its axes wins. A planar-face frame wins a tie with the box: it is the exact version of the same
 //! frame (the box is a numerical optimum, off by a small angle), and planes through faces need the
-//! exact one. A part with no planar faces gets the box. `--frame aabb` keeps
-//! the input's own axes.
+//! exact one. A part with no planar faces gets the box. `--frame aabb` keeps the input's own axes.
 //!
 //! In the chosen frame every aligned planar patch gives a grid-plane offset along its axis (the
-//! area-weighted mean of its vertices). Offsets closer than [`tolerance::MIN_CELL_REL_H`] of a
-//! cell are merged, the larger patch keeping its plane. The surface is then rotated into the
-//! frame and the vertices of every patch whose plane was kept are snapped onto it (they move by
-//! no more than the planarity tolerance), so that those faces lie exactly on grid planes and the
-//! exact classification sees the nodes there as on the boundary.
+//! area-weighted mean of its vertices). Offsets closer than [`tolerance::Frame::min_cell_rel_h`] of
+//! a cell are merged, the larger patch keeping its plane. The surface is then rotated into the
+//! frame and the vertices of every patch whose plane was kept are snapped onto it (they move by no
+//! more than the planarity tolerance), so that those faces lie exactly on grid planes and the exact
+//! classification sees the nodes there as on the boundary.
 use crate::cgal::{box_edges, oriented_bounding_box, CgalError};
 use crate::features::FeatureModel;
 use crate::grid::frame::{off_axis, Circle};
@@ -43,7 +42,8 @@ pub struct FrameReport {
     pub aligned_area: f64,
     /// Grid planes placed through planar faces (and flat parts of curved patches), per axis.
     pub planes: [usize; 3],
-    /// Flat parts of curved patches offered a plane (see `FLAT_PART_MIN_AREA_REL_H2`).
+    /// Flat parts of curved patches offered a plane (see
+    /// `tolerance::FRAME.flat_part_min_area_rel_h2`).
     pub flat_parts: usize,
     /// Face offsets merged into a neighbouring plane because they were closer than the minimum
     /// cell thickness.
@@ -64,7 +64,7 @@ pub struct FrameReport {
 pub type Rotation = DMat3;
 
 fn aligned_area(features: &FeatureModel, axes: &[DVec3; 3]) -> f64 {
-    let c = tolerance::ALIGN_ANGLE_DEG.to_radians().cos();
+    let c = tolerance::FRAME.align_angle_deg.to_radians().cos();
     features
         .patches
         .iter()
@@ -80,7 +80,7 @@ fn frame_from(n1: DVec3, n2: DVec3) -> [DVec3; 3] {
 }
 
 fn obb_axes(s: &Surface) -> Result<[DVec3; 3], CgalError> {
-    let step = s.vertices.len().div_ceil(tolerance::OBB_MAX_POINTS).max(1);
+    let step = s.vertices.len().div_ceil(tolerance::FRAME.obb_max_points).max(1);
     let pts: Vec<DVec3> = s.vertices.iter().step_by(step).copied().collect();
     let c = oriented_bounding_box(&pts)?;
     if let Some(e) = box_edges(&c) {
@@ -105,7 +105,7 @@ fn canonical_axes(s: &Surface, axes: [DVec3; 3]) -> [DVec3; 3] {
         (lo, hi)
     };
     let mut order: Vec<(f64, usize)> = axes.iter().enumerate().map(|(i, &a)| (extent(a).1 - extent(a).0, i)).collect();
-    let tol = tolerance::ROUND_OFF_REL * s.bbox.diagonal();
+    let tol = tolerance::FRAME.round_off_rel * s.bbox.diagonal();
     order.sort_by(|x, y| if (x.0 - y.0).abs() <= tol { x.1.cmp(&y.1) } else { y.0.total_cmp(&x.0) });
     let (mut area, mut centroid) = (0.0, DVec3::ZERO);
     for t in 0..s.triangles.len() {
@@ -141,8 +141,8 @@ pub fn choose(s: &Surface, features: &FeatureModel, choice: FrameChoice) -> Resu
             let mut best = (obb, "obb", aligned_area(features, &obb));
             let mut planar: Vec<usize> = (0..features.patches.len()).filter(|&p| features.patches[p].planar).collect();
             planar.sort_by(|&a, &b| features.patches[b].area.total_cmp(&features.patches[a].area).then(a.cmp(&b)));
-            planar.truncate(tolerance::FRAME_CANDIDATE_PATCHES);
-            let c = tolerance::ALIGN_ANGLE_DEG.to_radians().cos();
+            planar.truncate(tolerance::FRAME.candidate_patches);
+            let c = tolerance::FRAME.align_angle_deg.to_radians().cos();
             let n = |p: usize| DVec3::from_array(features.patches[p].normal);
             let mut any_pair = false;
             for (i, &a) in planar.iter().enumerate() {
@@ -156,9 +156,9 @@ pub fn choose(s: &Surface, features: &FeatureModel, choice: FrameChoice) -> Resu
                     // Planar-face frames are exact (the box is an optimum found numerically): they
                     // win ties with the box; among themselves the first (largest faces) wins.
                     let beats = if best.1 == "obb" {
-                        area >= best.2 * (1.0 - tolerance::ROUND_OFF_REL)
+                        area >= best.2 * (1.0 - tolerance::FRAME.round_off_rel)
                     } else {
-                        area > best.2 * (1.0 + tolerance::ROUND_OFF_REL)
+                        area > best.2 * (1.0 + tolerance::FRAME.round_off_rel)
                     };
                     if area > 0.0 && beats {
                         best = (axes, "planar faces", area);
@@ -172,7 +172,7 @@ pub fn choose(s: &Surface, features: &FeatureModel, choice: FrameChoice) -> Resu
                 let e1 = obb.iter().copied().min_by(|x, y| x.dot(n0).abs().total_cmp(&y.dot(n0).abs())).unwrap();
                 let axes = frame_from(n0, e1);
                 let area = aligned_area(features, &axes);
-                if area >= best.2 * (1.0 - tolerance::ROUND_OFF_REL) {
+                if area >= best.2 * (1.0 - tolerance::FRAME.round_off_rel) {
                     best = (axes, "planar faces", area);
                 }
             }
@@ -213,10 +213,10 @@ fn mean_along(s: &Surface, verts: &[u32], a: usize) -> f64 {
 /// not a planar face, but its flat part needs a grid plane as much as a planar face does: a CAD
 /// edge along it between grid planes is captured by a chain of nodes pulled across the cells.
 /// Aligned triangles of one patch within the planarity tolerance of one offset make a part; it
-/// counts when it spans at least [`tolerance::FLAT_PART_MIN_EXTENT_REL_H`] cells in both
-/// directions of its plane and covers [`tolerance::FLAT_PART_MIN_AREA_REL_H2`] cells.
+/// counts when it spans at least [`tolerance::Frame::flat_part_min_extent_rel_h`] cells in both
+/// directions of its plane and covers [`tolerance::Frame::flat_part_min_area_rel_h2`] cells.
 fn flat_parts(out: &Surface, features: &FeatureModel, c: f64, h: f64) -> Vec<(usize, f64, f64, Vec<u32>)> {
-    let tol = tolerance::PLANAR_REL_DIAG * out.bbox.diagonal();
+    let tol = tolerance::INPUT.planar_rel_diag * out.bbox.diagonal();
     // (patch, axis, offset, area, triangle) of every aligned triangle of a curved patch.
     let mut aligned: Vec<(u32, usize, f64, f64, usize)> = Vec::new();
     for (t, tri) in out.triangles.iter().enumerate() {
@@ -243,9 +243,9 @@ fn flat_parts(out: &Surface, features: &FeatureModel, c: f64, h: f64) -> Vec<(us
         }
         let b = Aabb::of(pts.iter().copied());
         let extent = b.max - b.min;
-        let spans = (0..3).filter(|&k| k != a).all(|k| extent[k] >= tolerance::FLAT_PART_MIN_EXTENT_REL_H * h);
+        let spans = (0..3).filter(|&k| k != a).all(|k| extent[k] >= tolerance::FRAME.flat_part_min_extent_rel_h * h);
         let area: f64 = run.iter().map(|u| u.3).sum();
-        if spans && area >= tolerance::FLAT_PART_MIN_AREA_REL_H2 * h * h {
+        if spans && area >= tolerance::FRAME.flat_part_min_area_rel_h2 * h * h {
             parts.push((a, area, mean, verts));
         }
     }
@@ -253,38 +253,39 @@ fn flat_parts(out: &Surface, features: &FeatureModel, c: f64, h: f64) -> Vec<(us
 }
 
 /// Grid-plane offsets `(axis, offset)` that pass a column of k by k cells through every small
-/// circular CAD loop lying across a frame axis: k + 1 planes along each axis of the circle's
-/// plane, evenly from minus to plus [`tolerance::CIRCLE_COLUMN_HALF_REL_R`] of its radius. Across
-/// a hole narrower than about three cells an arbitrary grid may have no cell that misses the
-/// solid, and the "keep every cell that touches it" rule fills the hole; the column keeps it
-/// open, with 4k boundary nodes round it for its curves' chains: k is the fewest (from 2) whose
-/// chords, spread evenly round the circle, lie within [`tolerance::CAPTURE_REL_H`] of it, as long
-/// as the cells stay [`tolerance::CIRCLE_COLUMN_MIN_CELL_REL_H`] wide, or up to three if their
-/// chords then lie within [`tolerance::CIRCLE_COLUMN_SAG_REL_DIAG`] of the diagonal, with cells
-/// down to [`tolerance::CIRCLE_COLUMN_MIN_FINE_CELL_REL_H`], and one more where the loop's own
-/// polygon stands out of the chords of those 4k nodes by more than
-/// [`tolerance::CIRCLE_LOOP_OFF_REL_DIAG`] of the diagonal but not of 4(k + 1). Circles of radius up
-/// to [`tolerance::CIRCLE_COLUMN_MAX_REL_H`] cells are taken, and none whose cells would be
-/// thinner than the thinnest cell. Circles up to [`tolerance::CIRCLE_EVEN_MAX_REL_H`] cells get
-/// a column of the fewest cells, no wider than the others, that keeps their chords within
-/// [`tolerance::CIRCLE_COLUMN_SAG_REL_DIAG`] of the diagonal: the column spreads their boundary
-/// nodes evenly where the staircase of cells round them would not. A larger circle round the same axis (a counterbore or a
-/// countersink above the hole), up to [`tolerance::CIRCLE_RING_MAX_REL_H`] cells, gets two
-/// planes more, the thinnest cell outside the column's but inside its own circle, so that the
-/// cells between them open up to it as well.
+/// circular CAD loop lying across a frame axis: k + 1 planes along each axis of the circle's plane,
+/// evenly from minus to plus [`tolerance::Frame::circle_column_half_rel_r`] of its radius. Across a
+/// hole narrower than about three cells an arbitrary grid may have no cell that misses the solid,
+/// and the "keep every cell that touches it" rule fills the hole; the column keeps it open, with 4k
+/// boundary nodes round it for its curves' chains: k is the fewest (from 2) whose chords, spread
+/// evenly round the circle, lie within [`tolerance::Measure::capture_rel_h`] of it, as long as the
+/// cells stay [`tolerance::Frame::circle_column_min_cell_rel_h`] wide, or up to three if their
+/// chords then lie within [`tolerance::Frame::circle_column_sag_rel_diag`] of the diagonal, with
+/// cells down to [`tolerance::Frame::circle_column_min_fine_cell_rel_h`], and one more where the
+/// loop's own polygon stands out of the chords of those 4k nodes by more than
+/// [`tolerance::Frame::circle_loop_off_rel_diag`] of the diagonal but not of 4(k + 1). Circles of
+/// radius up to [`tolerance::Frame::circle_column_max_rel_h`] cells are taken, and none whose cells
+/// would be thinner than the thinnest cell. Circles up to
+/// [`tolerance::Frame::circle_even_max_rel_h`] cells get a column of the fewest cells, no wider
+/// than the others, that keeps their chords within [`tolerance::Frame::circle_column_sag_rel_diag`]
+/// of the diagonal: the column spreads their boundary nodes evenly where the staircase of cells
+/// round them would not. A larger circle round the same axis (a counterbore or a countersink above
+/// the hole), up to [`tolerance::Frame::circle_ring_max_rel_h`] cells, gets two planes more, the
+/// thinnest cell outside the column's but inside its own circle, so that the cells between them
+/// open up to it as well.
 fn circle_columns(
     out: &Surface,
     features: &FeatureModel,
     h: f64,
     arcs: bool,
 ) -> (Vec<(usize, f64)>, Vec<Circle>, [usize; 3]) {
-    let min_gap = tolerance::MIN_CELL_REL_H * h;
+    let min_gap = tolerance::FRAME.min_cell_rel_h * h;
     // (axis, centre, radius, its points or none for an arc, an arc?) of every round loop and arc.
     let mut circles: Vec<(usize, DVec3, f64, Vec<DVec3>, bool)> = Vec::new();
     // The curves that are round loops.
     let mut loops = vec![false; features.curves.len()];
     for (i, curve) in features.curves.iter().enumerate() {
-        if !curve.closed || curve.vertices.len() < tolerance::CIRCLE_MIN_VERTICES {
+        if !curve.closed || curve.vertices.len() < tolerance::FRAME.circle_min_vertices {
             continue;
         }
         let pts: Vec<DVec3> = curve.vertices.iter().map(|&v| out.vertices[v as usize]).collect();
@@ -294,7 +295,7 @@ fn circle_columns(
         // The axis the circle lies across: its thinnest extent.
         let a = (0..3).min_by(|&i, &j| e[i].total_cmp(&e[j])).unwrap();
         let r = pts.iter().map(|&q| off_axis(q - centre, a)).sum::<f64>() / pts.len() as f64;
-        let tol = tolerance::CIRCLE_ROUND_REL_R * r;
+        let tol = tolerance::FRAME.circle_round_rel_r * r;
         if pts.iter().all(|&q| (off_axis(q - centre, a) - r).abs() <= tol && (q[a] - centre[a]).abs() <= tol) {
             circles.push((a, centre, r, pts, false));
             loops[i] = true;
@@ -316,29 +317,29 @@ fn circle_columns(
     let mut placed: Vec<(usize, DVec3, f64)> = Vec::new();
     for (a, centre, r, pts, arc) in &circles {
         let (a, centre, r, arc) = (*a, *centre, *r, *arc);
-        let half = tolerance::CIRCLE_COLUMN_HALF_REL_R * r;
+        let half = tolerance::FRAME.circle_column_half_rel_r * r;
         let around = placed
             .iter()
-            .find(|&&(pa, pc, _)| pa == a && off_axis(pc - centre, a) <= tolerance::CIRCLE_ROUND_REL_R * r);
-        if arc && (around.is_some() || r > tolerance::CIRCLE_COLUMN_MAX_REL_H * h) {
+            .find(|&&(pa, pc, _)| pa == a && off_axis(pc - centre, a) <= tolerance::FRAME.circle_round_rel_r * r);
+        if arc && (around.is_some() || r > tolerance::FRAME.circle_column_max_rel_h * h) {
             continue;
         }
-        let ring = around.filter(|_| r <= tolerance::CIRCLE_RING_MAX_REL_H * h);
+        let ring = around.filter(|_| r <= tolerance::FRAME.circle_ring_max_rel_h * h);
         let (offsets, half) = if let Some(&(_, _, inner)) = ring {
             // At least the thinnest cell outside the column, with a margin over the round-off of
             // `centre ± half` so that `to_frame` does not merge the two planes; its cells' outer
             // corners, at half * sqrt(2), must lie inside the circle (a second rim of the same
             // hole never fits).
-            let half = half.max(inner + min_gap * (1.0 + tolerance::ROUND_OFF_REL.sqrt()));
-            if half * std::f64::consts::SQRT_2 >= r * (1.0 - tolerance::CIRCLE_ROUND_REL_R) {
+            let half = half.max(inner + min_gap * (1.0 + tolerance::FRAME.round_off_rel.sqrt()));
+            if half * std::f64::consts::SQRT_2 >= r * (1.0 - tolerance::FRAME.circle_round_rel_r) {
                 continue;
             }
             (vec![-half, half], half)
-        } else if r <= tolerance::CIRCLE_EVEN_MAX_REL_H * h {
+        } else if r <= tolerance::FRAME.circle_even_max_rel_h * h {
             // k cells across: the fewest whose ring of 4k boundary nodes, spread evenly round the
             // circle, keeps its chords within the capture tolerance of it, but no more than keep
             // the cells at least the column's thinnest.
-            let widest = (2.0 * half / (tolerance::CIRCLE_COLUMN_MIN_CELL_REL_H * h)).floor() as usize;
+            let widest = (2.0 * half / (tolerance::FRAME.circle_column_min_cell_rel_h * h)).floor() as usize;
             if widest < 2 {
                 continue;
             }
@@ -346,14 +347,15 @@ fn circle_columns(
             let fewest = |most: usize, within: f64| (2..=most).find(|&k| sag(k) <= within).unwrap_or(most);
             // And, up to three by three with cells down to the finer width, the fewest whose
             // chords keep within the share of the diagonal that the Hausdorff distance allows.
-            let finest = (2.0 * half / (tolerance::CIRCLE_COLUMN_MIN_FINE_CELL_REL_H * h)).floor() as usize;
-            let within_diag = tolerance::CIRCLE_COLUMN_SAG_REL_DIAG * out.bbox.diagonal();
-            let k = if r <= tolerance::CIRCLE_COLUMN_MAX_REL_H * h {
-                let k = fewest(widest, tolerance::CAPTURE_REL_H * h).max(fewest(finest.min(3).max(2), within_diag));
+            let finest = (2.0 * half / (tolerance::FRAME.circle_column_min_fine_cell_rel_h * h)).floor() as usize;
+            let within_diag = tolerance::FRAME.circle_column_sag_rel_diag * out.bbox.diagonal();
+            let k = if r <= tolerance::FRAME.circle_column_max_rel_h * h {
+                let k =
+                    fewest(widest, tolerance::MEASURE.capture_rel_h * h).max(fewest(finest.min(3).max(2), within_diag));
                 // One more where the loop itself, the input's polygon, lies farther from the chords
                 // of 4k nodes on it than the Hausdorff distance the mesh aims at, and k + 1 would
                 // not; its cells no thinner than the finer width.
-                let most = tolerance::CIRCLE_LOOP_OFF_REL_DIAG * out.bbox.diagonal();
+                let most = tolerance::FRAME.circle_loop_off_rel_diag * out.bbox.diagonal();
                 if !arc
                     && k + 1 <= finest
                     && loop_off(pts, a, centre, 4 * k) > most
@@ -386,10 +388,11 @@ fn circle_columns(
     (cols, loops, arc_planes)
 }
 
-/// The circular arcs along a curve's points: maximal runs of at least [`tolerance::ARC_MIN_POINTS`]
-/// points on one circle across a frame axis (within [`tolerance::CIRCLE_ROUND_REL_R`] of its
-/// radius), stepping evenly ([`tolerance::ARC_MAX_STEP_DEG`], [`tolerance::ARC_STEP_SPREAD`]) and
-/// turning through [`tolerance::ARC_MIN_TURN_DEG`] or more; `(axis, centre, radius)` each.
+/// The circular arcs along a curve's points: maximal runs of at least
+/// [`tolerance::Frame::arc_min_points`] points on one circle across a frame axis (within
+/// [`tolerance::Frame::circle_round_rel_r`] of its radius), stepping evenly
+/// ([`tolerance::Frame::arc_max_step_deg`], [`tolerance::Frame::arc_step_spread`]) and turning
+/// through [`tolerance::Frame::arc_min_turn_deg`] or more; `(axis, centre, radius)` each.
 fn arcs_of(pts: &[DVec3]) -> Vec<(usize, DVec3, f64)> {
     let n = pts.len();
     let mut out = Vec::new();
@@ -413,7 +416,7 @@ fn arcs_of(pts: &[DVec3]) -> Vec<(usize, DVec3, f64)> {
         };
         let fits = |i: usize, j: usize| {
             let (centre, r) = through(pts[i], pts[(i + j) / 2], pts[j])?;
-            let tol = tolerance::CIRCLE_ROUND_REL_R * r;
+            let tol = tolerance::FRAME.circle_round_rel_r * r;
             let (mut turn, mut least, mut most) = (0.0, f64::INFINITY, 0.0f64);
             for k in i..=j {
                 let p = pts[k];
@@ -427,13 +430,13 @@ fn arcs_of(pts: &[DVec3]) -> Vec<(usize, DVec3, f64)> {
                 }
             }
             // A tessellated arc steps evenly; a straight run beside it fits a wide circle too.
-            (most <= tolerance::ARC_MAX_STEP_DEG.to_radians() && most <= tolerance::ARC_STEP_SPREAD * least)
+            (most <= tolerance::FRAME.arc_max_step_deg.to_radians() && most <= tolerance::FRAME.arc_step_spread * least)
                 .then_some((centre, r, turn))
         };
         let mut i = 0;
-        while i + tolerance::ARC_MIN_POINTS <= n {
+        while i + tolerance::FRAME.arc_min_points <= n {
             let mut best = None;
-            let mut j = i + tolerance::ARC_MIN_POINTS - 1;
+            let mut j = i + tolerance::FRAME.arc_min_points - 1;
             while j < n {
                 match fits(i, j) {
                     Some(f) => best = Some((j, f)),
@@ -442,7 +445,7 @@ fn arcs_of(pts: &[DVec3]) -> Vec<(usize, DVec3, f64)> {
                 j += 1;
             }
             match best {
-                Some((j, (centre, r, turn))) if turn >= tolerance::ARC_MIN_TURN_DEG.to_radians() => {
+                Some((j, (centre, r, turn))) if turn >= tolerance::FRAME.arc_min_turn_deg.to_radians() => {
                     let mut c3 = pts[i];
                     c3[b] = centre.x;
                     c3[c] = centre.y;
@@ -462,9 +465,10 @@ const LOOP_CHORD_SAMPLES: usize = 8;
 
 /// How far a closed loop round `centre`, across axis `a`, and a ring of `n` nodes on it, spread
 /// evenly in angle, lie from each other at most (both ways, across the axis), at the worst of
-/// [`LOOP_TURNS`] turns of the ring within one step: the input's own polygon, not the circle it stands for, is what the
-/// mesh's chords are measured against (the bracket's small hole, a 16-gon, is 0.115 to 0.119 % of
-/// the diagonal off any ring of 12 nodes on it, but at most 0.089 % off rings of 16).
+/// [`LOOP_TURNS`] turns of the ring within one step: the input's own polygon, not the circle it
+/// stands for, is what the mesh's chords are measured against (a hole tessellated as a 16-gon of
+/// 1.9 cells' radius is 0.115 to 0.119 % of the diagonal off any ring of 12 nodes on it, but at
+/// most 0.089 % off rings of 16).
 fn loop_off(pts: &[DVec3], a: usize, centre: DVec3, n: usize) -> f64 {
     let (b, c) = ((a + 1) % 3, (a + 2) % 3);
     let mut poly: Vec<(f64, glam::DVec2)> = pts
@@ -555,13 +559,13 @@ pub fn to_frame_with(
         *v = rotation * *v;
     }
     // The box in the frame, not the input's: tolerances relative to its diagonal must not depend
-    // on how the part lies in the file (a rotated featuretype's box has a diagonal 1.4 times as
-    // long, and its holes got other columns).
+    // on how the part lies in the file (a part rotated in its file had a box 1.4 times as long
+    // diagonally, and its holes got other columns).
     out.bbox = Aabb::of(out.vertices.iter().copied());
     let diagonal = out.bbox.diagonal();
     // Offsets of aligned flat faces, per axis: (area, offset, face), a face being a list of
     // vertices to snap.
-    let c = tolerance::ALIGN_ANGLE_DEG.to_radians().cos();
+    let c = tolerance::FRAME.align_angle_deg.to_radians().cos();
     let mut offsets: [Vec<(f64, f64, usize)>; 3] = Default::default();
     let mut faces: Vec<Vec<u32>> = Vec::new();
     let mut patch_verts: Vec<Vec<u32>> = vec![Vec::new(); features.patches.len()];
@@ -594,14 +598,14 @@ pub fn to_frame_with(
         offsets[a].push((0.0, off, column_face));
     }
     report.circles = circles;
-    let min_gap = tolerance::MIN_CELL_REL_H * h;
+    let min_gap = tolerance::FRAME.min_cell_rel_h * h;
     let mut planes: [Vec<f64>; 3] = Default::default();
     for a in 0..3 {
         let list = &mut offsets[a];
         // Larger faces first; faces of equal area (to round-off: a rotated copy of the part must
         // make the same choices) by their offset along the axis.
         list.sort_by(|x, y| {
-            if (x.0 - y.0).abs() <= tolerance::ROUND_OFF_REL * x.0.max(y.0) {
+            if (x.0 - y.0).abs() <= tolerance::FRAME.round_off_rel * x.0.max(y.0) {
                 x.1.total_cmp(&y.1)
             } else {
                 y.0.total_cmp(&x.0)
@@ -610,7 +614,7 @@ pub fn to_frame_with(
         let mut kept: Vec<(f64, Vec<usize>)> = Vec::new();
         for &(_, off, p) in list.iter() {
             match kept.iter_mut().find(|(k, _)| (k - off).abs() < min_gap) {
-                Some((k, ps)) if (*k - off).abs() <= tolerance::PLANAR_REL_DIAG * diagonal => ps.push(p),
+                Some((k, ps)) if (*k - off).abs() <= tolerance::INPUT.planar_rel_diag * diagonal => ps.push(p),
                 Some(_) if p != column_face => report.merged_offsets += 1,
                 Some(_) => {}
                 None => kept.push((off, vec![p])),
@@ -663,8 +667,8 @@ mod tests {
         let fine = loop_off(&polygon(256, 1.0, centre, 0), 0, centre, 12);
         let sag = 1.0 - (std::f64::consts::PI / 12.0).cos();
         assert!((fine - sag).abs() < 0.02 * sag, "{fine} against {sag}");
-        // A 16-gon (the bracket's small hole) is half as far again from any 12 nodes on it: its
-        // corners stand out of their chords; 16 nodes come nearer.
+        // A 16-gon (a small hole as CAD exporters write it) is half as far again from any 12 nodes
+        // on it: its corners stand out of their chords; 16 nodes come nearer.
         let coarse = polygon(16, 1.0, centre, 2);
         let twelve = loop_off(&coarse, 2, centre, 12);
         let sixteen = loop_off(&coarse, 2, centre, 16);

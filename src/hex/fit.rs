@@ -46,7 +46,7 @@ fn boundary_nodes(mesh: &HexMesh) -> Vec<u32> {
 
 /// Does the sculpted boundary already lie on the surface? True when every boundary node is
 /// exactly on it (grid class `Boundary`) and so is the centre of every boundary quad: then every
-/// boundary quad lies on a planar face that the grid planes pass through (a box, an L-block or a
+/// boundary quad lies on a planar face that the grid planes pass through (a box, an L or a
 /// stepped block in an aligned grid), and the sculpted mesh is the final one.
 pub fn boundary_captured(
     mesh: &HexMesh,
@@ -61,7 +61,7 @@ pub fn boundary_captured(
     }
     let centres: Vec<DVec3> =
         quads.iter().map(|q| q.iter().map(|&n| mesh.nodes[n as usize]).sum::<DVec3>() * 0.25).collect();
-    let tol = tolerance::ON_SURFACE_REL_H * h;
+    let tol = tolerance::FIT.on_surface_rel_h * h;
     Ok(surface.closest_points(&centres)?.iter().zip(&centres).all(|((p, _), c)| (*p - *c).length() <= tol))
 }
 
@@ -116,13 +116,13 @@ fn relax_boundary(
     }
     nbrs.sort_unstable();
     nbrs.dedup();
-    for _ in 0..tolerance::BOUNDARY_RELAX_SWEEPS {
+    for _ in 0..tolerance::FIT.relax_sweeps {
         let mut items: Vec<(Role, DVec3)> = Vec::new();
         let mut who: Vec<u32> = Vec::new();
         for run in nbrs.chunk_by(|a, b| a.0 == b.0) {
             let n = run[0].0;
-            // A node free on the whole surface sits where the staircase meets a curve it does
-            // not capture: averaging would round the CAD edge off, so it stays at its closest point.
+            // A node free on the whole surface sits where the staircase meets a curve it does not
+            // capture: averaging would round the CAD edge off, so it stays at its closest point.
             if matches!(roles[n as usize], Role::Corner(_) | Role::Free | Role::Surface) {
                 continue;
             }
@@ -148,7 +148,7 @@ fn relax_boundary(
 pub fn corner_sine(c: DVec3, a: DVec3, b: DVec3, n: DVec3) -> f64 {
     let (u, v) = (a - c, b - c);
     let l = u.length() * v.length();
-    if l <= tolerance::DEGENERATE_LENGTH_SQ {
+    if l <= tolerance::MEASURE.degenerate_length_sq {
         return -1.0;
     }
     u.cross(v).dot(n) / l
@@ -222,20 +222,20 @@ struct QuadCorners {
 
 impl QuadCorners {
     fn better_than(self, o: QuadCorners) -> bool {
-        self.folded < o.folded || (self.folded == o.folded && self.min > o.min + tolerance::OPTIMISE_MIN_GAIN)
+        self.folded < o.folded || (self.folded == o.folded && self.min > o.min + tolerance::SMOOTH.optimise_min_gain)
     }
 }
 
-/// Untangle the pillowed boundary on the surface before anything is placed under it. Projection
-/// and relaxation leave quads folded over where the staircase crosses a curve at a shallow angle
-/// or a wall thinner than a few cells: a pillow hex on such a quad is inverted before it is made,
-/// and no later move of its inner nodes can turn it back. Each pass takes the nodes of quads whose
-/// worst corner (sine about the surface normal) is below `BOUNDARY_UNTANGLE_BELOW` and moves each
-/// of their patch nodes, on its patch and within `BOUNDARY_UNTANGLE_REACH_REL_H` of where it
-/// started, to the candidate that folds the fewest corners and then makes the worst one best:
-/// the mean of its neighbours, the mean of the points that would make its quads parallelograms,
-/// half-way to either, or a step along the frame's axes. Nodes that share a quad move in
-/// different colour classes, in node order. Returns how many moves were made.
+/// Untangle the pillowed boundary on the surface before anything is placed under it. Projection and
+/// relaxation leave quads folded over where the staircase crosses a curve at a shallow angle or a
+/// wall thinner than a few cells: a pillow hex on such a quad is inverted before it is made, and no
+/// later move of its inner nodes can turn it back. Each pass takes the nodes of quads whose worst
+/// corner (sine about the surface normal) is below `tolerance::FIT.untangle_below` and moves each
+/// of their patch nodes, on its patch and within `tolerance::FIT.untangle_reach_rel_h` of where it
+/// started, to the candidate that folds the fewest corners and then makes the worst one best: the
+/// mean of its neighbours, the mean of the points that would make its quads parallelograms,
+/// half-way to either, or a step along the frame's axes. Nodes that share a quad move in different
+/// colour classes, in node order. Returns how many moves were made.
 pub fn untangle_boundary(
     mesh: &mut HexMesh,
     roles: &[Role],
@@ -249,14 +249,14 @@ pub fn untangle_boundary(
     let quads_of = |n: usize| incidence.of_node(n);
     let movable = |n: usize| matches!(roles[n], Role::Patch(_));
     let corners = CornerPoints::of(roles, h);
-    let min_edge = tolerance::MIN_EDGE_REL_H * h;
+    let min_edge = tolerance::SMOOTH.min_edge_rel_h * h;
     let mut moved = 0;
-    // Each node stays within `BOUNDARY_UNTANGLE_REACH_REL_H` of where relaxation left it: over
-    // many passes the steps would otherwise carry it across a gap of the part (a tooth's), its
+    // Each node stays within `tolerance::FIT.untangle_reach_rel_h` of where relaxation left it:
+    // over many passes the steps would otherwise carry it across a gap of the part (a tooth's), its
     // quads spanning the gap.
     let start = mesh.nodes.clone();
-    let reach = tolerance::BOUNDARY_UNTANGLE_REACH_REL_H * h;
-    for _ in 0..tolerance::BOUNDARY_UNTANGLE_PASSES {
+    let reach = tolerance::FIT.untangle_reach_rel_h * h;
+    for _ in 0..tolerance::FIT.untangle_passes {
         let normals = quad_normals(mesh, roles, on_triangle, quads, projector);
         let quad_min = |nodes: &[DVec3], qi: usize| {
             let q = quads[qi];
@@ -269,7 +269,7 @@ pub fn untangle_boundary(
         };
         let mut flagged: Vec<usize> = (0..quads.len())
             .into_par_iter()
-            .filter(|&qi| quad_min(&mesh.nodes, qi) < tolerance::BOUNDARY_UNTANGLE_BELOW)
+            .filter(|&qi| quad_min(&mesh.nodes, qi) < tolerance::FIT.untangle_below)
             .flat_map_iter(|qi| quads[qi].into_iter().map(|n| n as usize))
             .filter(|&n| movable(n))
             .collect();
@@ -410,14 +410,14 @@ const BOUNDARY_STEPS: [f64; 2] = [0.3, 0.1];
 fn offset_direction(m: DMat3, r: DVec3) -> Option<DVec3> {
     let k = r.length().max(1.0);
     // Regularised: directions no quad constrains get no component.
-    let mut dir = (m + DMat3::from_diagonal(DVec3::splat(tolerance::LSQ_REGULARISATION * k))).inverse() * r;
+    let mut dir = (m + DMat3::from_diagonal(DVec3::splat(tolerance::BOUNDARY.lsq_regularisation * k))).inverse() * r;
     // Normals that (nearly) cancel, as on both sides of a wall thinner than a cell, give no
     // direction to tuck along.
     if !dir.is_finite() || dir.length() < 0.25 {
         return None;
     }
-    if dir.length() > tolerance::PILLOW_MAX_OFFSET {
-        dir = dir.normalize() * tolerance::PILLOW_MAX_OFFSET;
+    if dir.length() > tolerance::BOUNDARY.pillow_max_offset {
+        dir = dir.normalize() * tolerance::BOUNDARY.pillow_max_offset;
     }
     Some(dir)
 }
@@ -461,7 +461,7 @@ pub fn fit_pillowed(
             e.1 += n;
         }
     }
-    let depth = tolerance::PILLOW_DEPTH_REL_H * h;
+    let depth = tolerance::BOUNDARY.pillow_depth_rel_h * h;
     let mut again = Vec::new();
     let mut tucks: Vec<(u32, DVec3, DVec3, f64)> = Vec::with_capacity(anchors.len());
     for (v, anchor) in &anchors {
@@ -488,14 +488,14 @@ pub fn fit_pillowed(
         mesh.nodes[*v as usize] = mesh.nodes[base as usize] - dir * depth;
         tucks.push((*v, mesh.nodes[base as usize], dir, depth));
     }
-    // A tucked node nearer another part of the surface than `TUCK_CLEARANCE` of its depth has
-    // gone through a feature thinner than the layer (a boss or rib narrower than a cell): its
-    // depth is halved, up to `TUCK_HALVINGS` times.
-    for _ in 0..tolerance::TUCK_HALVINGS {
+    // A tucked node nearer another part of the surface than `tolerance::BOUNDARY.tuck_clearance` of
+    // its depth has gone through a feature thinner than the layer (a boss or rib narrower than a
+    // cell): its depth is halved, up to `tolerance::BOUNDARY.tuck_halvings` times.
+    for _ in 0..tolerance::BOUNDARY.tuck_halvings {
         let items: Vec<(Role, DVec3)> = tucks.iter().map(|t| (Role::Surface, mesh.nodes[t.0 as usize])).collect();
         let mut changed = false;
         for (t, (p, _)) in tucks.iter_mut().zip(projector.project(&items)?) {
-            if (p - mesh.nodes[t.0 as usize]).length() < tolerance::TUCK_CLEARANCE * t.3 {
+            if (p - mesh.nodes[t.0 as usize]).length() < tolerance::BOUNDARY.tuck_clearance * t.3 {
                 t.3 *= 0.5;
                 mesh.nodes[t.0 as usize] = t.1 - t.2 * t.3;
                 changed = true;

@@ -53,11 +53,11 @@ pub struct CornerPoints {
 }
 
 impl CornerPoints {
-    /// The corners of `roles`, with points within [`crate::tolerance::MIN_EDGE_REL_H`] of `h`
+    /// The corners of `roles`, with points within [`crate::tolerance::Smooth::min_edge_rel_h`] of `h`
     /// counting as on them.
     pub fn of(roles: &[Role], h: f64) -> Self {
         let points = roles.iter().filter_map(|r| if let Role::Corner(p) = r { Some(*p) } else { None }).collect();
-        CornerPoints { points, tol: crate::tolerance::MIN_EDGE_REL_H * h }
+        CornerPoints { points, tol: crate::tolerance::SMOOTH.min_edge_rel_h * h }
     }
 
     pub fn near(&self, p: DVec3) -> bool {

@@ -130,7 +130,7 @@ fn boundary_view(mesh: &HexMesh, sj: &[f64], worst: &[usize]) -> String {
 
 pub fn write_html(path: &Path, report: &RunReport, mesh: &HexMesh, sj: &[f64]) -> std::io::Result<()> {
     let q = &report.quality;
-    let verdict = if report.valid() && q.min_scaled_jacobian >= crate::tolerance::BAR_SJ {
+    let verdict = if report.valid() && q.min_scaled_jacobian >= crate::tolerance::MEASURE.bar_sj {
         ("#31a354", "valid mesh, minimum scaled Jacobian ≥ 0.3")
     } else if report.valid() {
         ("#fd8d3c", "valid mesh, but some hexes are below 0.3")
@@ -188,7 +188,7 @@ Volume {vol:.6} vs solid {svol:.6}; Hausdorff distance {hd:.4} ({hdr:.3} % of th
         hang = q.hanging_nodes,
         se = q.shortest_edge_rel_h,
         sl = q.slivers,
-        slh = crate::tolerance::SLIVER_EDGE_REL_H,
+        slh = crate::tolerance::MEASURE.sliver_edge_rel_h,
         vol = q.mesh_volume,
         svol = report.surface.volume,
         hd = report.fidelity.hausdorff,

@@ -51,7 +51,7 @@ pub(super) fn measure(
         &fidelity::corner_points(world, feature_model),
         h,
     );
-    let far = tolerance::REFINE_ABOVE_REL_DIAG * world.bbox.diagonal();
+    let far = tolerance::REFINE.above_rel_diag * world.bbox.diagonal();
     let fidelity = fidelity::fidelity(&fitted.mesh, &quads, world, feature_model, h, &world_query, far)?;
     let features_captured = fidelity::feature_capture(&fitted.mesh, &quads, world, feature_model, h);
     // Side sets: each boundary face on the patch of the input triangle closest to its centre.
@@ -117,10 +117,10 @@ pub(super) fn measure(
     })
 }
 
-/// Boundary nodes lying on each CAD curve and corner (within [`tolerance::MIN_EDGE_REL_H`] of
-/// `h`, which covers the snapping of faces onto grid planes and is still far below any node
-/// spacing), found through a grid of the curves' segments; `nodes` where they stood on the
-/// surface (before `hex::capture::sag` set them off it).
+/// Boundary nodes lying on each CAD curve and corner (within [`tolerance::Smooth::min_edge_rel_h`]
+/// of `h`, which covers the snapping of faces onto grid planes and is still far below any node
+/// spacing), found through a grid of the curves' segments; `nodes` where they stood on the surface
+/// (before `hex::capture::sag` set them off it).
 fn feature_node_sets(
     nodes: &[DVec3],
     quads: &[[u32; 4]],
@@ -128,7 +128,7 @@ fn feature_node_sets(
     features: &FeatureModel,
     h: f64,
 ) -> Vec<(String, Vec<u32>)> {
-    let tol = tolerance::MIN_EDGE_REL_H * h;
+    let tol = tolerance::SMOOTH.min_edge_rel_h * h;
     let grid = fidelity::segment_grid(&fidelity::curve_segments(world, features), h);
     let mut boundary: Vec<u32> = quads.iter().flatten().copied().collect();
     boundary.sort_unstable();

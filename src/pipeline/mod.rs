@@ -36,7 +36,7 @@ use std::time::Instant;
 /// How the cell size is chosen.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Size {
-    /// About [`tolerance::DEFAULT_TARGET_HEXES`] hexes.
+    /// About [`tolerance::Frame::default_target_hexes`] hexes.
     Auto,
     /// Cell edge length, in the units of the input.
     Absolute(f64),
@@ -58,7 +58,8 @@ pub enum Boundary {
     None,
 }
 
-/// How the sculpted boundary is assigned to the CAD model before nodes move (see `hex::capture::assign`).
+/// How the sculpted boundary is assigned to the CAD model before nodes move (see
+/// `hex::capture::assign`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Capture {
@@ -66,8 +67,9 @@ pub enum Capture {
     Nearest,
     /// Global assignment: corners on nodes, curves on chains of edges, patches by region.
     Chains,
-    /// The sculpting paper's rule for ambiguous moves, node by node (`hex::capture::assign::paper_patches`);
-    /// CAD edges captured where the grid folds along them, as with `Nearest`.
+    /// The sculpting paper's rule for ambiguous moves, node by node
+    /// (`hex::capture::assign::paper_patches`); CAD edges captured where the grid folds along them,
+    /// as with `Nearest`.
     Paper,
 }
 
@@ -79,7 +81,7 @@ pub struct Params {
     pub capture: Capture,
     /// Memory the run may use, in bytes; `None`: what the system says is available.
     pub memory_limit: Option<u64>,
-    /// Feature angle in degrees (see [`tolerance::FEATURE_ANGLE_DEG`]).
+    /// Feature angle in degrees (see [`tolerance::Input::feature_angle_deg`]).
     pub feature_angle: f64,
     /// How the grid is oriented.
     pub frame: FrameChoice,
@@ -90,11 +92,12 @@ pub struct Params {
     /// Pillow the hexes along each side of long re-entrant curves whose chains turn once more
     /// (see [`crate::hex::boundary::reentrant::split_reentrant`]).
     pub reentrant_rows: bool,
-    /// Where the mesh strays farther than [`tolerance::REFINE_ABOVE_REL_DIAG`] of the diagonal,
+    /// Where the mesh strays farther than [`tolerance::Refine::above_rel_diag`] of the diagonal,
     /// mesh again with the sculpted grid refined there (see [`run`]). Off by default: so far the
-    /// refined meshes stray farther (see `tolerance::REFINE_REACH_REL_H`).
+    /// refined meshes stray farther (see `tolerance::REFINE.reach_rel_h`).
     pub refine: bool,
-    /// Keep every boundary node on the surface: no offset by half the quads' sag (see `hex::capture::sag`).
+    /// Keep every boundary node on the surface: no offset by half the quads' sag (see
+    /// `hex::capture::sag`).
     pub on_surface: bool,
     /// Run every stage's `validate()` (always on in debug builds).
     pub validate: bool,
@@ -107,7 +110,7 @@ impl Default for Params {
             boundary: Boundary::Pillow,
             capture: Capture::Chains,
             memory_limit: None,
-            feature_angle: tolerance::FEATURE_ANGLE_DEG,
+            feature_angle: tolerance::INPUT.feature_angle_deg,
             frame: FrameChoice::Auto,
             blocks: true,
             smooth: true,
@@ -190,21 +193,22 @@ pub fn cell_size(surface: &Surface, size: Size) -> f64 {
     match size {
         Size::Absolute(h) => h,
         Size::Cells(n) => frame::size_for_target(surface, n),
-        Size::Auto => frame::size_for_target(surface, tolerance::DEFAULT_TARGET_HEXES),
+        Size::Auto => frame::size_for_target(surface, tolerance::FRAME.default_target_hexes),
     }
 }
 
 /// Mesh `soup`. `progress` receives one line as each stage ends. With `params.refine`, where the
-/// mesh strays farther than [`tolerance::REFINE_ABOVE_REL_DIAG`] of the diagonal from the input
-/// (a rounded tip or a small hole the cells cannot follow), the part is meshed again with the
-/// sculpted hexes round the samples that far off split by three ([`crate::hex::refine`]), up to
-/// [`tolerance::REFINE_ROUNDS`] rounds, each round refining round the samples of all rounds
+/// mesh strays farther than [`tolerance::Refine::above_rel_diag`] of the diagonal from the input (a
+/// rounded tip or a small hole the cells cannot follow), the part is meshed again with the sculpted
+/// hexes round the samples that far off split by three ([`crate::hex::refine`]), up to
+/// [`tolerance::Refine::rounds`] rounds, each round refining round the samples of all rounds
 /// before; the mesh kept is the nearest one fit for analysis whose worst hex is no worse than the
-/// first mesh's or above [`tolerance::FOCUS_BELOW_SJ`]. A failed round keeps the best mesh before.
+/// first mesh's or above [`tolerance::Smooth::focus_below_sj`]. A failed round keeps the best mesh
+/// before.
 pub fn run(soup: &TriangleSoup, params: &Params, progress: &dyn Fn(&str)) -> Result<RunOutput, PipelineError> {
     let start = Instant::now();
     let first = run_once(soup, params, &[], progress)?;
-    let bar = tolerance::REFINE_ABOVE_REL_DIAG;
+    let bar = tolerance::REFINE.above_rel_diag;
     if !params.refine || first.report.fidelity.hausdorff_rel <= bar || first.report.grid.boundary_captured {
         return Ok(first);
     }

@@ -58,10 +58,10 @@ pub(super) fn surface_and_features(
     Ok((world, feature_model))
 }
 
-/// Place the grid over `world`: the frame's rotation, the cell size `params` asks for (one
-/// chosen for a hex count no larger than fits [`tolerance::MIN_CELLS_ACROSS`] cells across the
-/// part, and grown for the columns along circular arcs, see [`size_for_arcs`]), the surface in
-/// the frame and the features at the scale of the cells.
+/// Place the grid over `world`: the frame's rotation, the cell size `params` asks for (one chosen
+/// for a hex count no larger than fits [`tolerance::Frame::min_cells_across`] cells across the
+/// part, and grown for the columns along circular arcs, see [`size_for_arcs`]), the surface in the
+/// frame and the features at the scale of the cells.
 pub(super) fn place(
     world: &Surface,
     feature_model: FeatureModel,
@@ -75,11 +75,11 @@ pub(super) fn place(
     // size the user gave is checked (and refused if too large) below.
     let chosen = !matches!(params.size, Size::Absolute(_));
     let thin = Aabb::of(world.vertices.iter().map(|v| rotation * *v)).extent().min_element();
-    let most = thin / tolerance::MIN_CELLS_ACROSS * 0.999;
+    let most = thin / tolerance::FRAME.min_cells_across * 0.999;
     if chosen && h > most {
         progress(&format!(
             "            cell size {h:.4e} reduced to {most:.4e}: the part is {thin:.4e} thick, and needs {} cells across",
-            tolerance::MIN_CELLS_ACROSS
+            tolerance::FRAME.min_cells_across
         ));
         h = most;
     }
@@ -91,9 +91,9 @@ pub(super) fn place(
     }
     // At the scale of the cells, rounded edges much narrower than a cell are curves, and rounded
     // tips corners.
-    let (window, spacing) = (tolerance::TURN_WINDOW_REL_H * h, tolerance::CORNER_SPACING_REL_H * h);
+    let (window, spacing) = (tolerance::INPUT.turn_window_rel_h * h, tolerance::CAPTURE.corner_spacing_rel_h * h);
     let (feature_model, tight_folds) =
-        feature_model.with_tight_folds(world, tolerance::FOLD_WINDOW_REL_H * h, spacing, h);
+        feature_model.with_tight_folds(world, tolerance::INPUT.fold_window_rel_h * h, spacing, h);
     if tight_folds > 0 {
         progress(&format!(
             "            {tight_folds} tight fold{} (rounded far tighter than a cell) made {}: {} curves, {} corners",
@@ -104,7 +104,7 @@ pub(super) fn place(
         ));
     }
     let with_reentrant =
-        feature_model.clone().with_tight_turns(world, tolerance::REENTRANT_TURN_WINDOW_REL_H * h, spacing, true);
+        feature_model.clone().with_tight_turns(world, tolerance::INPUT.reentrant_turn_window_rel_h * h, spacing, true);
     let feature_model = feature_model.with_tight_turns(world, window, spacing, false);
     // Said before meshing: corners closer than the spacing get no node each, and the features
     // between them (chamfers, small steps, fillet ends) are not captured at this size.
@@ -113,7 +113,7 @@ pub(super) fn place(
         progress(&format!(
             "            {} CAD corners are closer than {} cell to another (the closest two {:.4e} apart): the features between them are smaller than the cells",
             c.count,
-            tolerance::CORNER_SPACING_REL_H,
+            tolerance::CAPTURE.corner_spacing_rel_h,
             c.closest
         ));
     }
@@ -171,9 +171,9 @@ fn size_for_arcs(
     let first = h;
     let mut best = (count, h);
     let off = |count: f64| (count / aim).ln().abs();
-    for _ in 0..tolerance::ARC_SIZE_ROUNDS {
+    for _ in 0..tolerance::FRAME.arc_size_rounds {
         let grown = (h * (count / aim).cbrt()).min(most.max(h));
-        if (grown - h).abs() <= tolerance::SIZE_SEARCH_REL * h {
+        if (grown - h).abs() <= tolerance::FRAME.size_search_rel * h {
             break;
         }
         h = grown;
@@ -199,7 +199,7 @@ struct Arcs<'a> {
     world: &'a Surface,
     feature_model: &'a FeatureModel,
     rotation: Rotation,
-    /// The largest cell that fits [`tolerance::MIN_CELLS_ACROSS`] cells across the part.
+    /// The largest cell that fits [`tolerance::Frame::min_cells_across`] cells across the part.
     most: f64,
     /// The frame's report before any placing.
     fresh_report: &'a FrameReport,

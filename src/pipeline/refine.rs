@@ -19,7 +19,7 @@ pub(super) fn near_any(nodes: &[DVec3], places: &[DVec3], reach: f64) -> Vec<boo
 }
 
 /// The sculpted mesh `base` refined round `places` (frame coordinates): the hexes whose centre
-/// lies within [`tolerance::REFINE_REACH_REL_H`] cells of one are split by three, their 27ths
+/// lies within [`tolerance::Refine::reach_rel_h`] cells of one are split by three, their 27ths
 /// sculpted again on a grid three times finer over the cells they span (and one more each side),
 /// classified by `classify` as the grid was.
 pub(super) fn refine_round(
@@ -31,7 +31,7 @@ pub(super) fn refine_round(
     classify: impl Fn(&GridFrame) -> Result<grid::CellClasses, CgalError>,
 ) -> Result<hex::refine::Refined, PipelineError> {
     // The hexes whose centre lies within reach of a place are split: all their corners marked.
-    let reach = tolerance::REFINE_REACH_REL_H * h;
+    let reach = tolerance::REFINE.reach_rel_h * h;
     let centres: Vec<DVec3> =
         base.hexes.iter().map(|hex| hex.iter().map(|&n| base.nodes[n as usize]).sum::<DVec3>() / 8.0).collect();
     let mut asked = vec![false; base.nodes.len()];
@@ -71,7 +71,7 @@ pub(super) fn refine_round(
 }
 
 /// The rounds of refinement after `first`, the mesh [`run`] made at `start`: up to
-/// [`tolerance::REFINE_ROUNDS`], each round refining round the samples of all rounds before (see
+/// [`tolerance::Refine::rounds`], each round refining round the samples of all rounds before (see
 /// [`run`] for which mesh is kept).
 pub(super) fn rounds(
     soup: &TriangleSoup,
@@ -80,7 +80,7 @@ pub(super) fn rounds(
     start: Instant,
     progress: &dyn Fn(&str),
 ) -> Result<RunOutput, PipelineError> {
-    let bar = tolerance::REFINE_ABOVE_REL_DIAG;
+    let bar = tolerance::REFINE.above_rel_diag;
     let of = |out: &RunOutput, places: usize| RefineRun {
         places,
         refined: out.report.refined.clone(),
@@ -88,14 +88,14 @@ pub(super) fn rounds(
     };
     let first_min = first.report.quality.min_scaled_jacobian;
     let acceptable = |r: &TargetRun| {
-        r.valid && (r.min_scaled_jacobian >= first_min || r.min_scaled_jacobian >= tolerance::FOCUS_BELOW_SJ)
+        r.valid && (r.min_scaled_jacobian >= first_min || r.min_scaled_jacobian >= tolerance::SMOOTH.focus_below_sj)
     };
     let mut places: Vec<DVec3> = Vec::new();
     let mut runs = vec![of(&first, 0)];
     let mut latest = first.report.fidelity.far_samples.clone();
     let (mut best, mut kept, mut failed) = (first, 0, None);
-    let reach = tolerance::REFINE_REACH_REL_H * best.report.grid.cell_size;
-    for round in 1..=tolerance::REFINE_ROUNDS {
+    let reach = tolerance::REFINE.reach_rel_h * best.report.grid.cell_size;
+    for round in 1..=tolerance::REFINE.rounds {
         // Only samples away from the places refined already make a new round.
         let near = near_any(&latest, &places, reach);
         let fresh: Vec<DVec3> = latest.drain(..).zip(near).filter(|(_, near)| !near).map(|(p, _)| p).collect();

@@ -121,8 +121,8 @@ pub struct RunReport {
     pub reentrant_turn_corners: usize,
     /// Rounded edges far narrower than a cell made curves (see `FeatureModel::with_tight_folds`).
     pub tight_folds: usize,
-    /// CAD corners closer than [`tolerance::CORNER_SPACING_REL_H`] cells to another, which get no
-    /// node each: features smaller than the cells.
+    /// CAD corners closer than [`tolerance::Capture::corner_spacing_rel_h`] cells to another, which
+    /// get no node each: features smaller than the cells.
     pub crowded_corners: Option<features::CrowdedCorners>,
     /// How the hexes meet the boundary in the sculpted mesh, and in the final mesh.
     pub sculpted_classes: fidelity::BoundaryClasses,
@@ -236,7 +236,7 @@ impl RunReport {
         s += &format!(
             "shortest edge {:.3} h  slivers (an edge under {} h): {}\n",
             q.shortest_edge_rel_h,
-            tolerance::SLIVER_EDGE_REL_H,
+            tolerance::MEASURE.sliver_edge_rel_h,
             q.slivers
         );
         // Where the distance does not print as zero, where it is: what a finer --size would mend.
@@ -316,7 +316,7 @@ impl RunReport {
                 .collect();
             s += &format!(
                 "\nrefined where the mesh strayed farther than {:.3} % of the diagonal: {}; the {} kept, {:.1} s in all{}",
-                100.0 * tolerance::REFINE_ABOVE_REL_DIAG,
+                100.0 * tolerance::REFINE.above_rel_diag,
                 runs.join(", then "),
                 if r.kept == 0 { "first mesh".to_string() } else { format!("mesh of round {}", r.kept) },
                 r.seconds,
@@ -337,7 +337,7 @@ impl RunReport {
                 self.bodies, self.mesh_regions
             );
         }
-        if self.fidelity.hausdorff > tolerance::FIDELITY_WARN_REL_H * self.grid.cell_size {
+        if self.fidelity.hausdorff > tolerance::MEASURE.fidelity_warn_rel_h * self.grid.cell_size {
             let p = self.fidelity.farthest;
             s += &format!(
                 "\nWARNING: the mesh's boundary and the surface are {:.2} cells apart near ({:.4}, {:.4}, {:.4}): a feature there is thinner than the cells and is not resolved (a smaller --size resolves more of it).",
@@ -351,11 +351,11 @@ impl RunReport {
         if let Some(c) = self.crowded_corners.as_ref().filter(|_| missed_corners) {
             // The cells that put the closest two a spacing apart (a thousandth under, so that
             // round-off cannot leave them crowded), and about how many hexes that makes.
-            let size = c.closest / tolerance::CORNER_SPACING_REL_H;
+            let size = c.closest / tolerance::CAPTURE.corner_spacing_rel_h;
             let hexes = q.hexes as f64 * (self.grid.cell_size / size).powi(3);
             s += &format!(
                 "\nWARNING: {} CAD corners are closer than {} cell to another, the closest two {:.4e} apart near ({:.4}, {:.4}, {:.4}): features between them are smaller than the cells, and some corners have no node; --size {:.4e} (about {:.0} hexes) gives each a node.",
-                c.count, tolerance::CORNER_SPACING_REL_H, c.closest, c.near[0], c.near[1], c.near[2], size * 0.999, hexes
+                c.count, tolerance::CAPTURE.corner_spacing_rel_h, c.closest, c.near[0], c.near[1], c.near[2], size * 0.999, hexes
             );
         }
         if self.mesh_regions == self.bodies && self.mesh_euler != self.solid_euler {
@@ -386,7 +386,7 @@ impl RunReport {
             let w = &q.worst[0];
             s += &format!(
                 "\nWARNING: {} hexes have a scaled Jacobian below {} (the worst {:.4}, hex {}, near ({:.4}, {:.4}, {:.4})): nearly flat, they may stiffen or stop an analysis; a smaller --size usually helps.",
-                q.below_0_2, tolerance::POOR_SJ, w.scaled_jacobian, w.hex, w.centre[0], w.centre[1], w.centre[2]
+                q.below_0_2, tolerance::MEASURE.poor_sj, w.scaled_jacobian, w.hex, w.centre[0], w.centre[1], w.centre[2]
             );
         }
         s

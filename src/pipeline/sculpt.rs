@@ -44,8 +44,8 @@ pub(super) fn sculpt(
     let (solid, frame, query) = (&p.solid, &p.frame, &p.query);
     let mut classes = grid::classify(solid, frame, query, params.blocks)?;
     // A slot opened is a gap one cell wide: a pillow layer fills it with hexes along both walls,
-    // while projecting its sides onto them squeezes the cells between (the gear's minimum under
-    // `collapse` went from 0.397 to 0.059, featuretype's under `none` from 0.121 to 0.061).
+    // while projecting its sides onto them squeezes the cells between (a minimum under
+    // `collapse` went from 0.397 to 0.059, another under `none` from 0.121 to 0.061).
     if matches!(params.boundary, Boundary::Pillow | Boundary::Both) {
         grid::classify::open_slots(&mut classes, frame, query, &p.report.circles)?;
     }

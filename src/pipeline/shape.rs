@@ -13,8 +13,8 @@ use glam::DVec3;
 /// The mesh with its nodes in their last places, in the input's coordinates.
 pub(super) struct Shaped {
     pub fitted: Fitted,
-    /// Every node where it stood before `hex::capture::sag` set boundary nodes off the surface (the node
-    /// sets of the CAD curves and corners are read there).
+    /// Every node where it stood before `hex::capture::sag` set boundary nodes off the surface (the
+    /// node sets of the CAD curves and corners are read there).
     pub on_surface: Vec<DVec3>,
     pub fit: FitStats,
     pub smoothing: hex::smooth::resmooth::SmoothingStats,
@@ -101,14 +101,14 @@ fn smooth_line(smoothing: &hex::smooth::resmooth::SmoothingStats) -> String {
             o.released_turn_nodes,
             o.released_to_surface,
             o.released_to_free,
-            tolerance::RELEASE_REACH_REL_H
+            tolerance::UNTANGLE.release_reach_rel_h
         )
     };
     if a.rounds > 0 {
         line += &format!(
             "; where hexes were left inverted or below {}, smoothed again from the fit in other orders \
              ({} rounds, {} places): {} came out better",
-            tolerance::FOCUS_BELOW_SJ,
+            tolerance::SMOOTH.focus_below_sj,
             a.rounds,
             a.places,
             a.taken
@@ -124,7 +124,7 @@ fn smooth_line(smoothing: &hex::smooth::resmooth::SmoothingStats) -> String {
     if a.poor_rounds > 0 {
         line += &format!(
             "; where hexes were below {}, smoothed again ({} rounds, {} places): {} came out better",
-            tolerance::RESMOOTH_POOR_BELOW_SJ,
+            tolerance::SMOOTH.resmooth_poor_below_sj,
             a.poor_rounds,
             a.poor_places,
             a.poor_taken
@@ -141,11 +141,11 @@ fn smooth_line(smoothing: &hex::smooth::resmooth::SmoothingStats) -> String {
 
 /// The follow stage's line.
 fn follow_line(follow: &hex::capture::follow::FollowStats) -> String {
-    if follow.farthest_before > tolerance::FOLLOW_WITHIN_REL_DIAG {
+    if follow.farthest_before > tolerance::FOLLOW.within_rel_diag {
         format!(
             "not run: the boundary is {:.3} % of the diagonal from the surface at its farthest, more than {} %",
             100.0 * follow.farthest_before,
-            100.0 * tolerance::FOLLOW_WITHIN_REL_DIAG
+            100.0 * tolerance::FOLLOW.within_rel_diag
         )
     } else {
         format!(

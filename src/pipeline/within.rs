@@ -7,9 +7,9 @@ use std::time::Instant;
 /// Mesh `soup` as [`run`] does, then again with smaller cells while the Hausdorff distance is
 /// more than `target_rel` of the diagonal: the distance a boundary strays from a curved surface
 /// goes about as the square of the cells, so each run's cells are the last run's times the
-/// square root of the target over its distance, and [`tolerance::TARGET_SHRINK_MARGIN`], within
-/// [`tolerance::TARGET_SHRINK_RANGE`]. Up to [`tolerance::TARGET_RUNS`] runs, and none that would
-/// have more than [`tolerance::TARGET_MAX_GROWTH`] times the first run's hexes. The mesh kept is
+/// square root of the target over its distance, and [`tolerance::Target::shrink_margin`], within
+/// [`tolerance::Target::shrink_range`]. Up to [`tolerance::Target::runs`] runs, and none that would
+/// have more than [`tolerance::Target::max_growth`] times the first run's hexes. The mesh kept is
 /// the first within the target, or, if none is, the nearest one; a mesh fit for analysis before
 /// one that is not. An error in a later run ends the search and keeps the best mesh so far (the
 /// report says why); an error in the first is the run's error.
@@ -27,19 +27,19 @@ pub fn run_within(
     let (mut best, mut kept) = (first, 0);
     let mut stopped = None;
     while !(runs[kept].valid && within(&runs[kept])) {
-        if runs.len() >= tolerance::TARGET_RUNS {
+        if runs.len() >= tolerance::TARGET.runs {
             stopped = Some(format!("{} runs made", runs.len()));
             break;
         }
         let last = runs.last().unwrap();
-        let (least, most) = tolerance::TARGET_SHRINK_RANGE;
-        let shrink = ((target_rel / last.hausdorff_rel).sqrt() * tolerance::TARGET_SHRINK_MARGIN).clamp(least, most);
+        let (least, most) = tolerance::TARGET.shrink_range;
+        let shrink = ((target_rel / last.hausdorff_rel).sqrt() * tolerance::TARGET.shrink_margin).clamp(least, most);
         let h = last.cell_size * shrink;
         let expected = runs[0].hexes as f64 * (runs[0].cell_size / h).powi(3);
-        if expected > tolerance::TARGET_MAX_GROWTH * runs[0].hexes as f64 {
+        if expected > tolerance::TARGET.max_growth * runs[0].hexes as f64 {
             stopped = Some(format!(
                 "cells of {h:.4e} would give about {expected:.0} hexes, more than {} times the first run's",
-                tolerance::TARGET_MAX_GROWTH
+                tolerance::TARGET.max_growth
             ));
             break;
         }

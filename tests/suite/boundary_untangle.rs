@@ -28,7 +28,7 @@ fn folded_quads_on_a_patch_are_unfolded_on_it() {
     let k = 8usize;
     let soup = soup_of(hexsculpt::shapes::cuboid(DVec3::ZERO, DVec3::splat(k as f64)));
     let solid = hexsculpt::surface::build_surface(&soup).unwrap();
-    let features = hexsculpt::features::features(&solid, hexsculpt::tolerance::FEATURE_ANGLE_DEG);
+    let features = hexsculpt::features::features(&solid, hexsculpt::tolerance::INPUT.feature_angle_deg);
     let query = SurfaceQuery::new(&solid.vertices, &solid.triangles, false).unwrap();
     let id = |i: usize, j: usize| (i + (k + 1) * j) as u32;
     let mut nodes = Vec::new();
@@ -62,7 +62,7 @@ fn folded_quads_on_a_patch_are_unfolded_on_it() {
     let moved = untangle_boundary(&mut mesh, &roles, &mut on_triangle, &quads, &projector, 5.0).unwrap();
     assert!(moved > 0);
     let worst = worst_corner(&mesh.nodes, &quads);
-    assert!(worst >= hexsculpt::tolerance::BOUNDARY_UNTANGLE_BELOW, "worst corner sine {worst} after untangling");
+    assert!(worst >= hexsculpt::tolerance::FIT.untangle_below, "worst corner sine {worst} after untangling");
     assert!(mesh.nodes.iter().all(|p| (p.z - k as f64).abs() < 1e-9), "a node left the top face");
     let held: Vec<DVec3> =
         (0..mesh.nodes.len()).filter(|&n| !matches!(roles[n], Role::Patch(_))).map(|n| mesh.nodes[n]).collect();

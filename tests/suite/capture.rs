@@ -146,7 +146,7 @@ fn chords_round_small_arcs_stay_close_enough_to_count_against_the_meshs_own_edge
     let h = out.report.grid.cell_size;
     assert!(median < 0.9 * h, "median boundary edge {median} against h {h}");
     let world = hexsculpt::surface::build_surface(&s).unwrap();
-    let features = hexsculpt::features::features(&world, hexsculpt::tolerance::FEATURE_ANGLE_DEG);
+    let features = hexsculpt::features::features(&world, hexsculpt::tolerance::INPUT.feature_angle_deg);
     let c = hexsculpt::fidelity::feature_capture(mesh, &quads, &world, &features, median);
     assert!(c.curve_capture >= 0.977 && c.straddling_quads <= 50, "{c:?}");
 }

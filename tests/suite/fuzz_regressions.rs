@@ -26,7 +26,7 @@ fn every_input_the_fuzzers_found_is_refused_or_meshed_validly() {
         let soup = hexsculpt::io::stl::parse_stl(&bytes).unwrap_or_else(|e| panic!("{name}: not read: {e}"));
         if let Ok(surface) = hexsculpt::surface::build_surface(&soup) {
             surface.validate().unwrap();
-            hexsculpt::features::features(&surface, hexsculpt::tolerance::FEATURE_ANGLE_DEG).validate().unwrap();
+            hexsculpt::features::features(&surface, hexsculpt::tolerance::INPUT.feature_angle_deg).validate().unwrap();
         }
         let params = Params { size: Size::Cells(300), validate: true, ..Params::default() };
         match (run(&soup, &params, &|_| {}), expected(&name)) {

@@ -190,7 +190,7 @@ fn refining_where_the_mesh_strays_brings_the_sphere_nearer() {
     let out = mesh("sphere.stl", &p);
     assert_valid("sphere", &out.fitted.mesh);
     let r = out.report.refinement.as_ref().expect("the first mesh strays beyond 0.1 %");
-    assert!(r.runs[0].run.hausdorff_rel > hexsculpt::tolerance::REFINE_ABOVE_REL_DIAG);
+    assert!(r.runs[0].run.hausdorff_rel > hexsculpt::tolerance::REFINE.above_rel_diag);
     assert_eq!(r.kept, 1, "{:?}", r.runs);
     let (first, refined) = (&r.runs[0].run, &r.runs[1].run);
     let stats = r.runs[1].refined.as_ref().unwrap();
@@ -200,7 +200,7 @@ fn refining_where_the_mesh_strays_brings_the_sphere_nearer() {
     assert_eq!(out.report.quality.hexes, refined.hexes);
     assert_eq!(out.report.fidelity.hausdorff_rel, refined.hausdorff_rel);
     // The rounds stop once the samples still far off lie where the grid was refined already.
-    assert!(r.runs.len() <= 1 + hexsculpt::tolerance::REFINE_ROUNDS);
+    assert!(r.runs.len() <= 1 + hexsculpt::tolerance::REFINE.rounds);
     // Off by default.
     assert!(mesh("sphere.stl", &Params { on_surface: true, ..params(1500) }).report.refinement.is_none());
 }
@@ -230,7 +230,7 @@ fn nodes_set_off_by_half_the_sag_bring_curved_parts_nearer_and_keep_the_rest() {
         assert_eq!(on.node_sets, off.node_sets, "{name}");
         assert_valid(name, &off.fitted.mesh);
         // Each node where it stood on the surface, or off it by less than the bound.
-        let bound = hexsculpt::tolerance::SAG_OFFSET_MAX_REL_H * off.fitted.h * (1.0 + 1e-9);
+        let bound = hexsculpt::tolerance::SAG.offset_max_rel_h * off.fitted.h * (1.0 + 1e-9);
         let mut moved = 0;
         for (p, q) in on.fitted.mesh.nodes.iter().zip(&off.fitted.mesh.nodes) {
             assert!((*p - *q).length() <= bound, "{name}: {p} -> {q}");
@@ -242,7 +242,7 @@ fn nodes_set_off_by_half_the_sag_bring_curved_parts_nearer_and_keep_the_rest() {
         let (sa, sb) = (scaled_jacobians(&on.fitted.mesh), scaled_jacobians(&off.fitted.mesh));
         let floor = sa.iter().copied().fold(f64::INFINITY, f64::min);
         for (h, (&was, &now)) in sa.iter().zip(&sb).enumerate() {
-            let least = was.min(floor).max(was - hexsculpt::tolerance::FOLLOW_MAX_SJ_LOSS);
+            let least = was.min(floor).max(was - hexsculpt::tolerance::FOLLOW.max_sj_loss);
             assert!(now >= least - 1e-12, "{name}: hex {h} {was} -> {now}");
         }
         // On the torus the hexes of 25 nodes hold them on the surface until the other nodes of

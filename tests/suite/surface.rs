@@ -7,11 +7,11 @@ use hexsculpt::io::stl::{parse_stl, to_ascii_stl};
 use hexsculpt::pipeline::{run, Params, Size};
 use hexsculpt::shapes::{self, Tri};
 use hexsculpt::surface::{build_surface, ShellKind, SurfaceError};
-use hexsculpt::tolerance::FEATURE_ANGLE_DEG;
+use hexsculpt::tolerance::{CAPTURE, INPUT};
 
 fn counts(tris: Vec<Tri>) -> (usize, usize, usize, usize, usize, usize) {
     let s = build_surface(&soup_of(tris)).unwrap();
-    let f = features(&s, FEATURE_ANGLE_DEG);
+    let f = features(&s, INPUT.feature_angle_deg);
     f.validate().unwrap();
     (
         f.patches.len(),
@@ -40,12 +40,12 @@ fn feature_counts_of_the_cad_parts() {
     // plate_holes: the top face and a counterbore's floor are planar; the bottom runs into a
     // rounded outer edge; 4 countersunk holes (cone + bore) and 1 counterbored hole.
     let s = build_surface(&soup("plate_holes.stl")).unwrap();
-    let f = features(&s, FEATURE_ANGLE_DEG);
+    let f = features(&s, INPUT.feature_angle_deg);
     assert_eq!((f.patches.len(), f.planar_patches(), f.curves.len(), f.corners.len()), (13, 2, 17, 0));
     assert!(f.curves.iter().all(|c| c.closed));
     assert_eq!(s.shells[0].genus, 5);
     let s = build_surface(&soup("featuretype.stl")).unwrap();
-    let f = features(&s, FEATURE_ANGLE_DEG);
+    let f = features(&s, INPUT.feature_angle_deg);
     f.validate().unwrap();
     assert_eq!((f.patches.len(), f.planar_patches(), f.curves.len(), f.corners.len()), (57, 35, 107, 46));
     assert_eq!(s.shells[0].genus, 9);
@@ -74,12 +74,12 @@ fn rounded_tip_prism(radius: f64, n: usize) -> Vec<Tri> {
 #[test]
 fn rounded_tips_far_smaller_than_a_cell_become_corners() {
     let s = build_surface(&soup_of(rounded_tip_prism(0.01, 12))).unwrap();
-    let f = features(&s, FEATURE_ANGLE_DEG);
+    let f = features(&s, INPUT.feature_angle_deg);
     // The two bottom and two top corners; the tip's edges each turn by less than the feature angle.
     assert_eq!((f.curves.len(), f.corners.len()), (6, 4));
     // At cells of 0.1 the tip, a fifth of a cell across, is a corner of the top and bottom edges.
     let h = 0.1;
-    let t = f.clone().with_tight_turns(&s, hexsculpt::tolerance::TURN_WINDOW_REL_H * h, h, false);
+    let t = f.clone().with_tight_turns(&s, hexsculpt::tolerance::INPUT.turn_window_rel_h * h, h, false);
     t.validate().unwrap();
     assert_eq!((t.curves.len(), t.corners.len()), (8, 6));
     for k in t.corners.iter().filter(|k| !f.corners.iter().any(|o| o.vertex == k.vertex)) {
@@ -100,24 +100,27 @@ fn rounded_tips_far_smaller_than_a_cell_become_corners() {
     }
     assert!(f.turn_corners().is_empty());
     // At cells of 0.01 the same tip is round: no corner.
-    let fine = f.clone().with_tight_turns(&s, hexsculpt::tolerance::TURN_WINDOW_REL_H * 0.01, 0.01, false);
+    let fine = f.clone().with_tight_turns(&s, hexsculpt::tolerance::INPUT.turn_window_rel_h * 0.01, 0.01, false);
     assert_eq!(fine.corners.len(), 4);
     // A gentle bend (a tip of radius 0.3 at cells of 0.1) is no corner either.
     let s = build_surface(&soup_of(rounded_tip_prism(0.3, 12))).unwrap();
-    let gentle =
-        features(&s, FEATURE_ANGLE_DEG).with_tight_turns(&s, hexsculpt::tolerance::TURN_WINDOW_REL_H * h, h, false);
+    let gentle = features(&s, INPUT.feature_angle_deg).with_tight_turns(
+        &s,
+        hexsculpt::tolerance::INPUT.turn_window_rel_h * h,
+        h,
+        false,
+    );
     assert_eq!(gentle.corners.len(), 4);
 }
 
 #[test]
 fn rounded_edges_far_narrower_than_a_cell_become_curves() {
-    use hexsculpt::tolerance::{CORNER_SPACING_REL_H, FOLD_WINDOW_REL_H};
     // The prism's tip, rounded with a radius of a tenth of a cell, is a vertical edge at cells of
     // 0.1: a curve from the top edge's tip to the bottom edge's, each end a corner.
     let s = build_surface(&soup_of(rounded_tip_prism(0.01, 12))).unwrap();
-    let f = features(&s, FEATURE_ANGLE_DEG);
+    let f = features(&s, INPUT.feature_angle_deg);
     let h = 0.1;
-    let (t, folds) = f.clone().with_tight_folds(&s, FOLD_WINDOW_REL_H * h, CORNER_SPACING_REL_H * h, h);
+    let (t, folds) = f.clone().with_tight_folds(&s, INPUT.fold_window_rel_h * h, CAPTURE.corner_spacing_rel_h * h, h);
     t.validate().unwrap();
     assert_eq!(folds, 1);
     assert_eq!((t.curves.len(), t.corners.len()), (9, 6));
@@ -130,7 +133,7 @@ fn rounded_edges_far_narrower_than_a_cell_become_curves() {
     assert_eq!(t.curves.iter().filter(at_tip).count(), 1);
     assert_eq!(f.curves.iter().filter(at_tip).count(), 0);
     // The tips stay corners when the tight turns are added too, and the fold stays a curve.
-    let tt = t.clone().with_tight_turns(&s, hexsculpt::tolerance::TURN_WINDOW_REL_H * h, h, false);
+    let tt = t.clone().with_tight_turns(&s, hexsculpt::tolerance::INPUT.turn_window_rel_h * h, h, false);
     assert_eq!((tt.curves.len(), tt.corners.len()), (9, 6));
     // Where three curves meet, the fold's ends are corners of the part at the scale of the cells,
     // not turns of one curve: they stay where they are.
@@ -138,19 +141,26 @@ fn rounded_edges_far_narrower_than_a_cell_become_curves() {
     // At cells of 0.01 the tip is round, and a tip of radius 0.3 at cells of 0.1 a gentle bend:
     // no fold. Nor is a tip rounded with 0.05, half a cell, tight enough (its top and bottom
     // edges still get corners there, see above).
-    assert_eq!(f.clone().with_tight_folds(&s, FOLD_WINDOW_REL_H * 0.01, CORNER_SPACING_REL_H * 0.01, 0.01).1, 0);
+    assert_eq!(
+        f.clone().with_tight_folds(&s, INPUT.fold_window_rel_h * 0.01, CAPTURE.corner_spacing_rel_h * 0.01, 0.01).1,
+        0
+    );
     for radius in [0.3, 0.05] {
         let s = build_surface(&soup_of(rounded_tip_prism(radius, 12))).unwrap();
-        let f = features(&s, FEATURE_ANGLE_DEG);
-        assert_eq!(f.with_tight_folds(&s, FOLD_WINDOW_REL_H * h, CORNER_SPACING_REL_H * h, h).1, 0, "radius {radius}");
+        let f = features(&s, INPUT.feature_angle_deg);
+        assert_eq!(
+            f.with_tight_folds(&s, INPUT.fold_window_rel_h * h, CAPTURE.corner_spacing_rel_h * h, h).1,
+            0,
+            "radius {radius}"
+        );
     }
     // featuretype's pocket cusp, a wall rounded with about a quarter of a cell (at 50,000 hexes)
     // from a tip of its top edge to one of its floor's, is one fold; the pocket's other tip, rounded
     // with about 0.7 cells, is not.
     let s = build_surface(&soup("featuretype.stl")).unwrap();
-    let f = features(&s, FEATURE_ANGLE_DEG);
+    let f = features(&s, INPUT.feature_angle_deg);
     let h = 0.073;
-    let (t, folds) = f.with_tight_folds(&s, FOLD_WINDOW_REL_H * h, CORNER_SPACING_REL_H * h, h);
+    let (t, folds) = f.with_tight_folds(&s, INPUT.fold_window_rel_h * h, CAPTURE.corner_spacing_rel_h * h, h);
     t.validate().unwrap();
     assert_eq!(folds, 1);
     let fold = t.curves.iter().find(|c| {
@@ -206,7 +216,7 @@ fn jittered_vertices_are_welded() {
     let s = build_surface(&soup_of(tris)).unwrap();
     assert_eq!(s.triangles.len(), clean.triangles.len());
     assert!(s.report.vertices_welded > 0);
-    let f = features(&s, FEATURE_ANGLE_DEG);
+    let f = features(&s, INPUT.feature_angle_deg);
     assert_eq!((f.patches.len(), f.curves.len(), f.corners.len()), (57, 107, 46));
 }
 
@@ -237,7 +247,7 @@ fn split_edges_and_slivers_are_repaired() {
     t.push([DVec3::new(1.0, 0.0, 1.0), DVec3::new(0.0, 0.0, 1.0), DVec3::new(0.5, 0.0, 1.0)]);
     let s = build_surface(&soup_of(t)).unwrap();
     assert_eq!((s.report.sliver_triangles_dropped, s.report.triangles_split), (1, 1));
-    let f = features(&s, FEATURE_ANGLE_DEG);
+    let f = features(&s, INPUT.feature_angle_deg);
     assert_eq!((f.patches.len(), f.corners.len()), (6, 8));
 }
 
@@ -327,7 +337,7 @@ fn welding_that_would_break_a_closed_surface_is_given_up() {
 #[test]
 fn corners_closer_than_the_spacing_are_counted_with_the_closest_pair() {
     let s = build_surface(&soup_of(shapes::cuboid(DVec3::ZERO, DVec3::new(1.0, 2.0, 3.0)))).unwrap();
-    let f = features(&s, FEATURE_ANGLE_DEG);
+    let f = features(&s, INPUT.feature_angle_deg);
     assert_eq!(f.corners.len(), 8);
     assert_eq!(f.crowded_corners(0.99), None);
     let c = f.crowded_corners(1.5).unwrap();

@@ -53,7 +53,7 @@ fn thrown_inner_nodes_are_untangled() {
     // The projector is only asked about the fixed boundary; any surface will do.
     let soup = soup_of(hexsculpt::shapes::cuboid(DVec3::ZERO, DVec3::splat(k as f64)));
     let solid = hexsculpt::surface::build_surface(&soup).unwrap();
-    let features = hexsculpt::features::features(&solid, hexsculpt::tolerance::FEATURE_ANGLE_DEG);
+    let features = hexsculpt::features::features(&solid, hexsculpt::tolerance::INPUT.feature_angle_deg);
     let query = SurfaceQuery::new(&solid.vertices, &solid.triangles, false).unwrap();
     let projector = Projector::new(&solid, &features, &query, &f.roles).unwrap();
     let boundary: Vec<DVec3> =
@@ -103,7 +103,7 @@ fn either_sweep_order_untangles_and_they_differ() {
     let f = thrown();
     let soup = soup_of(hexsculpt::shapes::cuboid(DVec3::ZERO, DVec3::splat(k as f64)));
     let solid = hexsculpt::surface::build_surface(&soup).unwrap();
-    let features = hexsculpt::features::features(&solid, hexsculpt::tolerance::FEATURE_ANGLE_DEG);
+    let features = hexsculpt::features::features(&solid, hexsculpt::tolerance::INPUT.feature_angle_deg);
     let query = SurfaceQuery::new(&solid.vertices, &solid.triangles, false).unwrap();
     let projector = Projector::new(&solid, &features, &query, &f.roles).unwrap();
     use hexsculpt::hex::smooth::{smooth_in, SweepOrder};
@@ -171,7 +171,7 @@ fn smoothing_only_some_nodes_leaves_the_others_where_they_are() {
     }
     let soup = soup_of(hexsculpt::shapes::cuboid(DVec3::ZERO, DVec3::splat(k as f64)));
     let solid = hexsculpt::surface::build_surface(&soup).unwrap();
-    let features = hexsculpt::features::features(&solid, hexsculpt::tolerance::FEATURE_ANGLE_DEG);
+    let features = hexsculpt::features::features(&solid, hexsculpt::tolerance::INPUT.feature_angle_deg);
     let query = SurfaceQuery::new(&solid.vertices, &solid.triangles, false).unwrap();
     let projector = Projector::new(&solid, &features, &query, &f.roles).unwrap();
     // The nodes within two cells of the thrown ones.

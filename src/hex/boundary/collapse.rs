@@ -32,7 +32,7 @@
 //! edges would become one, with four faces around it), and the hexes that change still meet
 //! their neighbours in a node, an edge or a face. Chains are independent: no two zipped chains
 //! share a hex or a merged node; where they would, the longer one goes first. A chain with an edge along a
-//! sharp CAD curve (its middle within [`tolerance::COLLAPSE_CURVE_CLEARANCE_REL_H`] of the curve,
+//! sharp CAD curve (its middle within [`tolerance::Boundary::collapse_curve_clearance_rel_h`] of the curve,
 //! at less than 45 degrees to it) is left alone: its hexes are the ones that capture the curve.
 use crate::fidelity::segment_grid;
 use crate::hex::{meet_properly, HexMesh, HEX_EDGES};
@@ -300,7 +300,7 @@ pub fn collapse(mesh: HexMesh, grid_node: Vec<u32>, curves: &[(u32, DVec3, DVec3
     let mut inc = incidence(&mesh);
     let (collapsible_edges, chains) = find_chains(&mesh, &inc);
     let mut stats = CollapseStats { collapsible_edges, chains: chains.len(), ..Default::default() };
-    let clearance = tolerance::COLLAPSE_CURVE_CLEARANCE_REL_H * h;
+    let clearance = tolerance::BOUNDARY.collapse_curve_clearance_rel_h * h;
     let curves = segment_grid(curves, 4.0 * clearance);
     let mut taken = vec![false; mesh.hexes.len()];
     let mut moved = vec![false; mesh.nodes.len()];

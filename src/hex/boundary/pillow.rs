@@ -22,11 +22,11 @@
 //! meet in other numbers are not split (their chains are unsplit back to the next corner), so
 //! every split edge has both ends split. Re-entrant (concave) curves are never split: the plain
 //! pillow's 45-degree hexes are the right shape there. A corner where two split chains meet a
-//! re-entrant one (an L-block's re-entrant corner, a pocket's rim corner, a gear's tooth root at
-//! its end face) is split as a node inside a chain is: a corner copy and two side copies, the one
+//! re-entrant one (the re-entrant corner of an L, a pocket's rim corner, a tooth root at its end
+//! face) is split as a node inside a chain is: a corner copy and two side copies, the one
 //! between the re-entrant curve's two patches free on the surface. Without that, such a corner
-//! unsplit its two chains, and the corners at their far ends theirs in turn: a rotated L-block
-//! meshed in its input's axes had no edge hex left at all.
+//! unsplit its two chains, and the corners at their far ends theirs in turn: an L meshed in
+//! axes oblique to it had no edge hex left at all.
 use crate::features::FeatureModel;
 use crate::hex::capture::assign::Assignment;
 use crate::hex::project::Role;

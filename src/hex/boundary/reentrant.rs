@@ -18,11 +18,11 @@ use std::collections::{BTreeMap, BTreeSet, HashMap};
 /// Where a chain runs along the grid's diagonal it turns at every step, and at every other turn
 /// one side of the curve has a single quad at the turn node: that quad has three nodes on the
 /// curve and an angle near 180 degrees at the middle one, which no position of the nodes under it
-/// makes sound (featuretype's and the bracket's worst hexes). With the rows, the turn node on the
+/// makes sound (the worst hexes of parts with long re-entrant rims were such). With the rows, the turn node on the
 /// curve has two row quads on each side, and the single quad's corner is a node one row off the
 /// curve, free on its patch, where a valence of three is an ordinary surface node.
 ///
-/// Which curves: re-entrant ones at least [`tolerance::REENTRANT_ROWS_MIN_LENGTH_REL_H`] cells
+/// Which curves: re-entrant ones at least [`tolerance::Boundary::reentrant_rows_min_length_rel_h`] cells
 /// long whose chain turns (a node of it with a single quad on one side). Per patch beside such a
 /// curve, in patch order, one set: the hexes with one boundary face, on that patch, whose quad
 /// holds a node of the curve and no node of another curve or a corner, each with the hex under
@@ -52,7 +52,9 @@ pub fn split_reentrant(
         .curves
         .iter()
         .filter(|c| {
-            !c.convex && c.patches[0] != c.patches[1] && c.length >= tolerance::REENTRANT_ROWS_MIN_LENGTH_REL_H * f.h
+            !c.convex
+                && c.patches[0] != c.patches[1]
+                && c.length >= tolerance::BOUNDARY.reentrant_rows_min_length_rel_h * f.h
         })
         .map(pair)
         .filter(|p| !convex.contains(p))
@@ -140,7 +142,7 @@ pub fn split_reentrant(
         set.iter().for_each(|&x| inside[x as usize] = true);
         close_set(&mesh, &mut inside);
         let before = mesh.hexes.len();
-        let Some(copies) = pillow_set_checked(&mut mesh, &inside, tolerance::PILLOW_SET_COPY_SHARE) else {
+        let Some(copies) = pillow_set_checked(&mut mesh, &inside, tolerance::BOUNDARY.pillow_set_copy_share) else {
             rows.left_out += 1;
             continue;
         };

@@ -2,12 +2,12 @@
 //! capture, decided globally before any node moves.
 //!
 //! 1. **Corners.** Each CAD corner takes the nearest free boundary node (one node per corner).
-//! 2. **Curves.** Each CAD curve becomes a chain of boundary edges between its corners' nodes —
-//!    a loop for a closed curve, built from three arcs — chosen as the shortest path on the
-//!    boundary edge graph with each edge weighted by its distance to the curve
-//!    ([`tolerance::CHAIN_DIST_REL_H`]). Chains never share a node except at a corner. This is
-//!    what captures a curve that the grid does not follow (the sculpting paper's Figure 11: the
-//!    nodes that capture the rim of a cylinder standing on a plate are not the nearest ones).
+//! 2. **Curves.** Each CAD curve becomes a chain of boundary edges between its corners' nodes — a
+//!    loop for a closed curve, built from three arcs — chosen as the shortest path on the boundary
+//!    edge graph with each edge weighted by its distance to the curve
+//!    ([`tolerance::Capture::chain_dist_rel_h`]). Chains never share a node except at a corner.
+//!    This is what captures a curve that the grid does not follow (the sculpting paper's Figure 11:
+//!    the nodes that capture the rim of a cylinder standing on a plate are not the nearest ones).
 //! 3. **Patches.** The chains cut the boundary into regions. Along a chain the left and right
 //!    patches are known exactly (the oriented quads beside a chain edge against the oriented
 //!    triangles beside the curve), so a region takes the patch its chains name; a region no chain
@@ -45,7 +45,8 @@ pub struct Assignment {
 pub struct AssignStats {
     pub corners: usize,
     pub corners_placed: usize,
-    /// Corners closer than [`tolerance::CORNER_SPACING_REL_H`] cells to another: not placed.
+    /// Corners closer than [`tolerance::Capture::corner_spacing_rel_h`] cells to another: not
+    /// placed.
     pub corners_too_close: usize,
     /// Curves between two different patches (seams inside one patch need no chain).
     pub curves: usize,
@@ -107,10 +108,10 @@ pub fn assign(
 ) -> Assignment {
     let graph = BoundaryGraph::new(nodes, quads, h);
     let mut stats = AssignStats { corners: features.corners.len(), ..Default::default() };
-    let reach = tolerance::CHAIN_BAND_REL_H * h;
+    let reach = tolerance::CAPTURE.chain_band_rel_h * h;
     // Everything below goes in an order fixed by the part in the grid's frame (the frame is the
     // part's own), not by the input's numbering: a moved part gets the same chains.
-    let q = tolerance::ORDER_QUANTUM_REL_H * h;
+    let q = tolerance::CAPTURE.order_quantum_rel_h * h;
     let (corner_node, node_of_vertex) = place_corners(&graph, solid, features, h, &mut stats);
     let (directed, canonical, order) = curve_order(solid, features, q);
     let x = Curves {
@@ -147,9 +148,9 @@ fn key_cmp(a: &[f64; 3], b: &[f64; 3]) -> std::cmp::Ordering {
 }
 
 /// 1. Corners, in the frame's order, each on the nearest node not taken. A corner closer than
-/// `CORNER_SPACING_REL_H` cells to another one is a feature the grid does not resolve (the end
-/// of a needle, a step lower than a cell): it gets no node, and its curves no chain. Returns
-/// node -> corner position and corner vertex -> node.
+///    `tolerance::CAPTURE.corner_spacing_rel_h` cells to another one is a feature the grid does not
+///    resolve (the end of a needle, a step lower than a cell): it gets no node, and its curves no
+///    chain. Returns node -> corner position and corner vertex -> node.
 fn place_corners(
     graph: &BoundaryGraph,
     solid: &Surface,
@@ -157,13 +158,13 @@ fn place_corners(
     h: f64,
     stats: &mut AssignStats,
 ) -> (BTreeMap<u32, DVec3>, HashMap<u32, u32>) {
-    let reach = tolerance::CHAIN_BAND_REL_H * h;
-    let q = tolerance::ORDER_QUANTUM_REL_H * h;
+    let reach = tolerance::CAPTURE.chain_band_rel_h * h;
+    let q = tolerance::CAPTURE.order_quantum_rel_h * h;
     let key = |p: DVec3| point_key(p, q);
     let cmp = key_cmp;
     let mut corner_node: BTreeMap<u32, DVec3> = BTreeMap::new();
     let mut node_of_vertex: HashMap<u32, u32> = HashMap::new();
-    let spacing = tolerance::CORNER_SPACING_REL_H * h;
+    let spacing = tolerance::CAPTURE.corner_spacing_rel_h * h;
     let corner_pos: Vec<DVec3> = features.corners.iter().map(|k| solid.vertices[k.vertex as usize]).collect();
     let mut corner_grid: HashMap<[i64; 3], Vec<usize>> = HashMap::new();
     for (i, p) in corner_pos.iter().enumerate() {
@@ -202,9 +203,9 @@ fn place_corners(
 
 /// 2. The order the curves are chained in: longest first (ties in the frame's order). A long
 /// curve has the most nodes to thread between other chains and few ways to do it; a short one
-/// between two corners finds a path among what is left. Over 21 runs of featuretype,
-/// plate_holes, the gear and the cylinder on a plate (34,000-68,000 hexes), open curves first
-/// then loops, each in the frame's order, left out 146 curves and this 90. Returns the solid's
+/// between two corners finds a path among what is left. Over 21 runs of four parts at
+/// several sizes, open curves first then loops, each in the frame's order, left out 146 curves
+/// and this 90. Evidence: fixtures (docs/tolerances.md). Returns the solid's
 /// directed edges, each curve's vertices from its first point in the frame's order, and the order.
 fn curve_order(
     solid: &Surface,
@@ -249,17 +250,17 @@ fn curve_order(
     (directed, canonical, order)
 }
 
-/// The chains of every curve. A curve that finds no path has had its nodes taken by chains
-/// before it that could have run elsewhere. Chained again with the curves left out so far
-/// first, up to `CHAIN_REORDERS` times, the pass that leaves the fewest out is kept: at
-/// featuretype's pocket corner rounded far tighter than a cell, where three curves meet and the
-/// floor's chain had climbed onto the nodes of the edge's, the fourth pass chains every curve.
+/// The chains of every curve. A curve that finds no path has had its nodes taken by chains before
+/// it that could have run elsewhere. Chained again with the curves left out so far first, up to
+/// `tolerance::CAPTURE.chain_reorders` times, the pass that leaves the fewest out is kept: at a
+/// pocket corner rounded far tighter than a cell, where three curves meet and the floor's chain had
+/// climbed onto the nodes of the edge's, the fourth pass chains every curve.
 fn chain_with_reorders(x: &Curves, order: &[usize], stats: &mut AssignStats) -> Chaining {
     let chain_all = |order: &[usize]| chain_all(x, order);
     let mut best = chain_all(order);
     let mut first: Vec<usize> = Vec::new();
     let mut last = best.left_out.clone();
-    for _ in 0..tolerance::CHAIN_REORDERS {
+    for _ in 0..tolerance::CAPTURE.chain_reorders {
         let stuck: Vec<usize> = last.iter().filter(|(_, why)| *why == NO_PATH).map(|&(c, _)| c as usize).collect();
         let new: Vec<usize> = stuck.into_iter().filter(|c| !first.contains(c)).collect();
         if new.is_empty() {
@@ -321,14 +322,14 @@ fn patches_by_region(
     quad_patch
 }
 
-/// Regions of `quads` across the edges that are not chain edges, and the patch of every quad:
-/// a region takes the one patch its chains name (the quad left of a directed chain edge gets the
+/// Regions of `quads` across the edges that are not chain edges, and the patch of every quad: a
+/// region takes the one patch its chains name (the quad left of a directed chain edge gets the
 /// curve's left patch) if no curve beside a patch its quads lie nearest was left out (`lost`), or
-/// else if at least `REGION_MIN_SHARE` of its quads lie nearest that patch; a
+/// else if at least `tolerance::CAPTURE.region_min_share` of its quads lie nearest that patch; a
 /// region no chain names takes its most common nearest patch if that has
-/// `REGION_UNLABELLED_SHARE`; any other region is assigned quad by quad. Returns the patches, the
-/// regions each patch was given to (by their first quad), the number of regions and how many were
-/// assigned quad by quad.
+/// `tolerance::CAPTURE.region_unlabelled_share`; any other region is assigned quad by quad. Returns
+/// the patches, the regions each patch was given to (by their first quad), the number of regions
+/// and how many were assigned quad by quad.
 #[allow(clippy::type_complexity)]
 fn label_regions(
     quads: &[[u32; 4]],
@@ -390,12 +391,12 @@ fn label_regions(
                 // its quads lie near chained, the chains name it: a staircase between two chains
                 // has risers nearer the patch across the curve, which must not go there.
                 let trusted = votes.keys().all(|q| !lost.contains(q));
-                (trusted || share(p) >= tolerance::REGION_MIN_SHARE).then_some(p)
+                (trusted || share(p) >= tolerance::CAPTURE.region_min_share).then_some(p)
             }
             Some(_) => None,
             None => {
                 let (&p, _) = votes.iter().max_by_key(|(p, n)| (**n, Reverse(**p))).unwrap();
-                (share(p) >= tolerance::REGION_UNLABELLED_SHARE).then_some(p)
+                (share(p) >= tolerance::CAPTURE.region_unlabelled_share).then_some(p)
             }
         };
         match chosen {
@@ -591,13 +592,13 @@ pub fn paper_patches<E>(
     let mut stats = PaperStats::default();
     for i in order {
         let (d, nearest) = options[i][0];
-        if d < tolerance::PAPER_AMBIGUOUS_REL_H * h {
+        if d < tolerance::CAPTURE.paper_ambiguous_rel_h * h {
             target[i] = Some(nearest);
             continue;
         }
         stats.ambiguous_nodes += 1;
         let within: Vec<u32> =
-            options[i].iter().filter(|o| o.0 < tolerance::PAPER_REACH_REL_H * h).map(|o| o.1).collect();
+            options[i].iter().filter(|o| o.0 < tolerance::CAPTURE.paper_reach_rel_h * h).map(|o| o.1).collect();
         let mut votes: BTreeMap<u32, usize> = BTreeMap::new();
         for m in &nbrs[&boundary[i]] {
             if let Some(t) = target[index[m]].filter(|t| within.contains(t)) {
@@ -611,7 +612,7 @@ pub fn paper_patches<E>(
             None => nbrs[&boundary[i]]
                 .iter()
                 .map(|m| options[index[m]][0])
-                .filter(|&(dm, t)| dm < tolerance::PAPER_NEIGHBOUR_REL_H * h && within.contains(&t))
+                .filter(|&(dm, t)| dm < tolerance::CAPTURE.paper_neighbour_rel_h * h && within.contains(&t))
                 .map(|(_, t)| t)
                 .next()
                 .unwrap_or(nearest),

@@ -1,6 +1,6 @@
-//! Chains of boundary edges along CAD curves (step 2 of [`crate::hex::capture::assign`]): the boundary
-//! edge graph, its shortest paths weighted by the distance to a curve, and the chaining of every
-//! curve between its corners' nodes, each between the chains before it.
+//! Chains of boundary edges along CAD curves (step 2 of [`crate::hex::capture::assign`]): the
+//! boundary edge graph, its shortest paths weighted by the distance to a curve, and the chaining of
+//! every curve between its corners' nodes, each between the chains before it.
 use crate::features::{Curve, FeatureModel};
 use crate::surface::Surface;
 use crate::tolerance;
@@ -37,9 +37,9 @@ pub(crate) struct Curves<'a> {
     pub corner_node: &'a BTreeMap<u32, DVec3>,
     pub node_of_vertex: &'a HashMap<u32, u32>,
     pub h: f64,
-    /// How far from a point its node may be ([`tolerance::CHAIN_BAND_REL_H`] cells).
+    /// How far from a point its node may be ([`tolerance::Capture::chain_band_rel_h`] cells).
     pub reach: f64,
-    /// The order quantum ([`tolerance::ORDER_QUANTUM_REL_H`] cells).
+    /// The order quantum ([`tolerance::Capture::order_quantum_rel_h`] cells).
     pub q: f64,
 }
 
@@ -85,7 +85,7 @@ fn chain_curve(x: &Curves, ch: &mut Chaining, c: usize) {
         }
     }
     // In a band about the curve, widened once where no chain runs inside it.
-    let bands = [tolerance::CHAIN_BAND_REL_H, tolerance::CHAIN_BAND_WIDE_REL_H];
+    let bands = [tolerance::CAPTURE.chain_band_rel_h, tolerance::CAPTURE.chain_band_wide_rel_h];
     let Some(path_all) = bands.iter().flat_map(|&b| attempts.iter().map(move |p| (b, p))).find_map(|(band, pieces)| {
         // Nodes this curve may use: not on another chain or corner (its own ends excepted).
         let ends: HashSet<u32> = pieces.iter().flat_map(|p| [p.0, p.1]).collect();
@@ -144,7 +144,7 @@ fn loop_attempts(
 ) -> Result<Vec<Vec<(u32, u32, Vec<u32>)>>, &'static str> {
     let Curves { graph, h, reach, q, .. } = *x;
     let mut attempts: Vec<Vec<(u32, u32, Vec<u32>)>> = Vec::new();
-    if curve.length < tolerance::MIN_LOOP_REL_H * h {
+    if curve.length < tolerance::CAPTURE.min_loop_rel_h * h {
         return Err("loop shorter than the cells around it");
     }
     // Three arcs of about equal length.
@@ -296,10 +296,11 @@ impl<'a> BoundaryGraph<'a> {
         BoundaryGraph { nodes, quads, edge_quad, nbrs, buckets, h }
     }
 
-    /// A length in whole units of `CHAIN_QUANTUM_REL_H h`: choices made on these are the same
-    /// for the part in any position, where round-off would break near-ties one way or the other.
+    /// A length in whole units of `CAPTURE.chain_quantum_rel_h h`: choices made on these are the
+    /// same for the part in any position, where round-off would break near-ties one way or the
+    /// other.
     fn units(&self, x: f64) -> u64 {
-        (x / (tolerance::CHAIN_QUANTUM_REL_H * self.h)).round() as u64
+        (x / (tolerance::CAPTURE.chain_quantum_rel_h * self.h)).round() as u64
     }
 
     fn quad_normal(&self, q: u32) -> DVec3 {
@@ -335,13 +336,13 @@ impl<'a> BoundaryGraph<'a> {
     }
 
     /// Shortest path from `s` to `t` through nodes `allowed` accepts. A directed edge costs its
-    /// length times `1 + (d / (CHAIN_DIST_REL_H h))^2 + CHAIN_NORMAL_WEIGHT m`, with `d` the
-    /// distance of its midpoint to the polyline and `m` how far the quads left and right of it
-    /// face away from the patches left and right of the curve (`1 - cos` each): a chain that runs
-    /// along a fold of the sculpted boundary shaped like the CAD edge costs less than one across a
-    /// flat stretch, which would leave quads of one patch lying on the other.
+    /// length times `1 + (d / (CAPTURE.chain_dist_rel_h h))^2 + CAPTURE.chain_normal_weight m`,
+    /// with `d` the distance of its midpoint to the polyline and `m` how far the quads left and
+    /// right of it face away from the patches left and right of the curve (`1 - cos` each): a chain
+    /// that runs along a fold of the sculpted boundary shaped like the CAD edge costs less than one
+    /// across a flat stretch, which would leave quads of one patch lying on the other.
     pub(crate) fn chain(&self, s: u32, t: u32, line: &Polyline, allowed: impl Fn(u32) -> bool) -> Option<Vec<u32>> {
-        let scale = tolerance::CHAIN_DIST_REL_H * self.h;
+        let scale = tolerance::CAPTURE.chain_dist_rel_h * self.h;
         let band = line.cell;
         let mut dist: HashMap<u32, u64> = HashMap::new();
         let mut prev: HashMap<u32, u32> = HashMap::new();
@@ -377,9 +378,9 @@ impl<'a> BoundaryGraph<'a> {
                     (pv - pu).length()
                         * (1.0
                             + off * off
-                            + tolerance::CHAIN_NORMAL_WEIGHT * m
-                            + tolerance::CHAIN_BACKWARD_WEIGHT * back
-                            + tolerance::CHAIN_ACROSS_WEIGHT * across * across),
+                            + tolerance::CAPTURE.chain_normal_weight * m
+                            + tolerance::CAPTURE.chain_backward_weight * back
+                            + tolerance::CAPTURE.chain_across_weight * across * across),
                 );
                 if dist.get(&v).map_or(true, |&old| nd < old) {
                     dist.insert(v, nd);
@@ -402,11 +403,11 @@ impl<'a> BoundaryGraph<'a> {
     }
 }
 
-/// A chain that runs along three edges of one quad (a U-turn round it) takes the quad's fourth
-/// edge instead: with its four nodes on the curve the quad would be a sliver along it (on
-/// featuretype, the worst hexes, 0.133 and 0.142, sat under two such quads on the re-entrant rims
-/// of its counterbores). One pass, in order; a closed chain (first node repeated last) is
-/// searched round its start too; nodes `keep` accepts (corners) stay.
+/// A chain that runs along three edges of one quad (a U-turn round it) takes the quad's fourth edge
+/// instead: with its four nodes on the curve the quad would be a sliver along it (a part's two
+/// worst hexes sat under two such quads on the re-entrant rims of its counterbores). One pass, in
+/// order; a closed chain (first node repeated last) is searched round its start too; nodes `keep`
+/// accepts (corners) stay.
 fn cut_quad_turns(path: Vec<u32>, edge_quad: &HashMap<(u32, u32), u32>, keep: impl Fn(u32) -> bool) -> Vec<u32> {
     let closed = path.len() > 4 && path[0] == path[path.len() - 1];
     let mut seq: Vec<u32> = if closed { path[..path.len() - 1].to_vec() } else { path };

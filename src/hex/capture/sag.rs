@@ -2,37 +2,35 @@
 //!
 //! A boundary quad with its corners on a curved patch cuts the patch's chord: on a convex patch it
 //! lies inside the solid by its sag (about `s² κ / 8` over a span `s`), on a concave one (a hole's
-//! wall) outside it, and the Hausdorff distance is the sag of the widest quads. Set off the
-//! surface by half that sag, away from the chord, the quad crosses the surface: its corners and
-//! its middle are each half the sag away. Each quad's offset is read at its samples (edge and
-//! diagonal midpoints, `follow::samples`): their signed distances to the surface along its
-//! normal, the offset half-way between the farthest in and the farthest out (its corners count as
-//! on it). A patch node takes the largest offset of its quads, along the surface normal; a curve
-//! node half the farthest sag of its chords, towards the curve (in the plane of a planar patch
-//! beside it), and on a tight fold, where its two patches' normals differ by less than
-//! [`tolerance::SAG_SMOOTH_CURVE_DEG`], its quads' offset along their mean normal as well. Quads
+//! wall) outside it, and the Hausdorff distance is the sag of the widest quads. Set off the surface
+//! by half that sag, away from the chord, the quad crosses the surface: its corners and its middle
+//! are each half the sag away. Each quad's offset is read at its samples (edge and diagonal
+//! midpoints, `follow::samples`): their signed distances to the surface along its normal, the
+//! offset half-way between the farthest in and the farthest out (its corners count as on it). A
+//! patch node takes the largest offset of its quads, along the surface normal; a curve node half
+//! the farthest sag of its chords, towards the curve (in the plane of a planar patch beside it),
+//! and on a tight fold, where its two patches' normals differ by less than
+//! [`tolerance::Sag::smooth_curve_deg`], its quads' offset along their mean normal as well. Quads
 //! in a plane, their nodes, and corners do not move.
 //!
-//! The offsets are at most [`tolerance::SAG_OFFSET_MAX_REL_H`] of a cell, and no hex may go below
+//! The offsets are at most [`tolerance::Sag::offset_max_rel_h`] of a cell, and no hex may go below
 //! where it was or the mesh's minimum, whichever is lower, nor lose more than
-//! [`tolerance::FOLLOW_MAX_SJ_LOSS`]: nodes of hexes that would are set off by half as much, a
+//! [`tolerance::Follow::max_sj_loss`]: nodes of hexes that would are set off by half as much, a
 //! quarter, then not at all; a node held so tries once more with the node under it (the one
 //! interior node all its hexes have) moved as far, which keeps the outer layer's shape. Last, a
 //! node held or cut short tries its full offset, half and a quarter (down to the share it has),
 //! with the other free nodes of its hexes and those inside a planar patch (in its plane) placed
 //! anew round it by a compass search on their hexes' smallest scaled Jacobian (each within
-//! [`tolerance::SAG_OFFSET_MAX_REL_H`] of where it stood, no edge made thinner than
-//! [`tolerance::THIN_EDGE_REL_H`], no quad of a planar node's but the node's farther off the
-//! surface, and the node's quads no farther off at their farthest). Hexes near the mesh's minimum
-//! hold their nodes: at a re-entrant curve on a pocket floor the layer under the floor is a tenth
-//! of a cell thick, and a curve node's move of 0.03 h along the floor tilts its hexes' short edges
-//! from 0.313 to 0.296; with the floor's nodes beside it placed anew they keep.
+//! [`tolerance::Sag::offset_max_rel_h`] of where it stood, no edge made thinner than
+//! [`tolerance::Smooth::thin_edge_rel_h`], no quad of a planar node's but the node's farther off
+//! the surface, and the node's quads no farther off at their farthest). Hexes near the mesh's
+//! minimum hold their nodes: at a re-entrant curve on a pocket floor the layer under the floor is a
+//! tenth of a cell thick, and a curve node's move of 0.03 h along the floor tilts its hexes' short
+//! edges from 0.313 to 0.296; with the floor's nodes beside it placed anew they keep.
 //!
-//! At the default size the cylinder (46,368 hexes) went from 0.033 % to 0.019 % of the
-//! diagonal, the sphere from 0.044 % to 0.025 %, the thin ring from 0.056 % to 0.035 %,
-//! featuretype from 0.099 % to 0.090 % read from the written file, then to 0.076 % with the
-//! surroundings of held and cut-short nodes placed anew (plate_holes 0.053 % to 0.043 %, the
-//! gear 0.026 % to 0.020 %); no minimum fell.
+//! On round parts at the default size the Hausdorff distance fell by 35-45 %, on parts whose
+//! farthest point is at a sharp feature by 10-25 %; no minimum fell. Evidence: fixtures
+//! (docs/tolerances.md).
 //!
 //! Not guaranteed: that a node lies on the surface (by design each is off it by the largest
 //! half-sag of its quads, 0.1 h at most; with [`crate::pipeline::Params::on_surface`] the stage
@@ -136,7 +134,7 @@ fn offsets(
     }
     // Curve nodes where the surface does not turn sharply (a tight fold's), with the mean normal
     // of their two patches there.
-    let cos_max = tolerance::SAG_SMOOTH_CURVE_DEG.to_radians().cos();
+    let cos_max = tolerance::SAG.smooth_curve_deg.to_radians().cos();
     let curve_nodes: Vec<(usize, [u32; 2])> = (0..f.mesh.nodes.len())
         .filter_map(|n| if let Role::Curve(pair) = f.roles[n] { Some((n, pair)) } else { None })
         .filter(|&(_, pair)| pair[0] != pair[1] && pair.iter().all(|&k| !planar[k as usize]))
@@ -154,7 +152,7 @@ fn offsets(
     }
     let on_smooth =
         (0..f.mesh.nodes.len()).filter(|&n| smooth_normal[n] != DVec3::ZERO && along_normal[n] != 0.0).count();
-    let cap = tolerance::SAG_OFFSET_MAX_REL_H * f.h;
+    let cap = tolerance::SAG.offset_max_rel_h * f.h;
     let v = (0..f.mesh.nodes.len())
         .map(|n| {
             let v = match f.roles[n] {
@@ -195,7 +193,7 @@ pub fn offset(
     let moved: Vec<(usize, DVec3)> = wanted
         .iter()
         .enumerate()
-        .filter(|(_, v)| v.length() > tolerance::MIN_EDGE_REL_H * f.h)
+        .filter(|(_, v)| v.length() > tolerance::SMOOTH.min_edge_rel_h * f.h)
         .map(|(n, &v)| (n, v))
         .collect();
     if moved.is_empty() {
@@ -210,7 +208,7 @@ pub fn offset(
     // All at once, then those of failing hexes by less, until none fail: each round looks at the
     // mesh as the last one left it, in node order.
     let mut scale = vec![1.0f64; moved.len()];
-    for &cut in tolerance::SAG_OFFSET_CUTS.iter().chain(std::iter::once(&0.0)) {
+    for &cut in tolerance::SAG.offset_cuts.iter().chain(std::iter::once(&0.0)) {
         for (i, &(n, v)) in moved.iter().enumerate() {
             f.mesh.nodes[n] = start[i] + v * scale[i];
         }
@@ -255,7 +253,7 @@ pub fn offset(
     // them: at their full offset, then by the same shares as before, down to the one they have.
     for (i, &(n, v)) in moved.iter().enumerate() {
         let mut share = 1.0;
-        for cut in std::iter::once(1.0).chain(tolerance::SAG_OFFSET_CUTS) {
+        for cut in std::iter::once(1.0).chain(tolerance::SAG.offset_cuts) {
             share *= cut;
             if share <= scale[i] {
                 break;
@@ -371,13 +369,13 @@ fn placed_round(
     let own_before = farthest_own(f)?;
     let at: Vec<DVec3> = std::iter::once(n).chain(round.iter().map(|&(m, _)| m)).map(|m| f.mesh.nodes[m]).collect();
     f.mesh.nodes[n] = to;
-    for _ in 0..tolerance::SAG_PLACE_PASSES {
+    for _ in 0..tolerance::SAG.place_passes {
         for (m, dirs) in &round {
             place_anew(f, keep, *m, dirs);
         }
     }
     // Nearer or farther by less than the length at which two corners count as one is no change.
-    let slack = tolerance::MIN_EDGE_REL_H * f.h;
+    let slack = tolerance::SMOOTH.min_edge_rel_h * f.h;
     let kept = !keep.fails(f, n)
         && !round.iter().any(|&(m, _)| keep.fails(f, m))
         && skin.farthest(f, projector, &beside)?.iter().zip(&off).all(|(&now, &was)| now <= was + slack)
@@ -401,21 +399,21 @@ fn directions(f: &Fitted, m: usize, (planar, normals): (&[bool], &[DVec3])) -> O
     }
 }
 
-/// Compass search for node `m` along `dirs`, at steps of [`tolerance::OPTIMISE_STEPS`] of
-/// [`tolerance::SAG_PLACE_STEP_REL_H`] `h`, for the largest smallest scaled Jacobian of its
-/// hexes: no hex of its that keeps may come to fail `keep`, and no edge of its come shorter than
-/// [`tolerance::THIN_EDGE_REL_H`] `h` (or than it was, if shorter); nor may the node go farther
-/// than [`tolerance::SAG_OFFSET_MAX_REL_H`] `h` from where it stood before the offsets.
+/// Compass search for node `m` along `dirs`, at steps of [`tolerance::Smooth::optimise_steps`] of
+/// [`tolerance::Sag::place_step_rel_h`] `h`, for the largest smallest scaled Jacobian of its hexes:
+/// no hex of its that keeps may come to fail `keep`, and no edge of its come shorter than
+/// [`tolerance::Smooth::thin_edge_rel_h`] `h` (or than it was, if shorter); nor may the node go
+/// farther than [`tolerance::Sag::offset_max_rel_h`] `h` from where it stood before the offsets.
 fn place_anew(f: &mut Fitted, keep: &Keep, m: usize, dirs: &[DVec3]) {
     let from = keep.origin[m];
     let hexes = keep.topo.hexes(m);
     let values = |f: &Fitted| scaled_jacobians_of(&f.mesh, hexes);
     let mut now = values(f);
     let mut best = now.iter().copied().fold(f64::INFINITY, f64::min);
-    let shortest = shortest_edge(f, keep.topo, m).min(tolerance::THIN_EDGE_REL_H * f.h);
-    let reach = tolerance::SAG_OFFSET_MAX_REL_H * f.h;
-    for s in tolerance::OPTIMISE_STEPS {
-        let step = s * tolerance::SAG_PLACE_STEP_REL_H * f.h;
+    let shortest = shortest_edge(f, keep.topo, m).min(tolerance::SMOOTH.thin_edge_rel_h * f.h);
+    let reach = tolerance::SAG.offset_max_rel_h * f.h;
+    for s in tolerance::SMOOTH.optimise_steps {
+        let step = s * tolerance::SAG.place_step_rel_h * f.h;
         loop {
             let p = f.mesh.nodes[m];
             let mut pick = None;
@@ -428,7 +426,8 @@ fn place_anew(f: &mut Fitted, keep: &Keep, m: usize, dirs: &[DVec3]) {
                 let w = v.iter().copied().fold(f64::INFINITY, f64::min);
                 let kept =
                     hexes.iter().zip(v.iter().zip(&now)).all(|(&h, (&v, &was))| v >= was || keep.keeps(h as usize, v));
-                if w > best + tolerance::OPTIMISE_MIN_GAIN && kept && shortest_edge(f, keep.topo, m) >= shortest {
+                if w > best + tolerance::SMOOTH.optimise_min_gain && kept && shortest_edge(f, keep.topo, m) >= shortest
+                {
                     best = w;
                     pick = Some((f.mesh.nodes[m], v));
                 }
@@ -449,7 +448,7 @@ fn place_anew(f: &mut Fitted, keep: &Keep, m: usize, dirs: &[DVec3]) {
 
 /// The one free node all of `hexes` (node `n`'s) have besides `n`, if there is one. Unlike
 /// `follow::under` it is read from the hexes alone, edge or no edge to `n`; the two pick a
-/// different node, or one of them none, at a few nodes (4 of featuretype's at 42,000 cells).
+/// different node, or one of them none, at a few nodes (4 of 40,000 on one part).
 fn under(f: &Fitted, hexes: &[u32], n: usize) -> Option<usize> {
     let (first, rest) = hexes.split_first()?;
     let mut common: Vec<u32> = f.mesh.hexes[*first as usize].to_vec();

@@ -58,15 +58,16 @@ fn phases() -> [Phase; 8] {
         |untangle, objective, release, passes, below, keep| Phase { untangle, objective, release, passes, below, keep };
     use Objective::{Deficit, Smallest};
     let (untangling, optimising, focus) =
-        (tolerance::UNTANGLE_PASSES, tolerance::OPTIMISE_PASSES, tolerance::FOCUS_PASSES);
-    let (flat, poor, bar) = (tolerance::FLAT_SJ, tolerance::OPTIMISE_BELOW_SJ, tolerance::FOCUS_BELOW_SJ);
+        (tolerance::UNTANGLE.passes, tolerance::SMOOTH.optimise_passes, tolerance::SMOOTH.focus_passes);
+    let (flat, poor, bar) =
+        (tolerance::MEASURE.flat_sj, tolerance::SMOOTH.optimise_below_sj, tolerance::SMOOTH.focus_below_sj);
     [
         phase(true, Smallest, Release::ReflexTurns, untangling, flat, held),
         phase(true, Smallest, Release::ToSurface, 2 * untangling, flat, held),
         phase(true, Smallest, Release::ToFree, 2 * untangling, flat, held),
         phase(false, Smallest, Release::Nothing, optimising, poor, held),
         phase(false, Smallest, Release::Nothing, focus, bar, held),
-        phase(false, Smallest, Release::PoorTurns, focus, bar, tolerance::FOCUS_KEEP_SJ),
+        phase(false, Smallest, Release::PoorTurns, focus, bar, tolerance::SMOOTH.focus_keep_sj),
         phase(true, Deficit, Release::Nothing, 2 * untangling, flat, held),
         phase(false, Smallest, Release::Nothing, focus, bar, held),
     ]
@@ -164,9 +165,9 @@ fn release(
         Release::ReflexTurns | Release::PoorTurns if pass == 0 => {
             // At inverted or flat hexes, reflex and straight turns only (sine at most 0).
             let (below, max_sine) = if release == Release::ReflexTurns {
-                (tolerance::RELEASE_BELOW_SJ, 0.0)
+                (tolerance::UNTANGLE.release_below_sj, 0.0)
             } else {
-                (tolerance::RELEASE_POOR_BELOW_SJ, tolerance::RELEASE_POOR_MAX_SINE)
+                (tolerance::UNTANGLE.release_poor_below_sj, tolerance::UNTANGLE.release_poor_max_sine)
             };
             let let_go = release_reflex_turns(f, &topo.movable, &s.sj, below, max_sine, &mut s.tethers);
             stats.released_turn_nodes += let_go.len();
@@ -304,7 +305,7 @@ fn surface_pass(
         // the curve (or no farther than they are).
         let keeps_chords = match f.roles[n] {
             Role::Curve(pair) if !untangle => {
-                let allowed = chord_sag(f, ctx, n, pair, here).max(tolerance::CHORD_KEEP_REL_H * f.h);
+                let allowed = chord_sag(f, ctx, n, pair, here).max(tolerance::SMOOTH.chord_keep_rel_h * f.h);
                 Some((pair, allowed))
             }
             _ => None,
@@ -334,9 +335,8 @@ const SURFACE_STEPS: [f64; 2] = [0.2, 0.05];
 
 /// Pattern moves (Hooke and Jeeves): a node that moved in the last optimisation pass first tries
 /// the same step again, scaled by these. The pattern search alone creeps: at its 36th pass half
-/// the flagged nodes of featuretype still moved. Over featuretype, plate_holes and the gear at six
-/// sizes and the boss at three, hexes below 0.3 went from 2,645 to 2,327 and the mean minimum from
-/// 0.179 to 0.211 (`[1, 2]`: 2,253 and 0.204), in no more time.
+/// the flagged nodes still moved. With them 12 % fewer hexes were left below 0.3, in no more
+/// time (`[1, 2]`: 15 %, with a lower minimum). Evidence: fixtures (docs/tolerances.md).
 const PATTERN_MOVES: [f64; 3] = [1.0, 2.0, 4.0];
 
 /// What a smoothing phase lets go of before its passes, so that the hexes still inverted get
@@ -347,7 +347,7 @@ enum Release {
     /// Curve nodes at reflex turns of their chains (see [`release_reflex_turns`]).
     ReflexTurns,
     /// Curve nodes at turns of their chains of more than 150 degrees, at the hexes still poor
-    /// after optimisation (see [`tolerance::RELEASE_POOR_BELOW_SJ`]).
+    /// after optimisation (see [`tolerance::Untangle::release_poor_below_sj`]).
     PoorTurns,
     /// The curve and patch nodes of inverted hexes: anywhere on the surface.
     ToSurface,
@@ -472,28 +472,28 @@ fn corner_constraints(f: &Fitted, topo: &Topology, n: usize, l: f64) -> Vec<Affi
 const UNTANGLE_FRACTIONS: [f64; 3] = [1.0, 0.5, 0.25];
 
 /// The offset of node `n` to the position that maximises the smallest corner Jacobian of its
-/// hexes (within [`tolerance::UNTANGLE_REACH`] of its mean edge), when its worst hex (scaled
-/// Jacobian `worst`) is below [`tolerance::UNTANGLE_BELOW_SJ`] and that position is better.
+/// hexes (within [`tolerance::Untangle::reach`] of its mean edge), when its worst hex (scaled
+/// Jacobian `worst`) is below [`tolerance::Untangle::below_sj`] and that position is better.
 fn untangling_offset(f: &Fitted, topo: &Topology, n: usize, worst: f64, objective: Objective) -> Option<DVec3> {
-    if worst >= tolerance::UNTANGLE_BELOW_SJ {
+    if worst >= tolerance::UNTANGLE.below_sj {
         return None;
     }
     let p = f.mesh.nodes[n];
     let nb = topo.neighbours(n);
     let mean = nb.iter().map(|&m| (f.mesh.nodes[m as usize] - p).length()).sum::<f64>() / nb.len().max(1) as f64;
     let corners = corner_constraints(f, topo, n, mean);
-    let reach = tolerance::UNTANGLE_REACH * mean;
+    let reach = tolerance::UNTANGLE.reach * mean;
     match objective {
         Objective::Smallest => {
             let now = corners.iter().map(|c| c.value).fold(f64::INFINITY, f64::min);
             let (d, t) = maximise_min(&corners, reach)?;
-            (t > now + tolerance::OPTIMISE_MIN_GAIN).then(|| DVec3::from_array(d))
+            (t > now + tolerance::SMOOTH.optimise_min_gain).then(|| DVec3::from_array(d))
         }
         Objective::Deficit => {
-            let target = tolerance::UNTANGLE_DEFICIT_TARGET;
+            let target = tolerance::UNTANGLE.deficit_target;
             let now = deficit(&corners, target, [0.0; 3]);
             let (d, e) = minimise_deficit(&corners, target, reach)?;
-            (e < now - tolerance::OPTIMISE_MIN_GAIN).then(|| DVec3::from_array(d))
+            (e < now - tolerance::SMOOTH.optimise_min_gain).then(|| DVec3::from_array(d))
         }
     }
 }
@@ -550,8 +550,8 @@ impl Tether {
 }
 
 /// Best position for free node `n`, if better than where it is: the untangling position (the
-/// maximum of the smallest corner Jacobian, see `hex::smooth::untangle`) or a point towards it; outside
-/// the untangling passes, then a pattern search on the scaled Jacobians.
+/// maximum of the smallest corner Jacobian, see `hex::smooth::untangle`) or a point towards it;
+/// outside the untangling passes, then a pattern search on the scaled Jacobians.
 fn optimise_free(
     f: &Fitted,
     topo: &Topology,
@@ -580,7 +580,7 @@ fn optimise_free(
             .fold(f64::INFINITY, f64::min)
     };
     if let Some(d) = untangling_offset(f, topo, n, best.worst, objective) {
-        let room = (tolerance::UNTANGLE_MIN_GAP_REL_EDGE * l).min(nearest(p));
+        let room = (tolerance::UNTANGLE.min_gap_rel_edge * l).min(nearest(p));
         for s in UNTANGLE_FRACTIONS {
             let q = p + d * s;
             if !Tether::holds(tether, q) || nearest(q) < room {
@@ -608,7 +608,7 @@ fn optimise_free(
             }
         }
     }
-    for s in tolerance::OPTIMISE_STEPS {
+    for s in tolerance::SMOOTH.optimise_steps {
         let step = s * l;
         for _ in 0..3 {
             let lap = centroid - p;
@@ -634,11 +634,11 @@ fn optimise_free(
 }
 
 /// Where a chain turns inside one boundary quad `[a, b, c, d]` of a hex with a scaled Jacobian at
-/// most `below` (inverted or flat: [`tolerance::RELEASE_BELOW_SJ`]; a, b and c on one curve, or
-/// a or c its corner) and the curve runs straight or bends away from the quad, the quad's angle at `b` is
-/// 180 degrees or more, and with `b` on the curve no position of the nodes under it makes the
-/// hex sound. `b` leaves the curve for the patch on the other side, where its other quads lie: the
-/// quad then folds along its diagonal `a`-`c`, which follows the curve. With `below` and
+/// most `below` (inverted or flat: [`tolerance::Untangle::release_below_sj`]; a, b and c on one
+/// curve, or a or c its corner) and the curve runs straight or bends away from the quad, the quad's
+/// angle at `b` is 180 degrees or more, and with `b` on the curve no position of the nodes under it
+/// makes the hex sound. `b` leaves the curve for the patch on the other side, where its other quads
+/// lie: the quad then folds along its diagonal `a`-`c`, which follows the curve. With `below` and
 /// `max_sine` above those (hexes still poor after optimisation), the same for angles at `b` whose
 /// sine is at most `max_sine`. Returns the nodes that left their curve.
 fn release_reflex_turns(
@@ -698,7 +698,7 @@ fn release_reflex_turns(
     for &(b, other) in &released {
         f.roles[b as usize] = Role::Patch(other);
         // Off the curve by less than the capture tolerance: its two edges still follow the curve.
-        let reach = tolerance::RELEASE_CURVE_REACH_REL_H * f.h;
+        let reach = tolerance::UNTANGLE.release_curve_reach_rel_h * f.h;
         tethers[b as usize] = Some(Tether { at: f.mesh.nodes[b as usize], reach });
     }
     released.into_iter().map(|(b, _)| b).collect()
@@ -717,7 +717,7 @@ fn release_inverted(
     let mut nodes: Vec<u32> = sj
         .iter()
         .enumerate()
-        .filter(|(_, &s)| s <= tolerance::FLAT_SJ)
+        .filter(|(_, &s)| s <= tolerance::MEASURE.flat_sj)
         .flat_map(|(h, _)| f.mesh.hexes[h])
         .filter(|&n| {
             movable[n as usize]
@@ -737,9 +737,9 @@ fn release_inverted(
         // From where it first let go: a curve node on the surface by less than the capture
         // tolerance; off the surface, any node by as much as a patch node.
         let reach = if matches!(f.roles[n as usize], Role::Curve(_)) && !to.is_free() {
-            tolerance::RELEASE_CURVE_REACH_REL_H
+            tolerance::UNTANGLE.release_curve_reach_rel_h
         } else {
-            tolerance::RELEASE_REACH_REL_H
+            tolerance::UNTANGLE.release_reach_rel_h
         } * f.h;
         let t = tethers[n as usize].get_or_insert(Tether { at: f.mesh.nodes[n as usize], reach });
         t.reach = t.reach.max(reach);

@@ -1,17 +1,17 @@
 //! Raising the mean quality after smoothing, in the spirit of the geometric element
 //! transformation method (GETMe) of Vartziotis and Wipper: each node of the hexes below
-//! [`tolerance::REGULARISE_BELOW_SJ`] goes towards where its hexes would have it if each were the
+//! [`tolerance::Regularise::below_sj`] goes towards where its hexes would have it if each were the
 //! box that fits it best (a mean of those corners, the poorer hexes weighing more).
 //!
 //! Smoothing's optimisation raises each node's worst hex and stops once it is sound, so that
 //! where a third of the hexes are in the boundary layer (a ring 11 cells across) the mean stays
 //! below 0.9. This spends four candidates per node on the rest: 1.5, 1, 0.5 and 0.25 of the way
 //! to its target, the first kept that raises the sum of its hexes' scaled Jacobians without
-//! taking the worst below where it was or below [`tolerance::REGULARISE_KEEP_SJ`]. So the mesh's
+//! taking the worst below where it was or below [`tolerance::Regularise::keep_sj`]. So the mesh's
 //! minimum never falls. Surface nodes are projected onto their patch and may not fold a boundary
 //! quad; curve and corner nodes stay, and so do the nodes smoothing let go of their roles.
 //!
-//! The passes stop when the mean reaches [`tolerance::REGULARISE_UNTIL_MEAN_SJ`] or gains little.
+//! The passes stop when the mean reaches [`tolerance::Regularise::until_mean_sj`] or gains little.
 use crate::cgal::CgalError;
 use crate::hex::fit::Fitted;
 use crate::hex::project::{CornerPoints, Projector, Role};
@@ -180,12 +180,12 @@ struct Star {
 }
 
 /// Does `b` (see [`Around::at`]) gain on `a`: a higher sum, its smallest no lower than `a`'s or
-/// [`tolerance::REGULARISE_KEEP_SJ`], whichever is lower, and its shortest edge no shorter than
+/// [`tolerance::Regularise::keep_sj`], whichever is lower, and its shortest edge no shorter than
 /// `a`'s or `thin` (the scaled Jacobian does not see a hex thinning into a sliver)?
 fn gains(a: Star, b: Star, thin: f64) -> bool {
-    b.worst >= a.worst.min(tolerance::REGULARISE_KEEP_SJ)
+    b.worst >= a.worst.min(tolerance::REGULARISE.keep_sj)
         && b.edge >= a.edge.min(thin)
-        && b.sum > a.sum + tolerance::OPTIMISE_MIN_GAIN
+        && b.sum > a.sum + tolerance::SMOOTH.optimise_min_gain
 }
 
 fn mean(sj: &[f64]) -> f64 {
@@ -212,7 +212,7 @@ fn movable(f: &Fitted, held: &[bool]) -> Vec<bool> {
         .collect()
 }
 
-/// Move the nodes of the hexes below [`tolerance::REGULARISE_BELOW_SJ`] towards their hexes'
+/// Move the nodes of the hexes below [`tolerance::Regularise::below_sj`] towards their hexes'
 /// best-fitting boxes (see the module documentation), except those `held` marks.
 pub fn regularise(
     mut f: Fitted,
@@ -223,21 +223,21 @@ pub fn regularise(
     let mut sj = crate::quality::scaled_jacobians(&f.mesh);
     let mut stats = RegulariseStats { mean_before: mean(&sj), ..Default::default() };
     stats.mean_after = stats.mean_before;
-    if stats.mean_before >= tolerance::REGULARISE_UNTIL_MEAN_SJ {
+    if stats.mean_before >= tolerance::REGULARISE.until_mean_sj {
         return Ok((f, stats));
     }
     let n_nodes = f.mesh.nodes.len();
     let topo = Topology::of(&f, SweepOrder::Forward, movable(&f, held));
     let skin = Skin::of(&f);
     let corners = CornerPoints::of(&f.roles, f.h);
-    let thin = tolerance::THIN_EDGE_REL_H * f.h;
+    let thin = tolerance::SMOOTH.thin_edge_rel_h * f.h;
     // Nodes whose hexes changed since they were last tried (all, at first).
     let mut dirty = vec![true; n_nodes];
-    for pass in 0..tolerance::REGULARISE_PASSES {
+    for pass in 0..tolerance::REGULARISE.passes {
         let mut nodes: Vec<usize> = sj
             .iter()
             .enumerate()
-            .filter(|(_, &s)| s < tolerance::REGULARISE_BELOW_SJ)
+            .filter(|(_, &s)| s < tolerance::REGULARISE.below_sj)
             .flat_map(|(h, _)| f.mesh.hexes[h].map(|n| n as usize))
             .filter(|&n| topo.movable[n] && dirty[n])
             .collect();
@@ -299,12 +299,12 @@ pub fn regularise(
             "            regularising pass {}: {} nodes of hexes below {}, {moves} moved",
             pass + 1,
             nodes.len(),
-            tolerance::REGULARISE_BELOW_SJ
+            tolerance::REGULARISE.below_sj
         ));
         sj = crate::quality::scaled_jacobians(&f.mesh);
         let last = std::mem::replace(&mut stats.mean_after, mean(&sj));
-        if stats.mean_after - last < tolerance::REGULARISE_MIN_GAIN
-            || stats.mean_after >= tolerance::REGULARISE_UNTIL_MEAN_SJ
+        if stats.mean_after - last < tolerance::REGULARISE.min_gain
+            || stats.mean_after >= tolerance::REGULARISE.until_mean_sj
         {
             break;
         }
@@ -356,7 +356,7 @@ mod tests {
 
     #[test]
     fn gains_never_lower_the_worst_below_the_keep_nor_thin_an_edge() {
-        let keep = tolerance::REGULARISE_KEEP_SJ;
+        let keep = tolerance::REGULARISE.keep_sj;
         let star = |worst, sum, edge| Star { worst, sum, edge };
         assert!(gains(star(0.9, 5.0, 1.0), star(keep, 5.1, 1.0), 0.05));
         assert!(!gains(star(0.9, 5.0, 1.0), star(keep - 0.01, 6.0, 1.0), 0.05));

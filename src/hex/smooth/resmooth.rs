@@ -2,25 +2,22 @@
 //!
 //! Where smoothing leaves a fold or a poor hex depends on the order it visits the nodes in (see
 //! [`SweepOrder`]): at a thin wall a last-bit difference decides whether a fold of flat hexes
-//! opens, and it reaches the whole mesh within a few passes. So another order is another draw,
-//! at every such place and independently. A place is a connected set of nodes (through shared
-//! hexes): the nodes of the hexes below [`tolerance::FOCUS_BELOW_SJ`], grown by a few hops. Each
+//! opens, and it reaches the whole mesh within a few passes. So another order is another draw, at
+//! every such place and independently. A place is a connected set of nodes (through shared hexes):
+//! the nodes of the hexes below [`tolerance::Smooth::focus_below_sj`], grown by a few hops. Each
 //! round smooths the places again from the fit, in another order, with the rest of the mesh held
-//! where it is, and keeps the new nodes of each place whose hexes come out better by [`Score`].
-//! Two places share no hex, so each choice stands alone. Choosing whole meshes instead needs
-//! every place right in one run: with the second order over the whole mesh, featuretype with
-//! rows (`--reentrant-rows`) at 44,000 cells went from one inverted hex to a minimum of 0.300,
-//! but at 47,000 kept two inverted hexes and at 35,000 one; place by place none are left at any
-//! of twelve sizes.
+//! where it is, and keeps the new nodes of each place whose hexes come out better by [`Score`]. Two
+//! places share no hex, so each choice stands alone. Choosing whole meshes instead needs every
+//! place right in one run: with the second order over the whole mesh, a part left with an inverted
+//! hex at one size was mended and at two others not; place by place none were left at any of twelve
+//! sizes.
 //!
 //! A round's places are grown by [`GROW_HOPS`] more hops than the last one's: a place that one
-//! order could not mend may need more room. With one bar (0.3) and three rounds, twelve
-//! featuretype sizes with rows ended with 5 of 12 at a minimum of 0.300 without growing, 8 of 12
-//! growing by 3.
+//! order could not mend may need more room. Growing met the bar at 8 sizes of twelve where not
+//! growing met it at 5.
 //!
-//! Over 21 runs (featuretype, plate_holes and the gear at six sizes, the cylinder on a plate at
-//! three), with rows: 6 inverted hexes, 87 below 0.2, 203 below 0.3 and a mean minimum of 0.327
-//! after the first smoothing; none, 4, 25 and 0.352 after these rounds.
+//! Over 21 runs of four parts at several sizes the rounds took 6 inverted hexes to none and the
+//! hexes below 0.3 from 203 to 25. Evidence: fixtures (docs/tolerances.md).
 use crate::cgal::CgalError;
 use crate::hex::fit::Fitted;
 use crate::hex::project::Projector;
@@ -46,40 +43,38 @@ pub const GROW_HOPS: usize = 3;
 /// (minima 0.008, 0.041 and 0.100): the limit costs neither half a part that meets the bar, and a
 /// lower one would cut rounds that the test half still takes places from.
 pub const MAX_SHARE: f64 = 0.25;
-/// The bars, in turn: places round the inverted and flat hexes first, each small, so that a
-/// place is not merged into a large one round hexes that are merely poor (the gear at 20,000
-/// cells: one place of 7,184 nodes at 0.3 that no order could take from 1 inverted hex to none);
-/// then places round the hexes below [`tolerance::FOCUS_BELOW_SJ`]. After the nodes off their
+/// The bars, in turn: places round the inverted and flat hexes first, each small, so that a place
+/// is not merged into a large one round hexes that are merely poor (one place of 7,000 nodes round
+/// a part's poor hexes at 0.3 could not be taken from one inverted hex to none in any order); then
+/// places round the hexes below [`tolerance::Smooth::focus_below_sj`]. After the nodes off their
 /// roles are put back, [`smooth_by_places`] runs the rounds once more round the hexes below
-/// [`tolerance::RESMOOTH_POOR_BELOW_SJ`], sound but poor, where a place is taken only if it puts
-/// every one of its nodes on its role (smoothing from the fit lets nodes go of their roles where
-/// hexes are inverted, which the mesh it would replace has none of: taking such a place gave the
-/// L-block in the input's axes at 6,000 cells a minimum of 0.404 instead of 0.346 but a Hausdorff
-/// distance of 0.61 % instead of 0.17 %, its curve nodes left off their curves).
-pub const BARS: [f64; 2] = [tolerance::FLAT_SJ, tolerance::FOCUS_BELOW_SJ];
-/// The orders of each bar's rounds after the first smoothing's (the first is [`SweepOrder::Forward`]).
-/// Six rounds instead of three (one bar, no growing, no rows) gave featuretype the same minimum
-/// at 7 of twelve sizes and a higher one at 5 (0.233 -> 0.274, 0.287 -> 0.300, 0.280 -> 0.300, and
-/// by 0.002-0.004 at two), in up to half as much time again. Five, since featuretype's rounded
-/// pocket corner became a corner: three rounds left three hexes at 0.275 there at the default size,
-/// the fourth order mends them (0.301). A round runs only while hexes below its bar are left, so
-/// a mesh the first rounds mend does not pay for the others. On the corpus (every fourth part of
-/// each half, 42 tune and 39 test parts) the five rounds at 0.3 took 19, 10, 3, 1 and 1 places
-/// (tune) and 18, 7, 9, 1 and 2 (test); the rounds round inverted and flat hexes took 5, 3, 0,
-/// 0 and 1, and 2, 1, 4, 1 and 1. A round after one that took nothing still took a place 11 times
-/// in 69 on the tune half (one of them a fifth round at 0.3 on a turned part whose minimum is
-/// 0.301), so the rounds do not stop at the first that takes nothing.
+/// [`tolerance::Smooth::resmooth_poor_below_sj`], sound but poor, where a place is taken only if it
+/// puts every one of its nodes on its role (smoothing from the fit lets nodes go of their roles
+/// where hexes are inverted, which the mesh it would replace has none of: taking such a place gave
+/// an L meshed in oblique axes a higher minimum but three times the Hausdorff distance, its curve
+/// nodes left off their curves).
+pub const BARS: [f64; 2] = [tolerance::MEASURE.flat_sj, tolerance::SMOOTH.focus_below_sj];
+/// The orders of each bar's rounds after the first smoothing's (the first is
+/// [`SweepOrder::Forward`]). Six rounds instead of three (one bar, no growing, no rows) gave one
+/// part the same minimum at 7 of twelve sizes and a higher one at 5 (by up to 0.04), in up to half
+/// as much time again; five rounds, since a fourth order mended hexes that three left below the
+/// bar. A round runs only while hexes below its bar are left, so a mesh the first rounds mend does
+/// not pay for the others. On the corpus (every fourth part of each half, 42 tune and 39 test
+/// parts) the five rounds at 0.3 took 19, 10, 3, 1 and 1 places (tune) and 18, 7, 9, 1 and 2
+/// (test); the rounds round inverted and flat hexes took 5, 3, 0, 0 and 1, and 2, 1, 4, 1 and 1. A
+/// round after one that took nothing still took a place 11 times in 69 on the tune half (one of
+/// them a fifth round at 0.3 on a turned part whose minimum is 0.301), so the rounds do not stop at
+/// the first that takes nothing.
 ///
 /// Nor do they stop when they have cost a lot. The rounds take 46 % of a corpus run's time at the
 /// default size on the tune half and 43 % on the test half (every fourth part of each half, one
 /// core a part: 356 s of 777 on the tune half's 40 parts with a report, 292 of 680 on the test
-/// half's 34; `scripts/corpus/seconds.py`), and on most of the slowest parts four to seven times
-/// as long as the first smoothing. Stopping them once they had tried twice as many nodes as the
-/// first smoothing saved 6 % of the time of the parts meshed both ways (782 -> 732 s tune,
-/// 684 -> 647 s test) but left a combined part of the tune half with 19 inverted hexes instead
-/// of none and a prismatic one at 0.251 instead of 0.324 (the rounds cut are those that mended
-/// them), so the rounds have no such limit: time on such parts has to come from cheaper rounds,
-/// not fewer.
+/// half's 34; `scripts/corpus/seconds.py`), and on most of the slowest parts four to seven times as
+/// long as the first smoothing. Stopping them once they had tried twice as many nodes as the first
+/// smoothing saved 6 % of the time of the parts meshed both ways (782 -> 732 s tune, 684 -> 647 s
+/// test) but left a combined part of the tune half with 19 inverted hexes instead of none and a
+/// prismatic one at 0.251 instead of 0.324 (the rounds cut are those that mended them), so the
+/// rounds have no such limit: time on such parts has to come from cheaper rounds, not fewer.
 pub const ORDERS: [SweepOrder; 5] = [
     SweepOrder::Reverse,
     SweepOrder::Shuffled(1),
@@ -88,18 +83,18 @@ pub const ORDERS: [SweepOrder; 5] = [
     SweepOrder::Shuffled(4),
 ];
 
-/// Rounds at the places round hexes below [`tolerance::RESMOOTH_POOR_BELOW_SJ`], sound but poor:
-/// the first three of [`ORDERS`]. Measured on the corpus (every fourth part of each half, 42
-/// tune and 39 test parts, 90 s each; `scripts/corpus/rounds.py`), the five rounds at this bar took 13, 3, 2, 0 and 0 places
-/// on the tune half and 17, 4, 1, 0 and 0 on the test half; the fourth and fifth rounds cost 23
-/// and 19 s there and took none. A round that takes no place leaves the mesh as it was, so these
-/// parts mesh the same with three. (At the other bars later rounds still take places, on both
-/// halves: see [`ORDERS`].)
+/// Rounds at the places round hexes below [`tolerance::Smooth::resmooth_poor_below_sj`], sound but
+/// poor: the first three of [`ORDERS`]. Measured on the corpus (every fourth part of each half, 42
+/// tune and 39 test parts, 90 s each; `scripts/corpus/rounds.py`), the five rounds at this bar took
+/// 13, 3, 2, 0 and 0 places on the tune half and 17, 4, 1, 0 and 0 on the test half; the fourth and
+/// fifth rounds cost 23 and 19 s there and took none. A round that takes no place leaves the mesh
+/// as it was, so these parts mesh the same with three. (At the other bars later rounds still take
+/// places, on both halves: see [`ORDERS`].)
 pub const POOR_ROUNDS: usize = 3;
 
 /// The orders the places round nodes put back on their roles are smoothed in, until one serves
-/// (see [`back_on_roles`]). featuretype puts 15 of its 30 back in the first, 22 in two and 24 in
-/// four, each order a second or more of smoothing; the gear all of its 23 in the first.
+/// (see [`back_on_roles`]): the first puts half to all of a part's nodes back, a second order most
+/// of the rest; more orders, each a second or more of smoothing, put back few more.
 pub const BACK_ORDERS: [SweepOrder; 2] = [SweepOrder::Forward, SweepOrder::Reverse];
 
 /// How the hexes of a place compare: fewer inverted (scaled Jacobian at most 0) first, then the
@@ -239,7 +234,8 @@ pub struct SmoothingStats {
     pub optimiser: SmoothStats,
     /// Smoothing again where hexes were left poor.
     pub again: ResmoothStats,
-    /// Nodes moved towards their hexes' best-fitting boxes (see [`crate::hex::smooth::regularise`]).
+    /// Nodes moved towards their hexes' best-fitting boxes (see
+    /// [`crate::hex::smooth::regularise`]).
     pub regularised: RegulariseStats,
     /// Wall time of each of the stage's steps (see [`smooth_by_places`]).
     pub seconds: SmoothSeconds,
@@ -247,11 +243,11 @@ pub struct SmoothingStats {
     pub rounds: Vec<Round>,
 }
 
-/// Where the smoothing stage's time goes, in seconds of wall time: the first smoothing of the
-/// whole mesh, the rounds again at the places left inverted, flat or below
-/// [`tolerance::FOCUS_BELOW_SJ`], putting nodes back on their roles, the rounds at the places
-/// below [`tolerance::RESMOOTH_POOR_BELOW_SJ`], the regularising passes and the last moves
-/// towards the roles. Not part of the mesh: two runs differ here and nowhere else.
+/// Where the smoothing stage's time goes, in seconds of wall time: the first smoothing of the whole
+/// mesh, the rounds again at the places left inverted, flat or below
+/// [`tolerance::Smooth::focus_below_sj`], putting nodes back on their roles, the rounds at the
+/// places below [`tolerance::Smooth::resmooth_poor_below_sj`], the regularising passes and the last
+/// moves towards the roles. Not part of the mesh: two runs differ here and nowhere else.
 #[derive(Debug, Clone, Copy, Default, serde::Serialize)]
 pub struct SmoothSeconds {
     pub first: f64,
@@ -273,15 +269,15 @@ pub struct ResmoothStats {
     pub taken: usize,
     /// Nodes that smoothing let go of their roles, or side copies at corners it left off their
     /// re-entrant curve (where putting one on it would have dropped a hex below
-    /// [`tolerance::ON_CURVE_KEEP_SJ`]); and of them those put back with their place smoothed
-    /// round them (see [`back_on_roles`]).
+    /// [`tolerance::Boundary::on_curve_keep_sj`]); and of them those put back with their place
+    /// smoothed round them (see [`back_on_roles`]).
     pub off_role: usize,
     pub back_on_role: usize,
     /// Of the nodes still off their roles after that, those moved towards them (see
     /// [`toward_roles`]).
     pub toward_role: usize,
     /// Rounds, places and places taken at the last bar, round hexes below
-    /// [`tolerance::RESMOOTH_POOR_BELOW_SJ`] (not counted above).
+    /// [`tolerance::Smooth::resmooth_poor_below_sj`] (not counted above).
     pub poor_rounds: usize,
     pub poor_places: usize,
     pub poor_taken: usize,
@@ -340,7 +336,7 @@ pub fn smooth_by_places(
         ));
     }
     // Then the places round hexes sound but poor, none taken that leaves a node off its role.
-    let poor = tolerance::RESMOOTH_POOR_BELOW_SJ;
+    let poor = tolerance::SMOOTH.resmooth_poor_below_sj;
     let log = again_by_places(&mut best, &start, poor, POOR_ROUNDS, Some(&targets), projector, progress)?;
     (rs.poor_rounds, rs.poor_places, rs.poor_taken) = totals(&log);
     stats.rounds.extend(log);
@@ -422,7 +418,8 @@ fn again_by_places(
         again.later_on_curve = start.later_on_curve.iter().copied().filter(|&(n, _)| movable[n as usize]).collect();
         let (b, _) = smooth_only(again, projector, order, movable, &|_| {})?;
         let taken = take_better(best, &b, &places, roles).len();
-        let what = if below <= tolerance::FLAT_SJ { "inverted or flat".to_string() } else { format!("below {below}") };
+        let what =
+            if below <= tolerance::MEASURE.flat_sj { "inverted or flat".to_string() } else { format!("below {below}") };
         progress(&format!(
             "            smoothed again at {} places with hexes {what} ({nodes} nodes), in another order: {taken} better",
             places.len(),
@@ -432,18 +429,17 @@ fn again_by_places(
     Ok(log)
 }
 
-/// Put the nodes `off` on their roles again (a patch, a curve, the surface), each place round
-/// them (grown [`HOPS`] hops) smoothed again with them held there, in each of [`BACK_ORDERS`]
-/// until one serves. A place is taken when more of its nodes end on their roles, its nodes
-/// together stray less from their roles (see [`strays`]), no more of its hexes are inverted, and
-/// its minimum stays at least where it was or at [`tolerance::ON_CURVE_KEEP_SJ`]. Smoothing a
-/// place again may let go of nodes that were on their roles: at featuretype's 54,000 cells one
-/// put two nodes back on a curve and let three others go off the surface, by up to 0.11 h, and
-/// the mesh was 0.162 % of the diagonal off there (0.092 % without that place). They are the
-/// side copies at corners where two split chains meet a re-entrant curve that could not go onto
-/// it when smoothing ended (on the gear, whose tooth roots end at such corners on both end
-/// faces, each left the curve's first cell up to 0.4 h off it), and the nodes smoothing let go of
-/// at hexes that stayed inverted. Returns how many went back.
+/// Put the nodes `off` on their roles again (a patch, a curve, the surface), each place round them
+/// (grown [`HOPS`] hops) smoothed again with them held there, in each of [`BACK_ORDERS`] until one
+/// serves. A place is taken when more of its nodes end on their roles, its nodes together stray
+/// less from their roles (see [`strays`]), no more of its hexes are inverted, and its minimum stays
+/// at least where it was or at [`tolerance::Boundary::on_curve_keep_sj`]. Smoothing a place again
+/// may let go of nodes that were on their roles: one place put two nodes back on a curve and let
+/// three others go off the surface by up to 0.11 h, and the mesh strayed nearly twice as far there.
+/// They are the side copies at corners where two split chains meet a re-entrant curve that could
+/// not go onto it when smoothing ended (where tooth roots end at such corners on both end faces,
+/// each left the curve's first cell up to 0.4 h off it), and the nodes smoothing let go of at hexes
+/// that stayed inverted. Returns how many went back.
 fn back_on_roles(
     best: &mut Fitted,
     off: &[(u32, Role)],
@@ -505,7 +501,7 @@ fn back_on_roles(
             let keep = after > before
                 && nearer
                 && now.inverted <= was.inverted
-                && now.min >= was.min.min(tolerance::ON_CURVE_KEEP_SJ);
+                && now.min >= was.min.min(tolerance::BOUNDARY.on_curve_keep_sj);
             if keep {
                 take(best, &b, place);
                 put += after - before;
@@ -532,17 +528,16 @@ fn strays(f: &Fitted, places: &[Place], targets: &[Role], projector: &Projector)
     Ok(sums)
 }
 
-/// Move each of the nodes `off` (left off their roles) towards where its role would have it, as
-/// far as its hexes keep to [`crate::hex::capture::follow::keeps_hex`] and no edge of it comes shorter than
-/// [`tolerance::THIN_EDGE_REL_H`] (or than it was, if shorter): by the first of
-/// [`tolerance::TOWARD_ROLE_SHARES`] of the way that serves, all of it putting the node on its
-/// role. They are mostly curve nodes let go of at turns of their chains, tethered within
-/// [`tolerance::RELEASE_CURVE_REACH_REL_H`] of their curve on the patch beyond, where untangling
-/// pushed them as far as the tether let them: at featuretype's 42,000 cells one stood 0.08 h up a
-/// counterbore's wall, and the rim below it, 38 degrees of arc between its neighbours, was 0.102 %
-/// of the diagonal from the mesh; moved half-way back, 0.086 %. Without the edge guard a node
-/// 0.06 h from the next along its curve came nearer still, and the mesh farther there (0.093 ->
-/// 0.099 %, featuretype at 60,000 cells). Returns how many moved.
+/// Move each of the nodes `off` (left off their roles) towards where its role would have it, as far
+/// as its hexes keep to [`crate::hex::capture::follow::keeps_hex`] and no edge of it comes shorter
+/// than [`tolerance::Smooth::thin_edge_rel_h`] (or than it was, if shorter): by the first of
+/// [`tolerance::Smooth::toward_role_shares`] of the way that serves, all of it putting the node on
+/// its role. They are mostly curve nodes let go of at turns of their chains, tethered within
+/// [`tolerance::Untangle::release_curve_reach_rel_h`] of their curve on the patch beyond, where
+/// untangling pushed them as far as the tether let them: one stood 0.08 h up a counterbore's wall,
+/// and the rim below it strayed from the mesh; moved half-way back, 15 % less. Without the edge
+/// guard a node 0.06 h from the next along its curve came nearer still, and the mesh farther there.
+/// Returns how many moved.
 fn toward_roles(f: &mut Fitted, off: &[(u32, Role)], projector: &Projector) -> Result<usize, CgalError> {
     if off.is_empty() {
         return Ok(0);
@@ -551,7 +546,7 @@ fn toward_roles(f: &mut Fitted, off: &[(u32, Role)], projector: &Projector) -> R
     let floor = crate::quality::scaled_jacobians(&f.mesh).into_iter().fold(f64::INFINITY, f64::min);
     // Each node's candidates, projected in one batch: the whole way onto its role, the shares
     // short of it onto the role it has (a node moves only itself, so none depends on another).
-    let shares = tolerance::TOWARD_ROLE_SHARES.len();
+    let shares = tolerance::SMOOTH.toward_role_shares.len();
     let items: Vec<(Role, DVec3)> = off.iter().map(|&(n, role)| (role, f.mesh.nodes[n as usize])).collect();
     let onto = projector.project(&items)?;
     let partial: Vec<(Role, DVec3)> = off
@@ -559,7 +554,7 @@ fn toward_roles(f: &mut Fitted, off: &[(u32, Role)], projector: &Projector) -> R
         .zip(&onto)
         .flat_map(|(&(n, _), &(q, _))| {
             let (here, role) = (f.mesh.nodes[n as usize], f.roles[n as usize]);
-            tolerance::TOWARD_ROLE_SHARES[1..].iter().map(move |&share| (role, here + (q - here) * share))
+            tolerance::SMOOTH.toward_role_shares[1..].iter().map(move |&share| (role, here + (q - here) * share))
         })
         .collect();
     let partial = projector.project(&partial)?;
@@ -573,7 +568,7 @@ fn toward_roles(f: &mut Fitted, off: &[(u32, Role)], projector: &Projector) -> R
                 .fold(f64::INFINITY, f64::min)
         };
         let before = scaled_jacobians_of(&f.mesh, topo.hexes(n));
-        let thin = shortest(f).min(tolerance::THIN_EDGE_REL_H * f.h);
+        let thin = shortest(f).min(tolerance::SMOOTH.thin_edge_rel_h * f.h);
         let (here, now_role) = (f.mesh.nodes[n], f.roles[n]);
         let candidates = std::iter::once((whole, role))
             .chain(partial[i * (shares - 1)..(i + 1) * (shares - 1)].iter().map(|&p| (p, now_role)));

@@ -11,10 +11,10 @@ use glam::DVec3;
 const DEGENERATE_VALUE: f64 = -2.0;
 
 /// The quality of the hexes around a node: how many are inverted or flat (scaled Jacobian at most
-/// [`tolerance::FLAT_SJ`]), the smallest value, and the sum of `(1 - value)^2` (in the
-/// optimisation passes plus the weighted shortfall, see [`tolerance::OPTIMISE_TARGET_SJ`]), where
-/// a hex's value is its scaled Jacobian, capped for a sound hex by its shortest edge over
-/// [`tolerance::THIN_EDGE_REL_H`] `h`.
+/// [`tolerance::Measure::flat_sj`]), the smallest value, and the sum of `(1 - value)^2` (in the
+/// optimisation passes plus the weighted shortfall, see [`tolerance::Smooth::optimise_target_sj`]),
+/// where a hex's value is its scaled Jacobian, capped for a sound hex by its shortest edge over
+/// [`tolerance::Smooth::thin_edge_rel_h`] `h`.
 #[derive(Debug, Clone, Copy)]
 pub(super) struct Local {
     pub inverted: usize,
@@ -52,7 +52,8 @@ pub(super) struct Star {
     hexes: Vec<StarHex>,
     tol2: f64,
     thin: f64,
-    /// Weight of the hexes' shortfall below [`tolerance::OPTIMISE_TARGET_SJ`] in [`Local::sum`].
+    /// Weight of the hexes' shortfall below [`tolerance::Smooth::optimise_target_sj`] in
+    /// [`Local::sum`].
     weight: f64,
     /// How low a node's worst hex may go for a lower [`Local::sum`] (see [`better_keeping`]).
     keep: f64,
@@ -80,8 +81,8 @@ impl Star {
             .collect();
         Star {
             hexes,
-            tol2: (tolerance::MIN_EDGE_REL_H * f.h).powi(2),
-            thin: tolerance::THIN_EDGE_REL_H * f.h,
+            tol2: (tolerance::SMOOTH.min_edge_rel_h * f.h).powi(2),
+            thin: tolerance::SMOOTH.thin_edge_rel_h * f.h,
             weight: 0.0,
             keep: f64::INFINITY,
         }
@@ -90,7 +91,7 @@ impl Star {
     /// The star of node `n` as the optimisation passes see it: with the hexes' shortfall in its
     /// sum, or not while untangling.
     pub(super) fn for_pass(f: &Fitted, topo: &Topology, n: usize, untangle: bool, keep: f64) -> Star {
-        let weight = if untangle { 0.0 } else { tolerance::OPTIMISE_SHORTFALL_WEIGHT };
+        let weight = if untangle { 0.0 } else { tolerance::SMOOTH.optimise_shortfall_weight };
         Star { weight, keep, ..Star::of(f, topo, n) }
     }
 
@@ -119,7 +120,7 @@ impl Star {
 
     /// A hex's value from the minimum `sj` of its frames (NaN: degenerate) and its shortest
     /// squared edge: a sound hex is worth no more than its shortest edge allows (see
-    /// THIN_EDGE_REL_H).
+    /// `tolerance::SMOOTH.thin_edge_rel_h`).
     #[inline]
     fn capped(&self, sj: f64, edge_sq: impl FnOnce() -> f64) -> f64 {
         if sj.is_nan() {
@@ -173,9 +174,9 @@ impl Star {
                 worst_at = i;
             }
             worst = worst.min(s);
-            let d = (tolerance::OPTIMISE_TARGET_SJ - s).max(0.0);
+            let d = (tolerance::SMOOTH.optimise_target_sj - s).max(0.0);
             sum += (1.0 - s) * (1.0 - s) + self.weight * (d * d) * (d * d);
-            inverted += (s <= tolerance::FLAT_SJ) as usize;
+            inverted += (s <= tolerance::MEASURE.flat_sj) as usize;
         }
         Some(Local { inverted, worst, sum, worst_at })
     }
@@ -203,7 +204,8 @@ pub(super) fn no_worse(a: Local, b: Local) -> bool {
 }
 
 /// Is quality `b` better than `a`: fewer inverted hexes; or as many and a higher minimum; or the
-/// same minimum and a lower sum. So no move ever inverts a hex that was not, even next to one that is.
+/// same minimum and a lower sum. So no move ever inverts a hex that was not, even next to one that
+/// is.
 pub(super) fn better(a: Local, b: Local) -> bool {
     better_keeping(a, b, f64::INFINITY)
 }
@@ -213,6 +215,6 @@ pub(super) fn better(a: Local, b: Local) -> bool {
 pub(super) fn better_keeping(a: Local, b: Local, keep: f64) -> bool {
     b.inverted < a.inverted
         || (b.inverted == a.inverted
-            && (b.worst > a.worst + tolerance::OPTIMISE_MIN_GAIN
-                || (b.worst >= a.worst.min(keep) && b.sum < a.sum - tolerance::OPTIMISE_MIN_GAIN)))
+            && (b.worst > a.worst + tolerance::SMOOTH.optimise_min_gain
+                || (b.worst >= a.worst.min(keep) && b.sum < a.sum - tolerance::SMOOTH.optimise_min_gain)))
 }

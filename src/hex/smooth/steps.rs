@@ -108,8 +108,8 @@ fn band(f: &Fitted, topo: &Topology) -> Vec<usize> {
 /// worst hex does not get worse.
 fn laplace(f: &mut Fitted, topo: &Topology, band: &[usize]) {
     let band_classes = colour_classes(band, f, topo);
-    for sweep in 0..tolerance::LAPLACE_SWEEPS {
-        if sweep >= tolerance::LAPLACE_PLAIN_SWEEPS {
+    for sweep in 0..tolerance::SMOOTH.laplace_sweeps {
+        if sweep >= tolerance::SMOOTH.laplace_plain_sweeps {
             sweep_classes(f, &band_classes, |f, n| {
                 let nb = topo.neighbours(n);
                 let p = nb.iter().map(|&m| f.mesh.nodes[m as usize]).sum::<DVec3>() / nb.len() as f64;
@@ -136,7 +136,7 @@ fn laplace(f: &mut Fitted, topo: &Topology, band: &[usize]) {
 fn tangential(f: &mut Fitted, ctx: &Context) -> Result<usize, CgalError> {
     let (topo, projector, skin) = (ctx.topo, ctx.projector, ctx.skin);
     let n_nodes = f.mesh.nodes.len();
-    let coincident = tolerance::ON_SURFACE_REL_H * f.h;
+    let coincident = tolerance::FIT.on_surface_rel_h * f.h;
     let on_corner = |p: DVec3| ctx.corners.near(p);
     let surface_nodes: Vec<usize> = (0..n_nodes)
         .filter(|&n| topo.movable[n] && f.is_surface(n) && !matches!(f.roles[n], Role::Corner(_)))
@@ -153,7 +153,7 @@ fn tangential(f: &mut Fitted, ctx: &Context) -> Result<usize, CgalError> {
         })
     };
     let mut kept = 0;
-    for _ in 0..tolerance::SURFACE_SWEEPS {
+    for _ in 0..tolerance::SMOOTH.surface_sweeps {
         let targets: Vec<(Role, DVec3)> = surface_nodes
             .par_iter()
             .map(|&n| {
@@ -189,8 +189,8 @@ fn tangential(f: &mut Fitted, ctx: &Context) -> Result<usize, CgalError> {
 }
 
 /// Put the nodes of `f.later_on_curve` on their curves (in order; they lie at CAD corners, far
-/// apart) where no hex around one goes below [`tolerance::ON_CURVE_KEEP_SJ`], or below where it
-/// already is. Returns how many went.
+/// apart) where no hex around one goes below [`tolerance::Boundary::on_curve_keep_sj`], or below
+/// where it already is. Returns how many went.
 fn put_on_curves(f: &mut Fitted, topo: &Topology, projector: &Projector) -> Result<usize, CgalError> {
     let later = std::mem::take(&mut f.later_on_curve);
     let items: Vec<(Role, DVec3)> =
@@ -207,7 +207,7 @@ fn put_on_curves(f: &mut Fitted, topo: &Topology, projector: &Projector) -> Resu
         let before = worst(f);
         let here = f.mesh.nodes[n];
         f.mesh.nodes[n] = p;
-        if worst(f) >= before.min(tolerance::ON_CURVE_KEEP_SJ) {
+        if worst(f) >= before.min(tolerance::BOUNDARY.on_curve_keep_sj) {
             f.roles[n] = Role::Curve(pair);
             f.on_triangle[n] = t;
             put += 1;

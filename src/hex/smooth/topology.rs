@@ -43,7 +43,7 @@ impl Topology {
 }
 
 /// The boundary quads, for keeping the surface mesh from folding: a move of a surface node may
-/// not bring a corner of its boundary quads below [`tolerance::SKIN_FLOOR_SINE`] (sine of the
+/// not bring a corner of its boundary quads below [`tolerance::Smooth::skin_floor_sine`] (sine of the
 /// corner's angle about the surface normal under the quad), unless it was lower already and rises.
 /// Scaled Jacobians alone let a move fold a boundary quad when the hex under it shears along:
 /// the hex's worst corner gains while the quad turns into a triangle, and nothing later can make
@@ -108,7 +108,7 @@ impl Skin {
 
     /// May node `n` move to `p`, its quads' worst corner being `now` where it is?
     pub(crate) fn allows(&self, now: f64, f: &Fitted, projector: &Projector, n: usize, p: DVec3) -> bool {
-        self.worst(f, projector, n, p) >= now.min(tolerance::SKIN_FLOOR_SINE)
+        self.worst(f, projector, n, p) >= now.min(tolerance::SMOOTH.skin_floor_sine)
     }
 
     /// May node `n` move from where it is to `p`?
@@ -133,7 +133,7 @@ pub(crate) fn shortest_edge_but(f: &Fitted, topo: &Topology, n: usize, skip: Opt
         .map(|&m| (f.mesh.nodes[m as usize] - p).length())
         .collect();
     let shortest = lengths.iter().copied().fold(f64::INFINITY, f64::min);
-    if shortest > tolerance::MIN_EDGE_REL_H * f.h {
+    if shortest > tolerance::SMOOTH.min_edge_rel_h * f.h {
         return shortest;
     }
     lengths.iter().sum::<f64>() / lengths.len().max(1) as f64

@@ -161,14 +161,14 @@ pub(super) fn stray_and_spread(d: &[f64], pts: &[DVec3; 4], near: &[u32], points
 
 /// Whether a node's move to where its quads stray `far` at most, `spread` as [`spread`] sums it,
 /// gains on `now` and `spread_now` (as it is): its farthest quad comes in by
-/// [`tolerance::FOLLOW_MOVE_MIN_GAIN`] of it, or stays no farther while the spread falls by that
+/// [`tolerance::Follow::move_min_gain`] of it, or stays no farther while the spread falls by that
 /// share. The second evens out a row of wide quads next to narrow ones one node at a time: on a
 /// small hole's wall the quads above and below a node keep its farthest quad as far until each
 /// node of the line has moved.
 pub(super) fn takes(now: f64, spread_now: f64, far: f64, spread: f64) -> Option<bool> {
     if gains(now, far) {
         Some(false)
-    } else if far <= now && spread < spread_now * (1.0 - tolerance::FOLLOW_MOVE_MIN_GAIN) {
+    } else if far <= now && spread < spread_now * (1.0 - tolerance::FOLLOW.move_min_gain) {
         Some(true)
     } else {
         None
@@ -176,9 +176,9 @@ pub(super) fn takes(now: f64, spread_now: f64, far: f64, spread: f64) -> Option<
 }
 
 /// Does a move that leaves its quads `far` at most bring them in from `now` by
-/// [`tolerance::FOLLOW_MOVE_MIN_GAIN`] of it?
+/// [`tolerance::Follow::move_min_gain`] of it?
 pub(super) fn gains(now: f64, far: f64) -> bool {
-    far < now * (1.0 - tolerance::FOLLOW_MOVE_MIN_GAIN)
+    far < now * (1.0 - tolerance::FOLLOW.move_min_gain)
 }
 
 /// How far the boundary quads stray, as the stage reads it: the quads, which lie flat on a planar
@@ -244,7 +244,7 @@ mod tests {
 
     #[test]
     fn a_move_gains_by_bringing_the_farthest_in_or_evening_out_beside_it() {
-        let g = tolerance::FOLLOW_MOVE_MIN_GAIN;
+        let g = tolerance::FOLLOW.move_min_gain;
         // The farthest quad comes in by the share: a plain gain, whatever the spread.
         assert_eq!(takes(1.0, 2.0, 1.0 - 2.0 * g, 3.0), Some(false));
         // As far, the spread lower by the share: a levelling move; by less, or farther, none.

@@ -44,13 +44,13 @@ pub struct FollowStats {
 }
 
 /// Would node `n` at `q` make one of its edges a sliver's: shorter than
-/// [`tolerance::SLIVER_EDGE_REL_H`] of a cell, and than its shortest is where it stands?
+/// [`tolerance::Measure::sliver_edge_rel_h`] of a cell, and than its shortest is where it stands?
 fn thins(f: &Fitted, topo: &Topology, n: usize, q: DVec3) -> bool {
     let shortest = |q: DVec3| {
         topo.neighbours(n).iter().map(|&m| (f.mesh.nodes[m as usize] - q).length()).fold(f64::INFINITY, f64::min)
     };
     let e = shortest(q);
-    e < tolerance::SLIVER_EDGE_REL_H * f.h && e < shortest(f.mesh.nodes[n])
+    e < tolerance::MEASURE.sliver_edge_rel_h * f.h && e < shortest(f.mesh.nodes[n])
 }
 
 /// A group's nodes, each with its new place and surface triangle.
@@ -58,7 +58,7 @@ type Placed = Vec<(usize, (DVec3, u32))>;
 
 /// The best move of `group`'s nodes together, each by the same step along a frame axis (projected
 /// onto its patch or curve), that brings the farthest of their quads in by
-/// [`tolerance::FOLLOW_MOVE_MIN_GAIN`], under the rules a single node's move keeps (no hex below
+/// [`tolerance::Follow::move_min_gain`], under the rules a single node's move keeps (no hex below
 /// where it was or `floor`, no sliver made, no boundary quad folded, none onto a corner). The
 /// moves are tried on `f` and undone.
 #[allow(clippy::too_many_arguments)]
@@ -164,7 +164,7 @@ fn hexes_of(f: &Fitted, topo: &Topology, nodes: &[usize]) -> Vec<(u32, f64)> {
 
 /// With the nodes of `moved` at their new places, does each of `hexes` (theirs, see [`hexes_of`])
 /// keep its scaled Jacobian or `floor`, whichever is lower, and lose no more than
-/// [`tolerance::FOLLOW_MAX_SJ_LOSS`]?
+/// [`tolerance::Follow::max_sj_loss`]?
 fn keeps(f: &Fitted, hexes: &[(u32, f64)], moved: &[(usize, DVec3)], floor: f64) -> bool {
     hexes.iter().all(|&(h, before)| {
         let pts = f.mesh.hexes[h as usize]
@@ -174,9 +174,9 @@ fn keeps(f: &Fitted, hexes: &[(u32, f64)], moved: &[(usize, DVec3)], floor: f64)
 }
 
 /// Does a hex whose scaled Jacobian was `before` keep it at `now`: at `before` or `floor`,
-/// whichever is lower, having lost no more than [`tolerance::FOLLOW_MAX_SJ_LOSS`]?
+/// whichever is lower, having lost no more than [`tolerance::Follow::max_sj_loss`]?
 pub(crate) fn keeps_hex(before: f64, now: f64, floor: f64) -> bool {
-    now >= before.min(floor).max(before - tolerance::FOLLOW_MAX_SJ_LOSS)
+    now >= before.min(floor).max(before - tolerance::FOLLOW.max_sj_loss)
 }
 
 /// What the follow stage reads and never changes.
@@ -272,7 +272,7 @@ pub fn follow(
     let floor = crate::quality::scaled_jacobians(&f.mesh)
         .into_iter()
         .fold(f64::INFINITY, f64::min)
-        .max(tolerance::FOLLOW_KEEP_SJ);
+        .max(tolerance::FOLLOW.keep_sj);
     // The input's points the surface-to-mesh distance is read at.
     let mut points = solid.vertices.clone();
     for t in 0..solid.triangles.len() {
@@ -301,8 +301,8 @@ pub fn follow(
         corner_points: CornerPoints::of(&f.roles, f.h),
         turn_node,
         floor,
-        above: tolerance::FOLLOW_ABOVE_REL_DIAG * diag,
-        same: tolerance::MIN_EDGE_REL_H * f.h,
+        above: tolerance::FOLLOW.above_rel_diag * diag,
+        same: tolerance::SMOOTH.min_edge_rel_h * f.h,
     };
     let every: Vec<usize> = (0..n_quads).collect();
     let sampled = ctx.measure(&f, &every)?;
@@ -310,12 +310,12 @@ pub fn follow(
         (0..n_quads).map(|qi| stray(&sampled[qi], &ctx.corners(&f, qi), &ctx.near[qi], &ctx.points)).collect();
     stats.farthest_before = error.iter().copied().fold(0.0, f64::max) / diag;
     stats.farthest_after = stats.farthest_before;
-    if stats.farthest_before > tolerance::FOLLOW_WITHIN_REL_DIAG {
+    if stats.farthest_before > tolerance::FOLLOW.within_rel_diag {
         return Ok((f, stats));
     }
     // Nodes whose quads changed since they were last tried (all, at first).
     let mut r = Readings { sampled, error, dirty: vec![true; f.mesh.nodes.len()] };
-    for round in 0..=tolerance::FOLLOW_GROUP_ROUNDS {
+    for round in 0..=tolerance::FOLLOW.group_rounds {
         if round > 0 {
             let gained = group_round(&mut f, &ctx, &mut r)?;
             stats.group_moves += gained;
@@ -337,9 +337,9 @@ fn group_round(f: &mut Fitted, ctx: &Ctx, r: &mut Readings) -> Result<usize, Cga
     // as one.
     let worst = r.error.iter().copied().fold(0.0, f64::max);
     let mut order: Vec<usize> =
-        (0..n_quads).filter(|&qi| r.error[qi] > above.max(tolerance::FOLLOW_NEAR_FARTHEST * worst)).collect();
+        (0..n_quads).filter(|&qi| r.error[qi] > above.max(tolerance::FOLLOW.near_farthest * worst)).collect();
     order.sort_by(|&a, &b| r.error[b].total_cmp(&r.error[a]).then(a.cmp(&b)));
-    order.truncate(tolerance::FOLLOW_GROUP_QUADS);
+    order.truncate(tolerance::FOLLOW.group_quads);
     let mut gained = 0;
     // A copy to try the moves on, kept as `f` is.
     let mut scratch = f.clone();
@@ -380,15 +380,15 @@ fn group_round(f: &mut Fitted, ctx: &Ctx, r: &mut Readings) -> Result<usize, Cga
 }
 
 /// Sweeps of single nodes, colour class by colour class, while the farthest quad comes nearer by
-/// [`tolerance::FOLLOW_MIN_GAIN`] of its distance a sweep.
+/// [`tolerance::Follow::min_gain`] of its distance a sweep.
 fn node_sweeps(f: &mut Fitted, ctx: &Ctx, r: &mut Readings, stats: &mut FollowStats) -> Result<(), CgalError> {
     let (quads, above) = (&ctx.quads, ctx.above);
     let mut last = f64::INFINITY;
-    for _ in 0..tolerance::FOLLOW_SWEEPS {
+    for _ in 0..tolerance::FOLLOW.sweeps {
         let worst_now = r.error.iter().copied().fold(0.0, f64::max);
         // A sweep that brought the farthest quad in by less than this share ends the stage: the
         // last few nodes creep by the smallest step.
-        if worst_now > last * (1.0 - tolerance::FOLLOW_MIN_GAIN) {
+        if worst_now > last * (1.0 - tolerance::FOLLOW.min_gain) {
             break;
         }
         last = worst_now;
@@ -396,7 +396,7 @@ fn node_sweeps(f: &mut Fitted, ctx: &Ctx, r: &mut Readings, stats: &mut FollowSt
             .list
             .iter()
             .zip(&r.error)
-            .filter(|(_, &e)| e > above.max(tolerance::FOLLOW_NEAR_FARTHEST * worst_now))
+            .filter(|(_, &e)| e > above.max(tolerance::FOLLOW.near_farthest * worst_now))
             .flat_map(|(q, _)| q.map(|m| m as usize))
             .filter(|&n| slides(f, n) && r.dirty[n])
             .collect();
@@ -437,7 +437,7 @@ fn admissible(f: &Fitted, ctx: &Ctx, class: &[usize]) -> Result<Vec<Vec<Candidat
         .iter()
         .map(|&n| {
             under(&f, &topo, n).map(|u| (u, shortest_edge_but(&f, &topo, n, Some(u)))).filter(|&(u, other)| {
-                (f.mesh.nodes[u] - f.mesh.nodes[n]).length() < tolerance::FOLLOW_THIN_LAYER * other
+                (f.mesh.nodes[u] - f.mesh.nodes[n]).length() < tolerance::FOLLOW.thin_layer * other
             })
         })
         .collect();
