@@ -152,9 +152,13 @@ struct MeshArgs {
     /// the node sets of CAD curves and corners are the same either way.
     #[arg(long)]
     on_surface: bool,
-    /// Print nothing but errors.
-    #[arg(short, long)]
+    /// Print nothing but errors and warnings.
+    #[arg(short, long, conflicts_with = "verbose")]
     quiet: bool,
+    /// Print a line as each stage ends (time so far, what it made, peak memory) even on a
+    /// terminal, and after the summary each stage's time and share of the run.
+    #[arg(short, long)]
+    verbose: bool,
     /// Skip smoothing and optimisation, to look at the fitted mesh itself.
     #[arg(long, hide = true)]
     no_smooth: bool,
@@ -162,6 +166,73 @@ struct MeshArgs {
     /// by three there (in development: the refined meshes do not yet come out nearer).
     #[arg(long, hide = true)]
     refine_far: bool,
+}
+
+/// What a run shows while it works. On a terminal, a spinner on stderr with the time so far and
+/// the last stage that ended (and, with `--verbose`, that stage's line kept above it); elsewhere
+/// (a pipe, a log file, CI) one plain line per stage; with `--quiet`, nothing.
+enum Progress {
+    Quiet,
+    Lines,
+    Spinner { bar: indicatif::ProgressBar, verbose: bool },
+}
+
+impl Progress {
+    fn new(quiet: bool, verbose: bool) -> Self {
+        use std::io::IsTerminal;
+        if quiet {
+            return Progress::Quiet;
+        }
+        if !std::io::stderr().is_terminal() {
+            return Progress::Lines;
+        }
+        let style = indicatif::ProgressStyle::with_template("{spinner} {elapsed:>4} meshing; last done: {wide_msg}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_spinner());
+        let bar = indicatif::ProgressBar::new_spinner()
+            .with_style(style)
+            .with_message("reading the input")
+            .with_finish(indicatif::ProgressFinish::AndClear);
+        bar.enable_steady_tick(std::time::Duration::from_millis(120));
+        Progress::Spinner { bar, verbose }
+    }
+
+    /// A stage ended: `line` says when, what it made and the peak memory.
+    fn stage_done(&self, line: &str) {
+        match self {
+            Progress::Quiet => {}
+            Progress::Lines => eprintln!("{line}"),
+            Progress::Spinner { bar, verbose } => {
+                if *verbose {
+                    bar.println(line);
+                }
+                // The stage's name and what it made, without the clock the spinner shows.
+                let what = line.split_once("] ").map_or(line, |(_, rest)| rest);
+                bar.set_message(what.split(" (peak memory").next().unwrap_or(what).trim().to_string());
+            }
+        }
+    }
+
+    fn finish(&self) {
+        if let Progress::Spinner { bar, .. } = self {
+            bar.finish_and_clear();
+        }
+    }
+}
+
+/// Each stage's time, its share of the run and the peak memory when it ended (`--verbose`).
+fn stage_table(report: &pipeline::RunReport) -> String {
+    let total = report.total_seconds.max(f64::MIN_POSITIVE);
+    let mut s = String::from("stage        seconds  share  peak memory");
+    for t in &report.stages {
+        s += &format!(
+            "\n{:<12} {:>7.2} {:>5.1} % {:>8} MB",
+            t.stage,
+            t.seconds,
+            100.0 * t.seconds / total,
+            t.peak_memory / 1_000_000
+        );
+    }
+    s
 }
 
 /// A share of the diagonal in percent: positive and finite.
@@ -305,15 +376,13 @@ fn mesh(args: &MeshArgs) -> anyhow::Result<u8> {
     };
     let soup = hexsculpt::io::stl::read_stl(&args.input)?;
     let quiet = args.quiet;
-    let progress = move |line: &str| {
-        if !quiet {
-            eprintln!("{line}");
-        }
-    };
+    let progress = Progress::new(quiet, args.verbose);
+    let line = |line: &str| progress.stage_done(line);
     let out = match args.max_hausdorff {
-        Some(percent) => pipeline::run_within(&soup, &params, percent / 100.0, &progress)?,
-        None => pipeline::run(&soup, &params, &progress)?,
+        Some(percent) => pipeline::run_within(&soup, &params, percent / 100.0, &line)?,
+        None => pipeline::run(&soup, &params, &line)?,
     };
+    progress.finish();
     let groups = hexsculpt::io::solver::Groups { region: &out.region, side_sets: &out.side_sets, patches: out.patches };
     let written = match format {
         Format::Msh => hexsculpt::io::solver::write_msh(&args.output, &out.fitted.mesh, &groups, args.binary),
@@ -347,6 +416,9 @@ fn mesh(args: &MeshArgs) -> anyhow::Result<u8> {
     }
     if !quiet {
         println!("{}", out.report.summary());
+        if args.verbose {
+            println!("{}", stage_table(&out.report));
+        }
         println!("wrote {}", args.output.display());
     } else {
         for w in out.report.warnings() {

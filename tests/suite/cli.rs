@@ -156,6 +156,36 @@ fn mesh_writes_vtu_report_and_summary() {
 }
 
 #[test]
+fn verbose_lists_every_stage_with_its_time_and_share_after_the_summary() {
+    let out = tmp("verbose_cube.vtu");
+    let cube = fixture("unit_cube.stl");
+    let run = |extra: &[&str]| {
+        let mut args = vec!["mesh", cube.to_str().unwrap(), "-o", out.to_str().unwrap(), "--cells", "1000"];
+        args.extend_from_slice(extra);
+        hexsculpt(&args)
+    };
+    let (code, stdout, stderr) = run(&["--verbose"]);
+    assert_eq!(code, 0, "{stderr}");
+    // Not a terminal: one plain line per stage on stderr, as without --verbose.
+    assert!(stderr.lines().any(|l| l.contains("] classify")), "{stderr}");
+    // The stages of the summary's time line, in its order, are the table's rows.
+    let time_line = stdout.lines().find(|l| l.starts_with("time ")).expect("time line");
+    let stages: Vec<&str> =
+        time_line.split(": ").nth(1).unwrap().split(", ").map(|s| s.split(' ').next().unwrap()).collect();
+    let table: Vec<&str> = stdout.lines().skip_while(|l| !l.starts_with("stage ")).skip(1).take(stages.len()).collect();
+    let rows: Vec<&str> = table.iter().map(|l| l.split_whitespace().next().unwrap()).collect();
+    assert_eq!(rows, stages, "{stdout}");
+    // A share is the stage's part of the run: none above the whole, together no more than it.
+    let shares: Vec<f64> = table.iter().map(|l| l.split_whitespace().nth(2).unwrap().parse().unwrap()).collect();
+    assert!(shares.iter().all(|&x| (0.0..=100.0).contains(&x)) && shares.iter().sum::<f64>() <= 100.5, "{stdout}");
+    // Without it, no table; --quiet and --verbose together are refused as a usage error.
+    let (code, plain, _) = run(&[]);
+    assert!(code == 0 && plain.contains("time ") && !plain.contains("stage        seconds"), "{plain}");
+    let (code, _, stderr) = run(&["--quiet", "--verbose"]);
+    assert!(code == 2 && stderr.contains("cannot be used with"), "{code} {stderr}");
+}
+
+#[test]
 fn inverted_hexes_exit_3_with_the_mesh_written() {
     // At 4,000 cells featuretype's features are smaller than the cells (28 CAD corners closer
     // than a cell to another, the boundary 1.7 cells off the surface at a slot) and smoothing
