@@ -159,6 +159,58 @@ mod tests {
     }
 
     #[test]
+    fn on_triangle_is_exact_on_faces_edges_and_zero_area_triangles() {
+        let d = |x: f64, y: f64, z: f64| DVec3::new(x, y, z);
+        let t = [d(0.0, 0.0, 1.0), d(3.0, 0.0, 1.0), d(0.0, 3.0, 1.0)];
+        for (p, on) in [
+            (d(1.0, 1.0, 1.0), true),   // inside
+            (d(1.5, 1.5, 1.0), true),   // on the long edge
+            (d(0.0, 3.0, 1.0), true),   // a vertex
+            (d(2.0, 2.0, 1.0), false),  // in the plane, beyond the long edge
+            (d(-0.5, 1.0, 1.0), false), // in the plane, beyond a short edge
+            (d(1.0, 1.0, 1.0 + 1e-15), false),
+        ] {
+            assert_eq!(on_triangle(&t, p), on, "{p}");
+        }
+        // Zero area (its vertices on one line): on it exactly where on one of its segments.
+        let line = [d(0.0, 0.0, 0.0), d(1.0, 2.0, 3.0), d(2.0, 4.0, 6.0)];
+        let two_at_one_place = [d(1.0, 1.0, 1.0), d(1.0, 1.0, 1.0), d(3.0, 1.0, 2.0)];
+        for (t, p, on) in [
+            (line, d(0.5, 1.0, 1.5), true),
+            (line, d(2.0, 4.0, 6.0), true),
+            (line, d(3.0, 6.0, 9.0), false),    // on the line, past its end
+            (line, d(-1.0, -2.0, -3.0), false), // and before its start
+            (line, d(1.0, 1.0, 1.0), false),    // inside the segments' box, off the line
+            (two_at_one_place, d(2.0, 1.0, 1.5), true),
+            (two_at_one_place, d(2.0, 1.0, 1.0), false),
+        ] {
+            assert_eq!(on_triangle(&t, p), on, "{t:?} {p}");
+        }
+    }
+
+    #[test]
+    fn parity_finds_inside_and_outside_with_rays_through_edges_and_vertices() {
+        // An L: a ray along +x from the notch's side crosses one wall, from before the part two or
+        // four; rays along an edge and through a vertex are decided by the perturbation.
+        let l = crate::shapes::extrude(&[(0.0, 0.0), (2.0, 0.0), (2.0, 1.0), (1.0, 1.0), (1.0, 2.0), (0.0, 2.0)], 1.0);
+        let d = |x: f64, y: f64, z: f64| DVec3::new(x, y, z);
+        for (p, inside) in [
+            (d(0.5, 0.5, 0.5), true),
+            (d(1.5, 0.5, 0.5), true),
+            (d(0.5, 1.5, 0.5), true),
+            (d(1.5, 1.5, 0.5), false),
+            (d(-1.0, 1.5, 0.5), false),
+            (d(-1.0, 0.5, 0.5), false),
+            (d(0.5, 1.0, 0.5), true),   // its ray along the notch's floor
+            (d(-1.0, 1.0, 1.0), false), // along an edge of the top
+            (d(-1.0, 0.0, 0.0), false), // through a vertex
+            (d(3.0, 0.5, 0.5), false),
+        ] {
+            assert_eq!(inside_by_parity(p, l.iter()), inside, "{p}");
+        }
+    }
+
+    #[test]
     fn past_crossing_on_plane_is_before() {
         let t = [DVec3::ZERO, DVec3::Y * 2.0, DVec3::Z * 2.0];
         assert!(!past_crossing(&t, 0, DVec3::new(0.0, 0.5, 0.5)));
