@@ -416,6 +416,31 @@ mod tests {
     }
 
     #[test]
+    fn validate_takes_hexes_sharing_a_face_either_way_round_and_names_each_defect() {
+        // A second cube on top of the first, its bottom the first's top (nodes 4-7).
+        let mut m = unit_hex();
+        m.nodes.extend(
+            [(0.0, 0.0, 2.0), (1.0, 0.0, 2.0), (1.0, 1.0, 2.0), (0.0, 1.0, 2.0)].map(|(x, y, z)| DVec3::new(x, y, z)),
+        );
+        let stacked = |hex: [u32; 8]| HexMesh { nodes: m.nodes.clone(), hexes: vec![m.hexes[0], hex] };
+        // The same hex with its corners named from each of the four corners of its bottom.
+        for r in 0..4 {
+            let b: [u32; 8] = std::array::from_fn(|i| if i < 4 { 4 + (i + r) % 4 } else { 8 + (i + r) % 4 } as u32);
+            assert_eq!(stacked(b).validate(), Ok(()), "turned by {r}");
+        }
+        // Mirrored: the shared face the same way round in both hexes.
+        let mirrored = stacked([4, 7, 6, 5, 8, 11, 10, 9]);
+        assert!(matches!(mirrored.validate(), Err(MeshDefect::FaceOrientation { .. })));
+        // A third hex on the same face: three hexes there.
+        let mut three = stacked([4, 5, 6, 7, 8, 9, 10, 11]);
+        three.nodes.extend(
+            [(0.0, 0.0, 3.0), (1.0, 0.0, 3.0), (1.0, 1.0, 3.0), (0.0, 1.0, 3.0)].map(|(x, y, z)| DVec3::new(x, y, z)),
+        );
+        three.hexes.push([4, 5, 6, 7, 12, 13, 14, 15]);
+        assert!(matches!(three.validate(), Err(MeshDefect::OvershardFace { count: 3, .. })), "{:?}", three.validate());
+    }
+
+    #[test]
     fn hexes_meet_in_a_node_edge_or_face_only() {
         let a = [0, 1, 2, 3, 4, 5, 6, 7];
         let far = [10, 11, 12, 13, 14, 15, 16, 17];
@@ -426,6 +451,11 @@ mod tests {
         assert!(meet_properly(&a, &[1, 11, 12, 2, 5, 15, 16, 6]));
         // A diagonal of a face; three nodes of a face (a doublet); the same hex twice.
         assert!(!meet_properly(&a, &[0, 11, 12, 13, 14, 15, 6, 17]));
+        // An edge of one that is a diagonal of the other; a face of one that is not of the other.
+        assert!(!meet_properly(&a, &[1, 11, 2, 13, 14, 15, 16, 17]));
+        assert!(!meet_properly(&[1, 11, 2, 13, 14, 15, 16, 17], &a));
+        assert!(!meet_properly(&a, &[1, 2, 12, 13, 14, 15, 6, 5]));
+        assert!(!meet_properly(&[1, 2, 12, 13, 14, 15, 6, 5], &a));
         assert!(!meet_properly(&a, &[0, 1, 2, 13, 14, 15, 16, 17]));
         assert!(!meet_properly(&a, &a));
     }
