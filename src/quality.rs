@@ -280,6 +280,17 @@ mod tests {
     }
 
     #[test]
+    fn every_frame_of_a_box_away_from_the_origin_is_one() {
+        // A box away from the origin, so that no corner is zero: each of the nine frames, the
+        // centre's too, is 1.
+        let off = DVec3::new(1.0, 2.0, 3.0);
+        let b = cube().map(|p| off + p * DVec3::new(2.0, 1.0, 0.5));
+        for i in 0..9 {
+            assert!((hex_frame_value(&b, i) - 1.0).abs() < 1e-12, "frame {i}: {}", hex_frame_value(&b, i));
+        }
+    }
+
+    #[test]
     fn cube_is_one_and_mirror_is_minus_one() {
         assert!((scaled_jacobian(&cube()) - 1.0).abs() < 1e-15);
         let mut m = cube();
